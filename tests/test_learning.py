@@ -125,7 +125,6 @@ def test_a_one_level_plan_learns_exactly_what_plain_sarsa_lambda_learns(traces, 
     def features(state):
         return np.array([1.0, (0.3, -1.2, 2.0)[state], (1.5, 0.4, -0.7)[state]])
 
-    rate = alpha / 3  # SHARSHA divides alpha by the number of features
     w = {a: np.zeros(3) for a in ("left", "right")}
     z = {a: np.zeros(3) for a in ("left", "right")}
     for t in range(len(record) - 1):
@@ -133,11 +132,12 @@ def test_a_one_level_plan_learns_exactly_what_plain_sarsa_lambda_learns(traces, 
         next_state, next_action, reward = record[t + 1]
         x, x_next = features(state), features(next_state)
         delta = reward + GAMMA * w[next_action] @ x_next - w[action] @ x
+        step = alpha / max(1.0, x @ x) * x  # SHARSHA's step is normalised by the features' squared length
         for a in z:
             z[a] *= GAMMA * lam
-        z[action] = x.copy() if traces == "replacing" else z[action] + x
+        z[action] = step if traces == "replacing" else z[action] + step
         for a in w:
-            w[a] += rate * delta * z[a]
+            w[a] += delta * z[a]
     learner.finite()  # fold pending trace contributions into the weights
     for action in ("left", "right"):
         (vf,) = [f for k, f in learner.functions.items() if k.split(">")[-1].startswith(action + "@")]
@@ -271,3 +271,28 @@ def test_a_saved_model_values_frames_exactly_as_the_trained_learner(tmp_path):
             raw = x[:len(vf.names)] + [0.0] * (len(vf.names) - len(x))
             assert loaded.normalise(raw, 5.0) == vf.normalise(raw, 5.0)
         assert loaded.weights == vf.weights
+
+
+def test_training_on_the_freeway_keeps_every_estimate_within_the_discounted_reward_bound():
+    # No value can exceed the largest reward over 1 - gamma. Early in a run the normalisation
+    # statistics come from a few samples, so features sit at the clip; a step not normalised by
+    # the features' length then overshot, and the weights reached 1e19 within 1,000 cycles.
+    from pathlib import Path
+
+    from icarus_lang.freeway.features import FEATURES
+    from icarus_lang.freeway.params import Freeway
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.rewards import load_reward
+
+    root = Path(__file__).resolve().parent.parent
+    reward = load_reward(root / "rewards" / "safe.toml", FEATURES)
+    training = Training(root / "plans" / "drive.icarus", None, reward, Freeway().with_density("high"), Sharsha(),
+                        seed=3, cycles=3000)
+    largest_reward, largest_value = 0.0, 0.0
+    for _ in range(3000):
+        training.step()
+        largest_reward = max(largest_reward, abs(training.drive.reward))
+        for offered in training.learner.shown_values.values():
+            largest_value = max(largest_value, *(abs(value) for _, value in offered))
+    bound = largest_reward / (1 - training.learner.settings.gamma)
+    assert 0 < largest_value <= bound, (largest_value, bound)

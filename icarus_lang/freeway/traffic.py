@@ -11,6 +11,7 @@ cars behind it brake for it and MOBIL never moves a car into it.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,23 +32,22 @@ class Layout:
         key = lane * length + x
         order = np.argsort(key, kind="stable")
         self.order, self.key = order, key[order]
-        counts = np.bincount(lane, minlength=lanes)
-        self.starts = np.cumsum(counts) - counts
-        self.counts = counts
+        counts = np.bincount(lane, minlength=lanes).tolist()
+        starts = [sum(counts[:l]) for l in range(lanes)]  # a handful of lanes: Python beats numpy calls
+        self.starts, self.counts = np.array(starts), np.array(counts)
         m = len(x)
         # Position (in sorted order) of each entry's leader: the next entry in its
         # lane, the lane's first entry for its last (the ring wraps round).
         lead = np.arange(1, m + 1)
-        last = self.starts + counts - 1
-        occupied = counts > 0
-        lead[last[occupied]] = self.starts[occupied]
         follow = np.arange(-1, m - 1)
-        follow[self.starts[occupied]] = last[occupied]
+        for start, count in zip(starts, counts):
+            if count:
+                lead[start + count - 1], follow[start] = start, start + count - 1
         self.leader = np.empty(m, dtype=np.int64)
         self.leader[order] = order[lead]
         self.follower = np.empty(m, dtype=np.int64)
         self.follower[order] = order[follow]
-        self.alone = self.leader == np.arange(m)
+        self.alone = [int(order[start]) for start, count in zip(starts, counts) if count == 1]  # alone in a lane
         self.leaders = self.leader.tolist()  # the same, as Python ints for scalar walks
         self.followers = self.follower.tolist()
         self.measure(x)
@@ -55,7 +55,8 @@ class Layout:
     def measure(self, x: np.ndarray) -> None:
         """Gaps for the current positions (same order as when built)."""
         ahead = (x[self.leader] - x) % self.length
-        ahead[self.alone] = self.length  # alone in its lane: the ring is clear
+        if self.alone:
+            ahead[self.alone] = self.length  # alone in its lane: the ring is clear
         self.ahead = ahead  # leader's position minus own, in [0, length] (ft)
         self.gap = ahead - self.car  # bumper to bumper (ft)
 
@@ -110,26 +111,41 @@ def idm_accel(v, v0, gap, v_lead, p: IDM):
     return np.maximum(accel, -p.max_decel, out=accel)
 
 
-def mobil_changes(x, v, v0, lane, accel, layout: Layout, traffic: int, lanes: int,
-                  idm: IDM, mobil: MOBIL, conflict: float, home: np.ndarray) -> list[tuple[int, int]]:
-    """Lane changes MOBIL allows this cycle, as (car, new lane), for cars 0..traffic-1.
+class Moves(NamedTuple):
+    """Every lane change the traffic cars could make, one entry per (car, direction).
+
+    They depend only on the cars' lanes, which change a few times a minute,
+    so the world keeps them until a car changes lane.
+    """
+
+    car: np.ndarray  # the car that would move
+    lane: np.ndarray  # the lane it would move to
+    bias: np.ndarray  # MOBIL's lane bias: + for a move toward the car's home lane, - away
+
+
+def candidate_moves(lane: np.ndarray, home: np.ndarray, lanes: int, lane_bias: float) -> Moves:
+    left, right = np.flatnonzero(lane > 0), np.flatnonzero(lane < lanes - 1)
+    car = np.concatenate((left, right))
+    target = np.concatenate((lane[left] - 1, lane[right] + 1))
+    toward = np.abs(target - home[car]) < np.abs(lane[car] - home[car])
+    return Moves(car, target, np.where(toward, lane_bias, -lane_bias))
+
+
+def mobil_changes(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves,
+                  idm: IDM, mobil: MOBIL, conflict: float) -> list[tuple[int, int]]:
+    """Lane changes MOBIL allows this cycle, as (car, new lane), among the traffic cars' ``moves``.
 
     Incentive: own gain plus politeness times the new and old followers'
-    gains, plus the lane bias for a move toward the car's ``home`` lane
-    (minus it for a move away), must exceed the threshold; safety: the new follower brakes less
-    than ``safe_decel`` and neither gap is negative. Changes into the same
-    lane closer than ``conflict`` feet are resolved in favour of the larger
-    incentive, so two cars never merge into one gap. Both directions are
-    evaluated in one vectorised pass.
+    gains, plus the lane bias, must exceed the threshold; safety: the new
+    follower brakes less than ``safe_decel`` and neither gap is negative.
+    Changes into the same lane closer than ``conflict`` feet are resolved in
+    favour of the larger incentive, so two cars never merge into one gap.
+    Both directions are evaluated in one vectorised pass.
     """
     length, car_len, m = layout.length, layout.car, len(x)
-    own = lane[:traffic]
-    left, right = np.flatnonzero(own > 0), np.flatnonzero(own < lanes - 1)
-    i = np.concatenate((left, right))
+    i, t = moves.car, moves.lane
     if not len(i):
         return []
-    direction = np.concatenate((np.full(len(left), -1), np.ones(len(right), dtype=np.int64)))
-    t = own[i] + direction
     xi, vi = x[i], v[i]
     pos_above = np.searchsorted(layout.key, t * length + xi, side="right")
     start, count = layout.starts[t], layout.counts[t]
@@ -153,11 +169,11 @@ def mobil_changes(x, v, v0, lane, accel, layout: Layout, traffic: int, lanes: in
     a_self, a_nf_new = joint[:k], joint[k:2 * k]
     nf_gain = np.where(has, a_nf_new - accel[new_follow], 0.0)
     of_gain = np.where(of == cars, 0.0, joint[2 * k:] - accel[of])[i]
-    toward = np.abs(t - home[i]) < np.abs(own[i] - home[i])
-    incentive = a_self - accel[i] + mobil.politeness * (nf_gain + of_gain) + np.where(toward, mobil.lane_bias, -mobil.lane_bias)
-    go = (gap_ahead > 0) & (gap_behind > 0) & (~has | (a_nf_new > -mobil.safe_decel)) & (incentive > mobil.threshold)
-    if not go.any():
+    incentive = a_self - accel[i] + mobil.politeness * (nf_gain + of_gain) + moves.bias
+    go = incentive > mobil.threshold
+    if not go.any():  # nearly always: test the incentive before the safety of the few that want to move
         return []
+    go &= (gap_ahead > 0) & (gap_behind > 0) & (~has | (a_nf_new > -mobil.safe_decel))
     candidates = sorted(zip(incentive[go].tolist(), i[go].tolist(), t[go].tolist()), reverse=True)
     accepted: list[tuple[int, int]] = []
     taken: list[tuple[int, float]] = []

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import IcarusError
 from ..world import World
 from .params import MPH, Freeway
-from .traffic import Layout, idm_accel, idm_scalar, mobil_changes
+from .traffic import Layout, Moves, candidate_moves, idm_accel, idm_scalar, mobil_changes
 from .vocabulary import ACTIONS, SENSORS
 
 LANE_NAMES = ("left", "center", "right")
@@ -84,6 +84,7 @@ class FreewayWorld(World):
         self._mobil_gap = 2 * (s.car_length + s.agent.safe_gap_ahead)
         self._lane_ids = np.arange(s.lanes)
         self._stale = True
+        self._moves: Moves | None = None  # the traffic's possible lane changes, until a car changes lane
         self.behind = [None] * s.lanes
         if scene is not None:
             self._set_scene(*scene)
@@ -208,13 +209,16 @@ class FreewayWorld(World):
             self._entries()
             layout.measure(self.X[:self.m])
         m = self.m
-        x, v, v0, lane = self.X[:m], self.V[:m], self.V0[:m], self.LANE[:m]
+        x, v, v0 = self.X[:m], self.V[:m], self.V0[:m]
         accel = idm_accel(v, v0, layout.gap, v[layout.leader], s.idm)
         if mobil_now:
-            for car, new_lane in mobil_changes(x, v, v0, lane, accel, layout, n, s.lanes, s.idm, s.mobil,
-                                               self._mobil_gap, self.home):
+            if self._moves is None:
+                self._moves = candidate_moves(self.lane, self.home, s.lanes, s.mobil.lane_bias)
+            for car, new_lane in mobil_changes(x, v, v0, accel, layout, n, self._moves, s.idm, s.mobil,
+                                               self._mobil_gap):
                 self.lane[car] = new_lane
                 self._stale = True
+                self._moves = None
         a = accel[:n]
         v_new = np.maximum(self.v + a * s.dt, 0.0)
         dx = (self.v + v_new) * (0.5 * s.dt)
@@ -244,18 +248,18 @@ class FreewayWorld(World):
         """Detect the agent touching a car ahead or behind in a lane it occupies; separate them."""
         s, n = self.settings, self.n
         self.collided = False
+        leaders, followers = layout.leaders, layout.followers  # Python ints: a numpy scalar costs more
         for entry in range(n, self.m):
-            ahead = layout.leader[entry]
+            ahead = leaders[entry]
             if ahead < n:  # the agent's car would run into traffic car `ahead`
-                distance = layout.ahead[entry] + dx[ahead] - agent_dx
-                if distance < s.car_length and layout.ahead[entry] < s.road_length:
+                gap = float(layout.ahead[entry])
+                if gap + float(dx[ahead]) - agent_dx < s.car_length and gap < s.road_length:
                     self.collided = True
                     self.ax = (float(self.x[ahead]) - s.car_length - 0.01) % s.road_length
                     self.av = min(self.av, float(self.v[ahead]))
-            behind = layout.follower[entry]
-            if behind < n and layout.leader[behind] == entry:
-                distance = layout.ahead[behind] + agent_dx - dx[behind]
-                if distance < s.car_length:
+            behind = followers[entry]
+            if behind < n and leaders[behind] == entry:
+                if float(layout.ahead[behind]) + agent_dx - float(dx[behind]) < s.car_length:
                     self.collided = True
                     self.x[behind] = (self.ax - s.car_length - 0.01) % s.road_length
                     self.v[behind] = min(float(self.v[behind]), self.av)

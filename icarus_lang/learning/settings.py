@@ -31,7 +31,7 @@ class Schedule:
 class Sharsha:
     """SHARSHA's settings (docs/learning.md gives the update they parameterise)."""
 
-    alpha: Schedule = field(default_factory=lambda: Schedule(0.1, 0.1, shape="constant"))  #: learning rate, divided by each value function's number of features
+    alpha: Schedule = field(default_factory=lambda: Schedule(0.1, 0.1, shape="constant"))  #: learning rate, divided by the squared length of each frame's features (at least 1)
     gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda
     traces: str = "accumulating"  #: accumulating (e <- gl e + x) or replacing (e <- x)

@@ -5,10 +5,11 @@ cycle's stack, every frame f of the previous stack moves toward
 r + gamma Q(next primitive action):
 
     delta_f = r + gamma Q(a') - Q_f(x_f)            own error of each frame
+    alpha_f = alpha / max(1, |x_f|^2)                 normalised step (docs/learning.md: why)
     e      <- gamma lambda e                          all traces decay
-    w_k    += alpha_k delta_p e_k   for every k      past frames, the primitive's error
+    w_k    += delta_p e_k       for every k          past frames, the primitive's error
     w_f    += alpha_f delta_f x_f   for f in stack   each frame, its own error
-    e_f    <- e_f + x_f  (accumulating) or x_f (replacing)
+    e_f    <- e_f + alpha_f x_f  (accumulating) or alpha_f x_f (replacing)
 
 For a one-level plan (the top plan choosing primitive actions) the action
 values follow exactly SARSA(lambda) with linear function approximation.
@@ -159,8 +160,7 @@ class Learner:
         encoder = self.encoder
         # Encode the stack afresh: a frame encoded at a choice point may have been an
         # ancestor still binding variables then; now every binding is final.
-        encoder.cache.clear()
-        current = [encoder.encode(entry) for entry in stack]
+        current = encoder.encode_stack(stack)
         if self.settings.learn:
             if self._previous is not None and reward is not None and current:
                 self.update(self._previous, reward, current[-1])
@@ -189,14 +189,14 @@ class Learner:
                 encoding.vf.trace = None  # value() above folded what they had earned
         decay = s.gamma * s.lam
         self._scale *= decay
-        # Past frames' traces earn the primitive's error: alpha_k varies by value function, so
-        # the accumulator holds delta_p * scale and each fold multiplies by its own alpha.
+        # Past frames' traces earn the primitive's error: the traces hold each frame's own step
+        # size, so the accumulator holds delta_p * scale alone.
         self._accumulator += delta_p * self._scale
         accumulator = self._accumulator
         for encoding, estimate in zip(previous, own):
             vf = encoding.vf
             x = encoding.x  # computed by value() above
-            rate = alpha / len(x)
+            rate = alpha / max(1.0, sum(map(mul, x, x)))
             step = rate * (target - estimate)
             trace = vf.trace
             if trace is not None:  # fold this cycle's primitive error and add the frame's own, in one pass

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..runtime import Action
 
 
@@ -23,6 +25,14 @@ def _number(value) -> float:
     if type(value) is float or type(value) is int:
         return float(value)
     return 0.0
+
+
+def _own(frame) -> list[float]:
+    """A frame's own features: an action's arguments, or a plan frame's numeric bindings."""
+    if type(frame) is Action:
+        return [a if type(a) is float else _number(a) for a in frame.args]
+    env = frame.env
+    return [env[s] if type(env[s]) is float else _number(env[s]) for s in frame.plan.numeric_slots]
 
 
 def site_label(site) -> str:
@@ -37,12 +47,16 @@ REFRESH = 32  # observations between refreshes of the mean and scale used to nor
 class ValueFunction:
     """w . normalise(x) for one calling path, with its trace and normalisation statistics.
 
-    Statistics: Welford's running mean and variance of each feature, over
-    the frames on this path that were in a cycle's calling stack. The mean
-    and scale applied are refreshed from them every REFRESH observations.
+    Statistics: the running mean and variance of each feature, over the
+    frames on this path that were in a cycle's calling stack. Observations
+    are kept until the next refresh, then merged in one batch (Chan et al.'s
+    pairwise update of Welford's sums): per observation that costs a list
+    append, not two passes over the features. The mean and scale applied are
+    refreshed from them every REFRESH observations.
     """
 
-    __slots__ = ("key", "names", "weights", "trace", "mark", "count", "mean", "m2", "_centre", "_scale", "_stamp")
+    __slots__ = ("key", "names", "weights", "trace", "mark", "count", "_mean", "_m2", "_pending", "_centre",
+                 "_scale", "_stamp")
 
     def __init__(self, key: str, names: list[str]):
         self.key = key
@@ -51,21 +65,44 @@ class ValueFunction:
         self.weights = [0.0] * n
         self.trace: list[float] | None = None  # scaled trace (see Learner), None when zero
         self.mark = 0.0  # the learner's accumulator when the trace was last folded into the weights
-        self.count = 0
-        self.mean = [0.0] * n
-        self.m2 = [0.0] * n
+        self.count = 0  # observations, the pending ones included
+        self._mean = [0.0] * n
+        self._m2 = [0.0] * n  # sums of squared deviations from the mean
+        self._pending: list[list[float]] = []  # observations not yet merged into _mean and _m2
         self._stamp = -1  # count at which _centre and _scale were computed
 
     def observe(self, x: list[float]) -> None:
-        """Welford's update of the running mean and variance of each feature (the bias's stay 0)."""
+        """One more observation of the features (merged into the statistics at the next refresh)."""
+        self._pending.append(x)
         self.count += 1
-        inverse = 1.0 / self.count
-        old = self.mean
-        new = [m + (xi - m) * inverse for m, xi in zip(old, x)]
-        self.m2 = [q + (xi - m) * (xi - u) for q, xi, m, u in zip(self.m2, x, old, new)]
-        new[0] = 0.0
-        self.m2[0] = 0.0
-        self.mean = new
+        if len(self._pending) >= REFRESH:  # bounded, even for a path that is observed but never valued
+            self._merge()
+
+    def _merge(self) -> None:
+        rows = self._pending
+        if not rows:
+            return
+        self._pending = []
+        batch = np.array(rows)
+        k, before = len(rows), self.count - len(rows)
+        batch_mean = batch.mean(axis=0)
+        batch_m2 = ((batch - batch_mean) ** 2).sum(axis=0)
+        mean = np.array(self._mean)
+        shift = batch_mean - mean
+        mean += shift * (k / self.count)
+        m2 = np.array(self._m2) + batch_m2 + shift * shift * (before * k / self.count)
+        mean[0] = m2[0] = 0.0  # the bias is not normalised
+        self._mean, self._m2 = mean.tolist(), m2.tolist()
+
+    @property
+    def mean(self) -> list[float]:
+        self._merge()
+        return self._mean
+
+    @property
+    def m2(self) -> list[float]:
+        self._merge()
+        return self._m2
 
     def std(self) -> list[float]:
         n = self.count
@@ -84,8 +121,8 @@ class ValueFunction:
         if self._stamp < 0 or self.count - self._stamp >= REFRESH:
             self._refresh()
         low = -clip
-        return [low if z < low else clip if z > clip else z
-                for z in [(xi - ci) * si for xi, ci, si in zip(x, self._centre, self._scale)]]
+        return [low if (z := (xi - ci) * si) < low else clip if z > clip else z
+                for xi, ci, si in zip(x, self._centre, self._scale)]
 
     def to_json(self) -> dict:
         if self._stamp < 0:
@@ -102,8 +139,8 @@ class ValueFunction:
         vf.weights = [float(w) for w in data["weights"]]
         norm = data["normalization"]
         vf.count = int(norm["count"])
-        vf.mean, vf.m2 = [float(v) for v in norm["mean"]], [float(v) for v in norm["m2"]]
-        if not (len(vf.weights) == len(vf.mean) == len(vf.m2) == len(vf.names)):
+        vf._mean, vf._m2 = [float(v) for v in norm["mean"]], [float(v) for v in norm["m2"]]
+        if not (len(vf.weights) == len(vf._mean) == len(vf._m2) == len(vf.names)):
             raise ValueError(f"value function {key}: features, weights and statistics differ in length")
         if not all(map(math.isfinite, vf.weights + vf.mean + vf.m2)):
             raise ValueError(f"value function {key}: a number is not finite")
@@ -139,26 +176,28 @@ class Encoder:
         hit = self.cache.get(id(frame))
         if hit is not None:
             return hit[1]
-        if type(frame) is Action:
-            own = [a if type(a) is float else _number(a) for a in frame.args]
-        else:
-            env = frame.env
-            own = [env[s] if type(env[s]) is float else _number(env[s]) for s in frame.plan.numeric_slots]
         parent = frame.parent
         if parent is None:
-            path, raw = (frame.plan,), [1.0] + own
+            path, raw = (frame.plan,), [1.0] + _own(frame)
         else:
             above = self.cache.get(id(parent))
             if above is None:
                 self.encode(parent)
                 above = self.cache[id(parent)]
-            path, raw = above[0] + (frame.site,), above[1].raw + own  # bias, the callers' features, own
-        vf = self._paths.get(path)
-        if vf is None:
-            vf = self._function(path, frame)
+            path, raw = above[0] + (frame.site,), above[1].raw + _own(frame)  # bias, the callers' features, own
+        vf = self._paths.get(path) or self._function(path, frame)
         encoding = Encoding(vf, raw)
         self.cache[id(frame)] = (path, encoding, frame)
         return encoding
+
+    def encode_stack(self, stack) -> list[Encoding]:
+        """A calling stack (top plan first, each entry the parent of the next), encoded afresh, uncached."""
+        encodings, path, raw = [], None, [1.0]
+        for frame in stack:
+            path = (frame.plan,) if path is None else path + (frame.site,)
+            raw = raw + _own(frame)
+            encodings.append(Encoding(self._paths.get(path) or self._function(path, frame), raw))
+        return encodings
 
     def _function(self, path: tuple, frame) -> ValueFunction:
         labels, names, node, chain = [], ["bias"], frame, []
