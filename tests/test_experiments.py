@@ -93,6 +93,17 @@ def test_orderings_across_densities_and_collisions_and_road_rage():
     assert claim(evaluate(summary, 0), "The road-rage driver performs").holds is False
 
 
+@pytest.mark.parametrize("first", ["safe", "goldfish"])
+def test_a_tie_at_the_extreme_holds_whichever_driver_is_listed_first(first):
+    summary = paper_like()
+    low = summary["paper"]["low"]
+    low["safe"]["cutoffs"]["mean"] = low["goldfish"]["cutoffs"]["mean"] = 0.0
+    summary["paper"]["low"] = {first: low.pop(first), **low}
+    (claim,) = [c for c in evaluate(summary, 0) if c.statement.startswith("The goldfish driver performs the fewest")]
+    assert claim.holds is True
+    assert claim.evidence.endswith("(tied with safe)")
+
+
 def test_missing_drivers_are_not_measured():
     claims = evaluate({"paper": {"low": {"safe": cells(speed_deviation=1)}}}, None)
     assert all(c.holds is None for c in claims)
@@ -144,6 +155,26 @@ def test_a_failing_run_is_reported_and_the_others_are_saved(tmp_path):
     assert failure.job["seed"] == 99 and "no-such-driver" in failure.error
 
 
+def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
+    import shutil
+
+    rewards = tmp_path / "rewards"
+    rewards.mkdir()
+    for driver in ("airport", "safe"):
+        shutil.copy(ROOT / "rewards" / f"{driver}.toml", rewards)
+    shutil.copytree(ROOT / "plans", tmp_path / "plans")
+    protocol = Protocol(drivers=("airport", "safe"), runs=1, cycles=200, window=100, densities=("low",),
+                        road_rage=False, rewards="rewards")
+    first = run_jobs(protocol.jobs(), tmp_path / "out", str(tmp_path), workers=1)
+    assert first.ran == 2 and not first.failures
+    safe = rewards / "safe.toml"
+    safe.write_text(safe.read_text().replace("tti-ahead = 0.1", "tti-ahead = 0.5"))
+    again = run_jobs(protocol.jobs(), tmp_path / "out", str(tmp_path), workers=1)
+    assert (again.ran, again.reused) == (1, 1)  # the edited safe driver only
+    (rerun,) = [r for r in again.results if r["job"]["driver"] == "safe"]
+    assert rerun["inputs"]["reward"] != [r for r in first.results if r["job"]["driver"] == "safe"][0]["inputs"]["reward"]
+
+
 def test_protocol_from_toml(tmp_path):
     path = tmp_path / "e.toml"
     path.write_text('[experiment]\ndrivers = ["safe", "airport"]\nruns = 3\ncycles = 1000\nwindow = 5000\n')
@@ -176,15 +207,20 @@ def test_reward_search_writes_the_best_table_and_resumes(tmp_path):
     result = icarus(*args, "--trials", "3", cwd=ROOT)
     assert result.returncode == 0, result.stderr
     best = load_reward(out / "best.toml", FEATURES)  # the best table is a reward table users can train with
-    assert set(best.weights) == {"passed", "following-distance", "cutoff", "tti-ahead", "speed-deviation"}
+    assert set(best.weights) == {"passed", "being-passed", "following-distance", "cutoff", "tti-ahead", "tti-behind",
+                                 "lane-change", "speed-deviation"}
     trials = json.loads((out / "trials.json").read_text())
     assert len(trials) == 3
     baseline = trials[0]["weights"]  # the shipped road-rage table, evaluated first
-    assert baseline["passed"] == -20 and baseline["cutoff"] == 20 and baseline["following-distance"] == -0.02
+    assert baseline == load_reward(ROOT / "rewards" / "road-rage.toml", FEATURES).weights
     summary = json.loads((out / "best.json").read_text())
     assert summary["best"]["score"] == max(t["score"] for t in trials)
     more = icarus(*args, "--trials", "4", cwd=ROOT)
     assert more.returncode == 0 and len(json.loads((out / "trials.json").read_text())) == 4
+    # Resuming another protocol in the same folder would reuse runs made for the old one: refused.
+    other = icarus(*[a if a != "400" else "500" for a in args], "--trials", "5", cwd=ROOT)
+    assert other.returncode == 1 and "different search (changed: cycles)" in other.stderr
+    assert "Traceback" not in other.stderr
 
 
 def test_search_space_errors(tmp_path):

@@ -228,6 +228,22 @@ def test_being_passed_is_counted_once():
     assert total == 1
 
 
+def test_being_passed_lasts_while_a_faster_car_closes_in_beside_the_agent():
+    # Left: 30 mph faster, 200 ft behind; right: slower. Only the left car is passing.
+    w = FreewayWorld.from_scene([(0, 800, 90), (2, 900, 50)], (1, 1000, 60), desired=[90, 50])
+    w.execute(None)
+    assert w.advance()["being-passed"] == 1
+    seen = []
+    for _ in range(60):
+        w.execute(None)
+        seen.append(w.advance()["being-passed"])
+    assert seen[0] == 1 and seen[-1] == 0  # until it has gone past
+    assert sum(seen) > 10  # a condition of many cycles, where "passed" is one
+    far = FreewayWorld.from_scene([(0, 600, 90)], (1, 1000, 60), desired=[90])  # 400 ft behind: not yet
+    far.execute(None)
+    assert far.advance()["being-passed"] == 0
+
+
 def test_metrics_summary_from_known_records():
     m = Metrics()
     base = dict.fromkeys(FEATURES, 0.0)

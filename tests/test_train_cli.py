@@ -140,7 +140,7 @@ def test_reward_table_signs_follow_the_paper():
 
 
 @pytest.mark.parametrize("text, key, expected", [
-    ("[weights]\nspeed = -1\n", "weights.speed", "unknown reward feature; the features are collision, cutoff"),
+    ("[weights]\nspeed = -1\n", "weights.speed", "unknown reward feature; the features are being-passed, collision, cutoff"),
     ("[weights]\nspeed-deviation = \"a lot\"\n", "weights.speed-deviation", "expected a finite number"),
     ("[weights]\nspeed-deviation = nan\n", "weights.speed-deviation", "expected a finite number"),
     ("name = \"x\"\n", "weights", "missing: add a [weights] table"),

@@ -39,9 +39,13 @@ def _extreme(table: dict, metric: str, driver: str, highest: bool, section: str,
     if driver not in present or len(present) < 2:
         return Claim(section, statement, None, f"{driver} or the other drivers were not run")
     ranked = sorted(present, key=lambda d: present[d][metric]["mean"], reverse=highest)
-    holds = ranked[0] == driver
+    best = present[ranked[0]][metric]["mean"]
+    # A tie at the extreme holds (nobody has fewer), whichever order the drivers were listed in.
+    holds = present[driver][metric]["mean"] == best
+    tied = [d for d in ranked if d != driver and present[d][metric]["mean"] == best]
     shown = ", ".join(f"{d} {_fmt(present[d], metric)}" for d in ranked)
-    return Claim(section, statement, holds, f"{'highest' if highest else 'lowest'} first: {shown}")
+    note = f" (tied with {', '.join(tied)})" if holds and tied else ""
+    return Claim(section, statement, holds, f"{'highest' if highest else 'lowest'} first: {shown}{note}")
 
 
 def spearman(a: list[float], b: list[float]) -> float:

@@ -30,7 +30,6 @@ def run_job(job: dict, root: str = ".") -> dict:
     from ..freeway.run import freeway_settings, parse_density
     from ..freeway.train import Training
     from ..learning.settings import load_learner
-    from ..models import plan_hash
     from ..rewards import load_reward
 
     base = Path(root)
@@ -45,9 +44,17 @@ def run_job(job: dict, root: str = ".") -> dict:
     for _ in range(int(job["cycles"])):
         training.step()
     seconds = time.perf_counter() - started
-    return {"job": job, "metrics": training.drive.metrics.summary(),
-            "reward_mean": training.drive.reward_sum / max(training.cycle, 1),
-            "seconds": seconds, "plan_sha256": plan_hash(plan)}
+    return {"job": job, "inputs": inputs(job, root), "metrics": training.drive.metrics.summary(),
+            "reward_mean": training.drive.reward_sum / max(training.cycle, 1), "seconds": seconds}
+
+
+def inputs(job: dict, root: str = ".") -> dict[str, str]:
+    """SHA-256 of the files a run reads: a saved run is reused only while they are unchanged."""
+    from ..models import plan_hash
+
+    base = Path(root)
+    files = {"plan": job["plan"], "reward": job["reward"], "config": job.get("config")}
+    return {name: plan_hash(base / path) for name, path in files.items() if path}
 
 
 @dataclass
@@ -94,7 +101,7 @@ def run_jobs(jobs: list[dict], out: Path, root: str = ".", workers: int | None =
     pending = []
     for job in jobs:
         path = result_path(out, job)
-        saved = _read(path, job)
+        saved = _read(path, job, root)
         if saved is not None:
             outcome.results.append(saved)
             outcome.reused += 1
@@ -129,15 +136,21 @@ def _in_protocol_order(outcome: Outcome, jobs: list[dict]) -> Outcome:
     return outcome
 
 
-def _read(path: Path, job: dict) -> dict | None:
-    """A saved result, if it is one for exactly this job (same cycles, plan, reward...)."""
+def _read(path: Path, job: dict, root: str) -> dict | None:
+    """A saved result, if it is one for exactly this job (same cycles, seed...) and unchanged files."""
     if not path.exists():
         return None
     try:
         saved = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError:
         return None
-    return saved if saved.get("job") == job else None
+    if saved.get("job") != job:
+        return None
+    try:
+        current = inputs(job, root)
+    except OSError:  # a file is missing: run it, and let the run report the error
+        return None
+    return saved if saved.get("inputs") == current else None
 
 
 def _run_local(pending: list[dict], root: str, workers: int | None, finish) -> None:

@@ -17,6 +17,7 @@ from typing import Callable
 from ..config import read_toml
 from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
+from ..models import plan_hash
 from .runner import run_jobs, write_json, write_text
 from .summary import mean_ci
 
@@ -95,6 +96,18 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
     storage = f"sqlite:///{(out / 'study.db').resolve()}"
     study = optuna.create_study(study_name=space.name, storage=storage, load_if_exists=True, direction="maximize",
                                 sampler=optuna.samplers.TPESampler(seed=seed))
+    # Saved runs are found again by their job (plan path, table path, seed), not by content: a study
+    # resumed with another space, plan file or protocol would silently reuse runs of the old one.
+    setup = {"weights": {f: list(b) for f, b in space.weights.items()}, "objective": space.objective,
+             "plan": space.plan, "plan_sha256": plan_hash(space.plan), "density": space.density,
+             "runs": runs, "cycles": cycles, "window": window, "seed": seed}
+    if not study.trials:
+        study.set_user_attr("setup", setup)
+    elif study.user_attrs.get("setup") != setup:
+        before = study.user_attrs.get("setup") or {}
+        changed = sorted(k for k in setup if before.get(k) != setup[k])
+        raise IcarusError(f"{out} holds a study of a different search (changed: {', '.join(changed)}); "
+                          "use another --out, or delete that folder to start again")
     if space.baseline and not study.trials:
         baseline = read_toml(space.baseline).get("weights", {})
         study.enqueue_trial({f: min(max(float(baseline.get(f, 0.0)), lo), hi) for f, (lo, hi) in space.weights.items()})

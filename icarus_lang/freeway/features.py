@@ -19,6 +19,7 @@ FEATURES: dict[str, str] = {
     "lane-change": "1 on a cycle that starts a lane change",
     "nearby-cars": "neighbour places (ahead and behind in own and adjacent lanes) taken within 150 ft: 0-6",
     "passed": "traffic cars that overtook the agent this cycle",
+    "being-passed": "faster cars within 300 ft behind in the lanes beside the agent's: about to overtake it (0-2)",
     "cutoff": "1 on a cycle that starts a lane change in front of a faster car within 300 ft behind",
     "following-distance": "gap to the car ahead in the agent's lane, 500 ft when none is seen (ft)",
     "collision": "1 on a cycle in which the agent's car touched another",

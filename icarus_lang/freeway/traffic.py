@@ -146,7 +146,7 @@ def mobil_changes(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves,
     i, t = moves.car, moves.lane
     if not len(i):
         return []
-    xi, vi = x[i], v[i]
+    xi = x[i]
     pos_above = np.searchsorted(layout.key, t * length + xi, side="right")
     start, count = layout.starts[t], layout.counts[t]
     end = start + count
@@ -162,10 +162,9 @@ def mobil_changes(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves,
     # Three IDM evaluations in one call (the cost is per numpy call, not per car):
     # the car in its new lane, its new follower behind it, its old follower behind its old leader.
     k = len(i)
-    joint = idm_accel(np.concatenate((vi, v[new_follow], v[of])),
-                      np.concatenate((v0[i], v0[new_follow], v0[of])),
-                      np.concatenate((gap_ahead, gap_behind, gap_of)),
-                      np.concatenate((np.where(has, v[new_lead], vi), vi, v[lead])), idm)
+    follows = np.concatenate((i, new_follow, of))
+    leads = np.concatenate((np.where(has, new_lead, i), i, lead))  # into an empty lane: as fast as itself
+    joint = idm_accel(v[follows], v0[follows], np.concatenate((gap_ahead, gap_behind, gap_of)), v[leads], idm)
     a_self, a_nf_new = joint[:k], joint[k:2 * k]
     nf_gain = np.where(has, a_nf_new - accel[new_follow], 0.0)
     of_gain = np.where(of == cars, 0.0, joint[2 * k:] - accel[of])[i]

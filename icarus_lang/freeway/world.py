@@ -548,10 +548,21 @@ class FreewayWorld(World):
             "lane-change": 1.0 if self.started_change else 0.0,
             "nearby-cars": float(self.sense_nearby_cars()),
             "passed": float(self.passed_now),
+            "being-passed": float(self._being_passed()),
             "cutoff": 1.0 if self.cutoff else 0.0,
             "following-distance": gap if gap is not None else s.sensing.range,
             "collision": 1.0 if self.collided else 0.0,
         }
+
+    def _being_passed(self) -> int:
+        """A persistent condition, where ``passed`` is an event: the paper's road-rage driver
+        learned far better from being penalised while it was being passed (section 3.5)."""
+        s, count = self.settings, 0
+        for offset in (-1, 1):
+            neighbour = self._side(self.behind, offset)
+            if neighbour is not None and neighbour[1] <= s.sensing.cutoff_range and float(self.v[neighbour[0]]) > self.av:
+                count += 1
+        return count
 
     def following_gap(self) -> float | None:
         """The gap to the car ahead in the agent's lane, if one is within sensor range (for metrics)."""
