@@ -158,8 +158,6 @@ class Learner:
     def observe(self, stack, reward: float | None) -> None:
         """A new cycle's stack; ``reward`` followed the previous cycle's action (None on the first)."""
         encoder = self.encoder
-        # Encode the stack afresh: a frame encoded at a choice point may have been an
-        # ancestor still binding variables then; now every binding is final.
         current = encoder.encode_stack(stack)
         if self.settings.learn:
             if self._previous is not None and reward is not None and current:

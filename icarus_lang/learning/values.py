@@ -191,12 +191,21 @@ class Encoder:
         return encoding
 
     def encode_stack(self, stack) -> list[Encoding]:
-        """A calling stack (top plan first, each entry the parent of the next), encoded afresh, uncached."""
-        encodings, path, raw = [], None, [1.0]
+        """A calling stack (top plan first, each entry the parent of the next), with its final bindings.
+
+        A frame encoded at a choice point keeps that encoding (and the
+        normalised features computed for the choice) if its features have not
+        changed since; a caller may have bound more variables after the choice.
+        """
+        encodings, path, raw, cache = [], None, [1.0], self.cache
         for frame in stack:
             path = (frame.plan,) if path is None else path + (frame.site,)
             raw = raw + _own(frame)
-            encodings.append(Encoding(self._paths.get(path) or self._function(path, frame), raw))
+            hit = cache.get(id(frame))
+            if hit is not None and hit[1].raw == raw:
+                encodings.append(hit[1])
+            else:
+                encodings.append(Encoding(self._paths.get(path) or self._function(path, frame), raw))
         return encodings
 
     def _function(self, path: tuple, frame) -> ValueFunction:
