@@ -31,7 +31,10 @@ class Schedule:
 class Sharsha:
     """SHARSHA's settings (docs/learning.md gives the update they parameterise)."""
 
-    alpha: Schedule = field(default_factory=lambda: Schedule(0.1, 0.1, shape="constant"))  #: learning rate, divided by the squared length of each frame's features (at least 1)
+    # The step size decays so that each run's values settle, as stochastic approximation needs.
+    # In the default experiment, against a constant 0.1: the profiles' rank agreement from low to
+    # high density +0.59 -> +0.77, road rage's cutoffs 1.9x -> 6.3x the reckless teenager's (README).
+    alpha: Schedule = field(default_factory=lambda: Schedule(0.1, 0.01, cycles=32_000))  #: learning rate, divided by the squared length of each frame's features (at least 1)
     gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda
     traces: str = "accumulating"  #: accumulating (e <- gl e + x) or replacing (e <- x)
