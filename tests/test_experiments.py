@@ -175,6 +175,20 @@ def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
     assert rerun["inputs"]["reward"] != [r for r in first.results if r["job"]["driver"] == "safe"][0]["inputs"]["reward"]
 
 
+def test_a_new_default_setting_in_the_code_also_makes_saved_runs_stale(monkeypatch):
+    import dataclasses
+
+    from icarus_lang.experiments.runner import inputs
+    from icarus_lang.learning import Sharsha, settings
+
+    job = Protocol(drivers=("safe",), runs=1, densities=("low",), road_rage=False).jobs()[0]
+    before = inputs(job, str(ROOT))
+    monkeypatch.setattr(settings, "load_learner", lambda config: dataclasses.replace(Sharsha(), gamma=0.9))
+    after = inputs(job, str(ROOT))
+    assert after["settings"] != before["settings"]
+    assert {k: v for k, v in after.items() if k != "settings"} == {k: v for k, v in before.items() if k != "settings"}
+
+
 def test_protocol_from_toml(tmp_path):
     path = tmp_path / "e.toml"
     path.write_text('[experiment]\ndrivers = ["safe", "airport"]\nruns = 3\ncycles = 1000\nwindow = 5000\n')
@@ -221,6 +235,11 @@ def test_reward_search_writes_the_best_table_and_resumes(tmp_path):
     other = icarus(*[a if a != "400" else "500" for a in args], "--trials", "5", cwd=ROOT)
     assert other.returncode == 1 and "different search (changed: cycles)" in other.stderr
     assert "Traceback" not in other.stderr
+    renamed = tmp_path / "renamed.toml"  # another space file, another study name, the same folder
+    renamed.write_text((ROOT / "rewards" / "search" / "road-rage.toml").read_text().replace(
+        'name = "road rage"', 'name = "tailgater"'))
+    elsewhere = icarus("search", str(renamed), *args[2:], "--trials", "5", cwd=ROOT)
+    assert elsewhere.returncode == 1 and "holds the study 'road rage', not 'tailgater'" in elsewhere.stderr
 
 
 def test_search_space_errors(tmp_path):

@@ -9,12 +9,13 @@ others still finish and are saved.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -27,34 +28,52 @@ BACKENDS = ("local", "ray")
 def run_job(job: dict, root: str = ".") -> dict:
     """Train one driver as the job says; return its metrics (runs in a worker process)."""
     from ..freeway.features import FEATURES
-    from ..freeway.run import freeway_settings, parse_density
     from ..freeway.train import Training
-    from ..learning.settings import load_learner
     from ..rewards import load_reward
 
+    read = inputs(job, root)  # before training: a file edited meanwhile must not pass for the one used
+    settings, learner = _settings(job, root)
     base = Path(root)
-    config = str(base / job["config"]) if job.get("config") else None
-    settings = freeway_settings(config, parse_density(str(job["density"])), ("freeway", "learner", "experiment"))
-    learner = load_learner(config)
-    plan = base / job["plan"]
     reward = load_reward(base / job["reward"], FEATURES)
     started = time.perf_counter()
-    training = Training(plan, None, reward, settings, learner, int(job["seed"]), int(job["cycles"]),
+    training = Training(base / job["plan"], None, reward, settings, learner, int(job["seed"]), int(job["cycles"]),
                         int(job["window"]))
     for _ in range(int(job["cycles"])):
         training.step()
     seconds = time.perf_counter() - started
-    return {"job": job, "inputs": inputs(job, root), "metrics": training.drive.metrics.summary(),
+    return {"job": job, "inputs": read, "metrics": training.drive.metrics.summary(),
             "reward_mean": training.drive.reward_sum / max(training.cycle, 1), "seconds": seconds}
 
 
+def _settings(job: dict, root: str):
+    """The freeway and learner settings a job runs with: its config file over the code's defaults."""
+    from ..freeway.run import freeway_settings, parse_density
+    from ..learning.settings import load_learner
+
+    config = str(Path(root) / job["config"]) if job.get("config") else None
+    settings = freeway_settings(config, parse_density(str(job["density"])), ("freeway", "learner", "experiment"))
+    return settings, load_learner(config)
+
+
 def inputs(job: dict, root: str = ".") -> dict[str, str]:
-    """SHA-256 of the files a run reads: a saved run is reused only while they are unchanged."""
+    """What a run depends on besides its job, so that a saved run is reused only while it is unchanged.
+
+    The SHA-256 of the files it reads, of the settings in force (a new
+    default in the code counts, not only an edited config) and the
+    package's version.
+    """
+    from .. import __version__
     from ..models import plan_hash
 
     base = Path(root)
     files = {"plan": job["plan"], "reward": job["reward"], "config": job.get("config")}
-    return {name: plan_hash(base / path) for name, path in files.items() if path}
+    found = {name: plan_hash(base / path) for name, path in files.items() if path}
+    settings, learner = _settings(job, root)
+    text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)},
+                      sort_keys=True)
+    found["settings"] = hashlib.sha256(text.encode()).hexdigest()
+    found["version"] = __version__
+    return found
 
 
 @dataclass
@@ -148,7 +167,7 @@ def _read(path: Path, job: dict, root: str) -> dict | None:
         return None
     try:
         current = inputs(job, root)
-    except OSError:  # a file is missing: run it, and let the run report the error
+    except (OSError, IcarusError):  # a file is missing or wrong: run it, and let the run report the error
         return None
     return saved if saved.get("inputs") == current else None
 

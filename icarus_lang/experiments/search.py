@@ -10,13 +10,15 @@ the best table is written as a reward TOML beside its measured metrics.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
 from ..config import read_toml
 from ..errors import ConfigError, IcarusError
+from .. import __version__
 from ..freeway.features import FEATURES, METRICS
+from ..learning.settings import load_learner
 from ..models import plan_hash
 from .runner import run_jobs, write_json, write_text
 from .summary import mean_ci
@@ -94,13 +96,18 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
     storage = f"sqlite:///{(out / 'study.db').resolve()}"
+    # One folder, one study: a study resumed with another space, plan file, protocol or learner
+    # would mix its trials with the old ones (and overwrite their tables and best.toml).
+    others = [name for name in optuna.study.get_all_study_names(storage) if name != space.name]
+    if others:
+        raise IcarusError(f"{out} holds the study {others[0]!r}, not {space.name!r}; "
+                          "use another --out, or delete that folder to start again")
     study = optuna.create_study(study_name=space.name, storage=storage, load_if_exists=True, direction="maximize",
                                 sampler=optuna.samplers.TPESampler(seed=seed))
-    # Saved runs are found again by their job (plan path, table path, seed), not by content: a study
-    # resumed with another space, plan file or protocol would silently reuse runs of the old one.
     setup = {"weights": {f: list(b) for f, b in space.weights.items()}, "objective": space.objective,
              "plan": space.plan, "plan_sha256": plan_hash(space.plan), "density": space.density,
-             "runs": runs, "cycles": cycles, "window": window, "seed": seed}
+             "runs": runs, "cycles": cycles, "window": window, "seed": seed,
+             "learner": asdict(load_learner(None)), "version": __version__}
     if not study.trials:
         study.set_user_attr("setup", setup)
     elif study.user_attrs.get("setup") != setup:

@@ -557,8 +557,10 @@ class FreewayWorld(World):
     def _being_passed(self) -> int:
         """A persistent condition, where ``passed`` is an event: the paper's road-rage driver
         learned far better from being penalised while it was being passed (section 3.5)."""
-        s, count = self.settings, 0
+        s, count, occupied = self.settings, 0, self._occupied_lanes()
         for offset in (-1, 1):
+            if self.agent_lane + offset in occupied:  # mid lane change, the lane being left is not beside it
+                continue
             neighbour = self._side(self.behind, offset)
             if neighbour is not None and neighbour[1] <= s.sensing.cutoff_range and float(self.v[neighbour[0]]) > self.av:
                 count += 1

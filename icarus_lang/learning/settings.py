@@ -33,7 +33,8 @@ class Sharsha:
 
     # The step size decays so that each run's values settle, as stochastic approximation needs.
     # In the default experiment, against a constant 0.1: the profiles' rank agreement from low to
-    # high density +0.59 -> +0.77, road rage's cutoffs 1.9x -> 6.3x the reckless teenager's (README).
+    # high density +0.59 -> +0.77, and a road-rage table's cutoffs 1.9x -> 6.3x the reckless
+    # teenager's (one experiment of ten runs each; README, "What comes out").
     alpha: Schedule = field(default_factory=lambda: Schedule(0.1, 0.01, cycles=32_000))  #: learning rate, divided by the squared length of each frame's features (at least 1)
     gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda

@@ -57,7 +57,7 @@ class Learner:
         self.random = random.Random(seed)
         self.cycle = cycle  # cycles trained: drives the schedules
         self._scale = 1.0  # product of gamma lambda since the traces were last rescaled
-        self._accumulator = 0.0  # sum of alpha delta_p scale over cycles: traces fold in differences of it
+        self._accumulator = 0.0  # sum of delta_p * scale over cycles: traces fold in differences of it
         self._previous: list[Encoding] | None = None
         self.last_values: dict[int, list[tuple]] = {}  # id(choosing frame) -> [(candidate, value)], this cycle
         self.shown_values: dict[int, list[tuple]] = {}  # the same for the cycle last observed, for display
