@@ -69,8 +69,7 @@ def inputs(job: dict, root: str = ".") -> dict[str, str]:
     files = {"plan": job["plan"], "reward": job["reward"], "config": job.get("config")}
     found = {name: plan_hash(base / path) for name, path in files.items() if path}
     settings, learner = _settings(job, root)
-    text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)},
-                      sort_keys=True)
+    text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__
     return found

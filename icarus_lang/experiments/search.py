@@ -14,9 +14,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from .. import __version__
 from ..config import read_toml
 from ..errors import ConfigError, IcarusError
-from .. import __version__
 from ..freeway.features import FEATURES, METRICS
 from ..learning.settings import load_learner
 from ..models import plan_hash

@@ -124,6 +124,7 @@ class Moves(NamedTuple):
 
 
 def candidate_moves(lane: np.ndarray, home: np.ndarray, lanes: int, lane_bias: float) -> Moves:
+    """One move left and one right for every car that has a lane on that side."""
     left, right = np.flatnonzero(lane > 0), np.flatnonzero(lane < lanes - 1)
     car = np.concatenate((left, right))
     target = np.concatenate((lane[left] - 1, lane[right] + 1))
