@@ -31,8 +31,8 @@ def run_job(job: dict, root: str = ".") -> dict:
     from ..freeway.train import Training
     from ..rewards import load_reward
 
-    read = inputs(job, root)  # before training: a file edited meanwhile must not pass for the one used
     settings, learner = _settings(job, root)
+    read = _fingerprint(job, root, settings, learner)  # before training: a file edited meanwhile must not pass
     base = Path(root)
     reward = load_reward(base / job["reward"], FEATURES)
     started = time.perf_counter()
@@ -62,13 +62,16 @@ def inputs(job: dict, root: str = ".") -> dict[str, str]:
     default in the code counts, not only an edited config) and the
     package's version.
     """
+    return _fingerprint(job, root, *_settings(job, root))
+
+
+def _fingerprint(job: dict, root: str, settings, learner) -> dict[str, str]:
     from .. import __version__
     from ..models import plan_hash
 
     base = Path(root)
     files = {"plan": job["plan"], "reward": job["reward"], "config": job.get("config")}
     found = {name: plan_hash(base / path) for name, path in files.items() if path}
-    settings, learner = _settings(job, root)
     text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__
