@@ -52,6 +52,17 @@ class Layout:
         self.followers = self.follower.tolist()
         self.measure(x)
 
+    def resort(self, x: np.ndarray, lane: np.ndarray) -> None:
+        """Sort again for new positions in the same lanes, for :meth:`neighbours`-style searches.
+
+        Leaders and followers stay as they are: only a car wrapping round the
+        ring moves in the sorted order, and that leaves each lane's cyclic order.
+        """
+        key = lane * self.length + x
+        order = np.argsort(key, kind="stable")
+        self.order, self.key = order, key[order]
+        self.measure(x)
+
     def measure(self, x: np.ndarray) -> None:
         """Gaps for the current positions (same order as when built)."""
         ahead = (x[self.leader] - x) % self.length

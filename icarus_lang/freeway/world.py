@@ -202,12 +202,15 @@ class FreewayWorld(World):
     def _step_traffic(self) -> None:
         s, n = self.settings, self.n
         mobil_now = self.cycle % s.mobil.interval == 0
-        if self._stale or mobil_now or not self.present:
-            layout = self._build_layout()  # MOBIL needs each lane's cars sorted by position
+        if self._stale or not self.present:
+            layout = self._build_layout()
         else:
             layout = self.layout
             self._entries()
-            layout.measure(self.X[:self.m])
+            if mobil_now:  # MOBIL searches each lane's cars by position
+                layout.resort(self.X[:self.m], self.LANE[:self.m])
+            else:
+                layout.measure(self.X[:self.m])
         m = self.m
         x, v, v0 = self.X[:m], self.V[:m], self.V0[:m]
         accel = idm_accel(v, v0, layout.gap, v[layout.leader], s.idm)

@@ -80,14 +80,19 @@ class Learner:
 
     def value(self, encoding: Encoding) -> float:
         vf = encoding.vf
-        # _fold, inlined: this is the learner's hottest call. A learner that does not learn
-        # never folds: the traces and marks belong to the learner that made them.
-        if vf.mark != self._accumulator and self.settings.learn:
-            self._fold(vf)
         x = encoding.x
         if x is None:
             x = self._features(encoding)
-        return sum(map(mul, vf.weights, x))
+        value = sum(map(mul, vf.weights, x))
+        # The weights as folded, w + d e, valued without writing them: this is the learner's hottest
+        # call, and the update writes them anyway. A learner that does not learn never folds: the
+        # traces and marks belong to the learner that made them.
+        trace = vf.trace
+        if trace is not None and self.settings.learn:
+            d = self._accumulator - vf.mark
+            if d:
+                value += d * sum(map(mul, trace, x))
+        return value
 
     def value_of(self, frame) -> float:
         """The current estimate for a frame or action (of this cycle)."""
@@ -184,7 +189,8 @@ class Learner:
         replacing = s.traces == "replacing"
         if replacing:  # the stack's own traces are replaced, not decayed: they earn no part of delta_p
             for encoding in previous:
-                encoding.vf.trace = None  # value() above folded what they had earned
+                self._fold(encoding.vf)  # what the trace has earned so far
+                encoding.vf.trace = None
         decay = s.gamma * s.lam
         self._scale *= decay
         # Past frames' traces earn the primitive's error: the traces hold each frame's own step
