@@ -331,3 +331,29 @@ def test_a_car_exactly_level_with_the_agent_blocks_the_lane():
     assert w.sense_lane_clear_right() is False
     with pytest.raises(IllegalAction, match="occupied"):
         w.act_change_right()
+
+
+@pytest.mark.parametrize("density", ["low", "high"])
+def test_the_layout_mobil_searches_matches_one_built_afresh(density, monkeypatch):
+    """Between lane changes the world re-sorts its layout for MOBIL instead of rebuilding it."""
+    from icarus_lang.freeway import world as world_module
+    from icarus_lang.freeway.traffic import Layout
+
+    checked = []
+    real = world_module.mobil_changes
+
+    def checking(x, v, v0, accel, layout, *rest):
+        lanes = world.LANE[:len(x)]
+        fresh = Layout(x, lanes, world.settings.lanes, world.settings.road_length, world.settings.car_length)
+        for name in ("order", "key", "starts", "counts", "leader", "follower", "gap"):
+            np.testing.assert_array_equal(getattr(layout, name), getattr(fresh, name), err_msg=name)
+        checked.append(world.cycle)
+        return real(x, v, v0, accel, layout, *rest)
+
+    world = FreewayWorld(Freeway().with_density(density), seed=4)
+    monkeypatch.setattr(world_module, "mobil_changes", checking)
+    drive = Drive(drive_program(world), world, RandomChooser(4))
+    for _ in range(2000):
+        drive.step()
+    assert len(checked) == 400
+    assert drive.metrics.lane_changes > 0  # some layouts were rebuilt, most re-sorted
