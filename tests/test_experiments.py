@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -221,8 +222,8 @@ def test_reward_search_writes_the_best_table_and_resumes(tmp_path):
     result = icarus(*args, "--trials", "3", cwd=ROOT)
     assert result.returncode == 0, result.stderr
     best = load_reward(out / "best.toml", FEATURES)  # the best table is a reward table users can train with
-    assert set(best.weights) == {"passed", "being-passed", "following-distance", "cutoff", "tti-ahead", "tti-behind",
-                                 "lane-change", "speed-deviation"}
+    space = tomllib.loads((ROOT / "rewards" / "search" / "road-rage.toml").read_text())
+    assert set(best.weights) == set(space["search"]["weights"])
     trials = json.loads((out / "trials.json").read_text())
     assert len(trials) == 3
     baseline = trials[0]["weights"]  # the shipped road-rage table, evaluated first
