@@ -334,26 +334,74 @@ def test_a_car_exactly_level_with_the_agent_blocks_the_lane():
 
 
 @pytest.mark.parametrize("density", ["low", "high"])
-def test_the_layout_mobil_searches_matches_one_built_afresh(density, monkeypatch):
-    """Between lane changes the world re-sorts its layout for MOBIL instead of rebuilding it."""
-    from icarus_lang.freeway import world as world_module
-    from icarus_lang.freeway.traffic import Layout
+def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_reference(density, monkeypatch):
+    """Between lane changes the world re-sorts its layout for MOBIL instead of rebuilding it, and
+    decides MOBIL's lane changes with a compiled kernel: both must change nothing."""
+    from icarus_lang.freeway.traffic import Layout, mobil_candidates, resolve_conflicts
 
-    checked = []
-    real = world_module.mobil_changes
+    checked, changes = [], []
+    real = FreewayWorld._lane_changes
 
-    def checking(x, v, v0, accel, layout, *rest):
-        lanes = world.LANE[:len(x)]
-        fresh = Layout(x, lanes, world.settings.lanes, world.settings.road_length, world.settings.car_length)
+    def checking(self, x, v, v0, accel, layout):
+        s = self.settings
+        fresh = Layout(x, self.LANE[:len(x)], s.lanes, s.road_length, s.car_length)
         for name in ("order", "key", "starts", "counts", "leader", "follower", "gap"):
             np.testing.assert_array_equal(getattr(layout, name), getattr(fresh, name), err_msg=name)
-        checked.append(world.cycle)
-        return real(x, v, v0, accel, layout, *rest)
+        made = real(self, x, v, v0, accel, layout)
+        reference = mobil_candidates(x, v, v0, accel, fresh, self.n, self._moves, s.idm, s.mobil)
+        assert made == resolve_conflicts(reference, x, s.road_length, self._mobil_gap)
+        checked.append(self.cycle)
+        changes.extend(made)
+        return made
 
+    monkeypatch.setattr(FreewayWorld, "_lane_changes", checking)
     world = FreewayWorld(Freeway().with_density(density), seed=4)
-    monkeypatch.setattr(world_module, "mobil_changes", checking)
     drive = Drive(drive_program(world), world, RandomChooser(4))
     for _ in range(2000):
         drive.step()
-    assert len(checked) == 400
-    assert drive.metrics.lane_changes > 0  # some layouts were rebuilt, most re-sorted
+    assert len(checked) == (300 + 2000) // 5  # MOBIL's every fifth cycle of the warm-up's 300 and the run's
+    assert changes and drive.metrics.lane_changes > 0  # some layouts were rebuilt, most re-sorted
+
+
+@pytest.mark.parametrize("density", ["low", "high"])
+def test_the_compiled_car_following_matches_the_numpy_reference(density, monkeypatch):
+    """IDM and the time step, compiled, give the numpy reference's numbers to the last bit."""
+    from icarus_lang.freeway import kernels
+    from icarus_lang.freeway import world as world_module
+    from icarus_lang.freeway.traffic import idm_accel
+
+    calls = {"follow": 0, "integrate": 0}
+
+    class Checking:
+        idm_constants = staticmethod(kernels.idm_constants)
+
+        @staticmethod
+        def follow(x, v, v0, leader, alone, length, car, *rest):
+            *_, ahead, gap, accel = rest
+            kernels.follow(x, v, v0, leader, alone, length, car, *rest)
+            expected = (x[leader] - x) % length
+            expected[alone] = length
+            np.testing.assert_array_equal(ahead, expected)
+            np.testing.assert_array_equal(gap, expected - car)
+            np.testing.assert_array_equal(accel, idm_accel(v, v0, expected - car, v[leader], settings.idm))
+            calls["follow"] += 1
+
+        @staticmethod
+        def integrate(x, v, accel, dt, length, dx):
+            v_new = np.maximum(v + accel[:len(v)] * dt, 0.0)
+            expected_dx = (v + v_new) * (0.5 * dt)
+            expected_x = np.remainder(x + expected_dx, length)
+            kernels.integrate(x, v, accel, dt, length, dx)
+            for got, want in ((v, v_new), (dx, expected_dx), (x, expected_x)):
+                np.testing.assert_array_equal(got, want)
+            calls["integrate"] += 1
+
+        mobil = staticmethod(kernels.mobil)
+
+    monkeypatch.setattr(world_module, "kernels", Checking)
+    settings = Freeway().with_density(density)
+    world = FreewayWorld(settings, seed=5, warmup=10.0)
+    drive = Drive(drive_program(world), world, RandomChooser(5))
+    for _ in range(1000):
+        drive.step()
+    assert calls == {"follow": 1050, "integrate": 1050}  # 50 warm-up cycles, then the agent's

@@ -1,5 +1,9 @@
 """The traffic model: IDM car-following and MOBIL lane changes on a ring road, vectorised with numpy.
 
+The world runs IDM and MOBIL through the compiled loops of ``kernels.py``;
+``idm_accel`` and ``mobil_candidates`` here are their reference, which the
+tests hold the kernels to bit for bit.
+
 Every vehicle is an *entry* in one array sorted by (lane, position): the
 traffic cars, and the agent's car once for each lane it occupies (two while
 it changes lanes). Sorting is the only step worse than linear, so a cycle
@@ -48,6 +52,7 @@ class Layout:
         self.follower = np.empty(m, dtype=np.int64)
         self.follower[order] = order[follow]
         self.alone = [int(order[start]) for start, count in zip(starts, counts) if count == 1]  # alone in a lane
+        self.alone_ids = np.array(self.alone, dtype=np.int64)
         self.leaders = self.leader.tolist()  # the same, as Python ints for scalar walks
         self.followers = self.follower.tolist()
         self.measure(x)
@@ -57,11 +62,11 @@ class Layout:
 
         Leaders and followers stay as they are: only a car wrapping round the
         ring moves in the sorted order, and that leaves each lane's cyclic order.
+        The gaps are the caller's to measure.
         """
         key = lane * self.length + x
         order = np.argsort(key, kind="stable")
         self.order, self.key = order, key[order]
-        self.measure(x)
 
     def measure(self, x: np.ndarray) -> None:
         """Gaps for the current positions (same order as when built)."""
@@ -98,11 +103,7 @@ def idm_scalar(v: float, v0: float, gap: float, v_lead: float, p: IDM) -> float:
 
 
 def idm_accel(v, v0, gap, v_lead, p: IDM):
-    """IDM acceleration (ft/s^2) for arrays of speeds (ft/s), desired speeds, gaps (ft), leader speeds.
-
-    Written as few numpy calls as possible: at a hundred cars each call's
-    overhead, not its arithmetic, is the cost.
-    """
+    """IDM acceleration (ft/s^2) for arrays of speeds (ft/s), desired speeds, gaps (ft), leader speeds."""
     k = 0.5 / math.sqrt(p.accel * p.comfortable_decel)
     s_star = (v - v_lead) * k
     s_star += p.time_headway
@@ -143,16 +144,15 @@ def candidate_moves(lane: np.ndarray, home: np.ndarray, lanes: int, lane_bias: f
     return Moves(car, target, np.where(toward, lane_bias, -lane_bias))
 
 
-def mobil_changes(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves,
-                  idm: IDM, mobil: MOBIL, conflict: float) -> list[tuple[int, int]]:
-    """Lane changes MOBIL allows this cycle, as (car, new lane), among the traffic cars' ``moves``.
+def mobil_candidates(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves, idm: IDM,
+                     mobil: MOBIL) -> list[tuple[float, int, int]]:
+    """The moves MOBIL allows this cycle among the traffic cars' ``moves``, as (incentive, car, new lane).
 
     Incentive: own gain plus politeness times the new and old followers'
     gains, plus the lane bias, must exceed the threshold; safety: the new
     follower brakes less than ``safe_decel`` and neither gap is negative.
-    Changes into the same lane closer than ``conflict`` feet are resolved in
-    favour of the larger incentive, so two cars never merge into one gap.
-    Both directions are evaluated in one vectorised pass.
+    Both directions are evaluated in one vectorised pass. This is the
+    reference the world's compiled ``kernels.mobil`` is tested against.
     """
     length, car_len, m = layout.length, layout.car, len(x)
     i, t = moves.car, moves.lane
@@ -182,15 +182,22 @@ def mobil_changes(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves,
     of_gain = np.where(of == cars, 0.0, joint[2 * k:] - accel[of])[i]
     incentive = a_self - accel[i] + mobil.politeness * (nf_gain + of_gain) + moves.bias
     go = incentive > mobil.threshold
-    if not go.any():  # nearly always: test the incentive before the safety of the few that want to move
-        return []
     go &= (gap_ahead > 0) & (gap_behind > 0) & (~has | (a_nf_new > -mobil.safe_decel))
-    candidates = sorted(zip(incentive[go].tolist(), i[go].tolist(), t[go].tolist()), reverse=True)
+    return list(zip(incentive[go].tolist(), i[go].tolist(), t[go].tolist()))
+
+
+def resolve_conflicts(candidates: list[tuple[float, int, int]], x, length: float,
+                      conflict: float) -> list[tuple[int, int]]:
+    """The lane changes made, as (car, new lane), from MOBIL's (incentive, car, new lane) candidates.
+
+    Changes into the same lane closer than ``conflict`` feet are resolved in
+    favour of the larger incentive, so two cars never merge into one gap.
+    """
     accepted: list[tuple[int, int]] = []
     taken: list[tuple[int, float]] = []
     moved = set()
     half = length / 2
-    for _gain, car_id, new_lane in candidates:
+    for _gain, car_id, new_lane in sorted(candidates, reverse=True):
         if car_id in moved:
             continue
         position = float(x[car_id])

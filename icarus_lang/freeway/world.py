@@ -16,8 +16,9 @@ import numpy as np
 
 from ..errors import IcarusError
 from ..world import World
+from . import kernels
 from .params import MPH, Freeway
-from .traffic import Layout, Moves, candidate_moves, idm_accel, idm_scalar, mobil_changes
+from .traffic import Layout, Moves, candidate_moves, idm_scalar, resolve_conflicts
 from .vocabulary import ACTIONS, SENSORS
 
 LANE_NAMES = ("left", "center", "right")
@@ -82,6 +83,8 @@ class FreewayWorld(World):
         self.command = 0.0  # commanded acceleration this cycle (ft/s^2)
         self.present = False
         self._mobil_gap = 2 * (s.car_length + s.agent.safe_gap_ahead)
+        self._idm = kernels.idm_constants(s.idm)
+        self._accel, self._dx = np.zeros(n + 2), np.zeros(n)
         self._lane_ids = np.arange(s.lanes)
         self._stale = True
         self._moves: Moves | None = None  # the traffic's possible lane changes, until a car changes lane
@@ -209,28 +212,37 @@ class FreewayWorld(World):
             self._entries()
             if mobil_now:  # MOBIL searches each lane's cars by position
                 layout.resort(self.X[:self.m], self.LANE[:self.m])
-            else:
-                layout.measure(self.X[:self.m])
         m = self.m
-        x, v, v0 = self.X[:m], self.V[:m], self.V0[:m]
-        accel = idm_accel(v, v0, layout.gap, v[layout.leader], s.idm)
+        x, v, v0, accel = self.X[:m], self.V[:m], self.V0[:m], self._accel[:m]
+        kernels.follow(x, v, v0, layout.leader, layout.alone_ids, s.road_length, s.car_length, *self._idm,
+                       layout.ahead, layout.gap, accel)
         if mobil_now:
             if self._moves is None:
                 self._moves = candidate_moves(self.lane, self.home, s.lanes, s.mobil.lane_bias)
-            for car, new_lane in mobil_changes(x, v, v0, accel, layout, n, self._moves, s.idm, s.mobil,
-                                               self._mobil_gap):
+            for car, new_lane in self._lane_changes(x, v, v0, accel, layout):
                 self.lane[car] = new_lane
                 self._stale = True
                 self._moves = None
-        a = accel[:n]
-        v_new = np.maximum(self.v + a * s.dt, 0.0)
-        dx = (self.v + v_new) * (0.5 * s.dt)
-        self.v[:] = v_new
-        np.remainder(self.x + dx, s.road_length, out=self.x)
+        dx = self._dx
+        kernels.integrate(self.x, self.v, accel, s.dt, s.road_length, dx)
         if self.present:
             self._step_agent(layout, dx)
         else:
             self.cycle += 1
+
+    def _lane_changes(self, x, v, v0, accel, layout: Layout) -> list[tuple[int, int]]:
+        """MOBIL's lane changes this cycle (traffic.mobil_candidates is the reference for the kernel)."""
+        s, moves = self.settings, self._moves
+        k = len(moves.car)
+        gains, cars, lanes = np.empty(k), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+        found = kernels.mobil(x, v, v0, accel, layout.key, layout.order, layout.starts, layout.counts,
+                              layout.leader, layout.follower, moves.car, moves.lane, moves.bias, s.road_length,
+                              s.car_length, *self._idm, s.mobil.politeness, s.mobil.threshold, s.mobil.safe_decel,
+                              gains, cars, lanes)
+        if not found:
+            return []
+        candidates = list(zip(gains[:found].tolist(), cars[:found].tolist(), lanes[:found].tolist()))
+        return resolve_conflicts(candidates, x, s.road_length, self._mobil_gap)
 
     def _step_agent(self, layout: Layout, dx: np.ndarray) -> None:
         s, a = self.settings, self.settings.agent
