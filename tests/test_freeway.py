@@ -333,14 +333,25 @@ def test_a_car_exactly_level_with_the_agent_blocks_the_lane():
         w.act_change_right()
 
 
-@pytest.mark.parametrize("density", ["low", "high"])
+@pytest.mark.parametrize("density", ["low", "high", 1.0])  # 1 car per mile per lane: empty lanes, lone cars
 def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_reference(density, monkeypatch):
     """Between lane changes the world re-sorts its layout for MOBIL instead of rebuilding it, and
     decides MOBIL's lane changes with a compiled kernel: both must change nothing."""
+    from icarus_lang.freeway import kernels
     from icarus_lang.freeway.traffic import Layout, mobil_candidates, resolve_conflicts
 
-    checked, changes = [], []
+    checked, changes, lone = [], [], []
     real = FreewayWorld._lane_changes
+
+    def every_move(world, x, v, v0, accel, layout, mobil):
+        """The kernel's (incentive, car, lane) for each move with room on both sides, whatever its gain."""
+        moves, k = world._moves, len(world._moves.car)
+        gains, cars, lanes = np.empty(k), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+        found = kernels.mobil(x, v, v0, accel, layout.key, layout.order, layout.starts, layout.counts,
+                              layout.leader, layout.follower, moves.car, moves.lane, moves.bias,
+                              world.settings.road_length, world.settings.car_length, *world._idm, mobil.politeness,
+                              mobil.threshold, mobil.safe_decel, gains, cars, lanes)
+        return list(zip(gains[:found].tolist(), cars[:found].tolist(), lanes[:found].tolist()))
 
     def checking(self, x, v, v0, accel, layout):
         s = self.settings
@@ -350,8 +361,13 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
         made = real(self, x, v, v0, accel, layout)
         reference = mobil_candidates(x, v, v0, accel, fresh, self.n, self._moves, s.idm, s.mobil)
         assert made == resolve_conflicts(reference, x, s.road_length, self._mobil_gap)
+        # The incentives themselves, for every move, not only those over the threshold.
+        anything = replace(s.mobil, threshold=-np.inf, safe_decel=np.inf)
+        assert every_move(self, x, v, v0, accel, layout, anything) == mobil_candidates(
+            x, v, v0, accel, fresh, self.n, self._moves, s.idm, anything)
         checked.append(self.cycle)
         changes.extend(made)
+        lone.append(bool(fresh.alone) or 0 in fresh.counts)
         return made
 
     monkeypatch.setattr(FreewayWorld, "_lane_changes", checking)
@@ -361,6 +377,8 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
         drive.step()
     assert len(checked) == (300 + 2000) // 5  # MOBIL's every fifth cycle of the warm-up's 300 and the run's
     assert changes and drive.metrics.lane_changes > 0  # some layouts were rebuilt, most re-sorted
+    if density == 1.0:
+        assert any(lone)  # the sparse ring exercises empty lanes and cars alone in one
 
 
 @pytest.mark.parametrize("density", ["low", "high"])
@@ -405,3 +423,44 @@ def test_the_compiled_car_following_matches_the_numpy_reference(density, monkeyp
     for _ in range(1000):
         drive.step()
     assert calls == {"follow": 1050, "integrate": 1050}  # 50 warm-up cycles, then the agent's
+
+
+def test_the_traffic_loops_still_compile_where_nothing_can_be_cached():
+    """A read-only install with no writable home: numba cannot cache, the world must still run."""
+    import subprocess
+    import sys
+
+    script = """
+import numba.core.caching as caching
+def unwritable(self):
+    raise OSError("read-only")
+caching._CacheLocator.ensure_cache_path = unwritable
+from icarus_lang.freeway.world import FreewayWorld
+world = FreewayWorld(warmup=2.0)
+world.advance()
+print(world.cycle)
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "11"  # 10 cycles of warm-up, then one with the agent
+
+
+def test_compiled_idm_at_another_exponent_agrees_with_numpy_to_rounding():
+    """At the default exponent 4 the kernel is bit-identical; another goes through a different pow."""
+    from icarus_lang.freeway import kernels
+    from icarus_lang.freeway.params import IDM
+    from icarus_lang.freeway.traffic import idm_accel
+
+    rng = np.random.default_rng(1)
+    m = 500
+    x, v, v0 = rng.uniform(0, 5000, m), rng.uniform(0, 100, m), rng.uniform(60, 110, m)
+    leader = rng.permutation(m)
+    for p, compare in ((IDM(), np.testing.assert_array_equal),
+                       (IDM(exponent=3.5), lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12))):
+        ahead, gap, accel = np.empty(m), np.empty(m), np.empty(m)
+        kernels.follow(x, v, v0, leader, np.array([3], dtype=np.int64), 5000.0, 15.0, *kernels.idm_constants(p),
+                       ahead, gap, accel)
+        expected = (x[leader] - x) % 5000.0
+        expected[3] = 5000.0
+        np.testing.assert_array_equal(gap, expected - 15.0)
+        compare(accel, idm_accel(v, v0, expected - 15.0, v[leader], p))

@@ -5,8 +5,14 @@ size; a cycle of IDM made some twenty of them and a MOBIL decision some
 fifty, so the world spent more time dispatching than computing. These
 loops do the arithmetic of the numpy reference in ``traffic.py``
 operation for operation, in the same order, so the two agree to the last
-bit (tests/test_freeway.py checks it on every run). Numba compiles them on
-first use (about a second) and caches the result beside this file.
+bit (tests/test_freeway.py checks it on every run) at the default IDM
+exponent of 4; another exponent goes through libm's pow here and numpy's
+vector code there, which may differ in the last bit. Division follows
+numpy's rules (a zero divisor gives inf or NaN, not an exception).
+
+Numba compiles the loops on first use (about a second) and caches the
+result beside this file, or where NUMBA_CACHE_DIR says, or under the
+user's home; with none of them writable it compiles them in every process.
 """
 
 from __future__ import annotations
@@ -18,12 +24,21 @@ from numba import njit
 from .params import IDM
 
 
+def _compiled(**options):
+    def compile_(function):
+        try:
+            return njit(cache=True, error_model="numpy", **options)(function)
+        except RuntimeError:  # nowhere to cache (a read-only install, no writable home)
+            return njit(error_model="numpy", **options)(function)
+    return compile_
+
+
 def idm_constants(p: IDM) -> tuple[float, float, float, float, float, float]:
     """The IDM parameters as the kernels take them: a, 1/(2 sqrt(ab)) as traffic.idm_accel has it, T, s0, b_max, delta."""
     return p.accel, 0.5 / math.sqrt(p.accel * p.comfortable_decel), p.time_headway, p.min_gap, p.max_decel, p.exponent
 
 
-@njit(cache=True, inline="always")
+@_compiled(inline="always")
 def _idm(v, v0, gap, v_lead, a, k, headway, min_gap, max_decel, exponent):
     # traffic.idm_accel's operations in its order, so that the rounding agrees
     s = (v - v_lead) * k
@@ -45,7 +60,7 @@ def _idm(v, v0, gap, v_lead, a, k, headway, min_gap, max_decel, exponent):
     return accel if accel > -max_decel else -max_decel
 
 
-@njit(cache=True)
+@_compiled()
 def follow(x, v, v0, leader, alone, length, car, a, k, headway, min_gap, max_decel, exponent, ahead, gap, accel):
     """Gaps to each entry's leader (``ahead``: leader minus own position on the ring; ``gap``: bumper
     to bumper) and each entry's IDM acceleration; entries in ``alone`` have the ring to themselves."""
@@ -60,7 +75,7 @@ def follow(x, v, v0, leader, alone, length, car, a, k, headway, min_gap, max_dec
         accel[i] = _idm(v[i], v0[i], g, v[leader[i]], a, k, headway, min_gap, max_decel, exponent)
 
 
-@njit(cache=True)
+@_compiled()
 def integrate(x, v, accel, dt, length, dx):
     """One time step for the traffic cars: speed by ``accel`` (never below 0), position by the mean speed."""
     half = 0.5 * dt
@@ -74,7 +89,7 @@ def integrate(x, v, accel, dt, length, dx):
         x[i] = (x[i] + d) % length
 
 
-@njit(cache=True)
+@_compiled()
 def mobil(x, v, v0, accel, key, order, starts, counts, leader, follower, car, lane, bias, length, car_len,
           a, k, headway, min_gap, max_decel, exponent, politeness, threshold, safe_decel, out_gain, out_car, out_lane):
     """MOBIL's incentive and safety for each candidate move (``car`` to ``lane``, with its ``bias``),

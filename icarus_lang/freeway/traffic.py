@@ -27,8 +27,10 @@ class Layout:
 
     Built by sorting (lane, position); valid until some vehicle changes lane,
     because IDM never lets a car pass the one ahead in its lane and the ring
-    keeps every lane's cyclic order as cars wrap round. :meth:`measure`
-    recomputes the gaps for new positions without sorting again.
+    keeps every lane's cyclic order as cars wrap round. :meth:`resort` sorts
+    again for MOBIL's searches without rebuilding who follows whom.
+    :meth:`measure` computes the gaps for the positions it was built with;
+    the world measures each cycle with ``kernels.follow``, which gives the same.
     """
 
     def __init__(self, x: np.ndarray, lane: np.ndarray, lanes: int, length: float, car: float):
@@ -58,7 +60,7 @@ class Layout:
         self.measure(x)
 
     def resort(self, x: np.ndarray, lane: np.ndarray) -> None:
-        """Sort again for new positions in the same lanes, for :meth:`neighbours`-style searches.
+        """Sort again for new positions in the same lanes, for MOBIL's searches by position.
 
         Leaders and followers stay as they are: only a car wrapping round the
         ring moves in the sorted order, and that leaves each lane's cyclic order.

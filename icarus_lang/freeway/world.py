@@ -114,6 +114,8 @@ class FreewayWorld(World):
         default their speeds). The ring keeps ``settings.road_length``.
         """
         base = settings or Freeway()
+        if desired is not None and (len(desired) != len(cars) or min(desired, default=1.0) <= 0):
+            raise ValueError("scene: give each car a positive desired speed")
         density = len(cars) * 5280.0 / (base.lanes * base.road_length)
         world = cls.__new__(cls)
         s = replace(base, density=density)
