@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import icarus_lang
-from icarus_lang.freeway.vocabulary import SENSORS, ACTIONS
+from icarus_lang.freeway.vocabulary import ACTIONS, SENSORS
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -22,8 +22,8 @@ from . import nodes as n
 from .builtins import BUILTINS
 from .check import CheckedProgram, Layout
 from .choice import Candidate, ChoicePoint, OptionSite
-from .runtime import UNBOUND, Action, Frame
 from .outcomes import calls_in
+from .runtime import UNBOUND, Action, Frame
 
 _MISSING = object()
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}

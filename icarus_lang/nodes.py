@@ -8,7 +8,6 @@ program is hashable and cannot be changed after it was checked.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,8 +104,8 @@ class Sequence:
     span: Span = field(compare=False)
 
 
-Expr = Union[Number, String, Boolean, Var, Call, Negate, Arith, Compare]
-Statement = Union[Expr, Not, Bind, Sequence]
+Expr = Number | String | Boolean | Var | Call | Negate | Arith | Compare
+Statement = Expr | Not | Bind | Sequence
 
 
 @dataclass(frozen=True, slots=True)

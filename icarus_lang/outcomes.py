@@ -7,7 +7,7 @@ options that can never apply, and a top plan that can never act.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from . import nodes as n
 

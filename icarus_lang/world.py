@@ -18,9 +18,10 @@ what the interpreter needs. A program registers its own with decorators::
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Literal
+from typing import Literal
 
 from .errors import ConfigError
 

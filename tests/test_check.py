@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from conftest import make_world
 
 import icarus_lang
 from icarus_lang import ConfigError, IcarusCheckError, loads
 from icarus_lang.freeway.vocabulary import freeway_vocabulary
 from icarus_lang.world import load_vocabulary
-from conftest import make_world
 
 ROOT = Path(__file__).resolve().parent.parent
 VOCAB = make_world({"speed": 1.0, "car": None, "clear": True}, ("go", "stop")).vocabulary

@@ -7,9 +7,9 @@ import re
 from pathlib import Path
 
 import pytest
+from conftest import make_world, run_cycles
 
 import icarus_lang
-from conftest import make_world, run_cycles
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "language.md"
 EXAMPLES = re.findall(r"```icarus\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S)

@@ -7,12 +7,12 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from test_cli import ROOT, icarus
 
 from icarus_lang.experiments.claims import evaluate, spearman
 from icarus_lang.experiments.protocol import Protocol, load_protocol
 from icarus_lang.experiments.runner import run_jobs
 from icarus_lang.experiments.summary import mean_ci
-from test_cli import ROOT, icarus
 
 METRICS = ("speed_deviation", "following_distance", "lane_changes", "speed_changes", "cutoffs",
            "lane_left", "lane_center", "lane_right")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from icarus_lang import IcarusSyntaxError, nodes as n, parse
+from icarus_lang import IcarusSyntaxError, parse
+from icarus_lang import nodes as n
 
 TABLE_1 = """Drive ()
   :objective

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from conftest import make_world, run_cycles
 
 import icarus_lang
-from conftest import make_world, run_cycles
 
 ACTIONS = ("go", "stop", "left", "right")
 T, F = True, False

@@ -9,11 +9,11 @@ import subprocess
 import time
 
 import pytest
+from test_cli import DRIVE, ROOT, icarus, icarus_command
 
 from icarus_lang.errors import ConfigError
 from icarus_lang.freeway.features import FEATURES
 from icarus_lang.rewards import load_reward
-from test_cli import DRIVE, ROOT, icarus, icarus_command
 
 REWARDS = ROOT / "rewards"
 DRIVERS = ("airport", "safe", "goldfish", "reckless", "crowd-lover", "crowd-hater", "road-rage")

@@ -10,9 +10,9 @@ the best table is written as a reward TOML beside its measured metrics.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from .. import __version__
 from ..config import read_toml

@@ -205,7 +205,7 @@ class FreewayWorld(World):
         return self.layout
 
     def _step_traffic(self) -> None:
-        s, n = self.settings, self.n
+        s = self.settings
         mobil_now = self.cycle % s.mobil.interval == 0
         if self._stale or not self.present:
             layout = self._build_layout()
