@@ -280,3 +280,17 @@ def test_ctrl_c_stops_an_experiment_cleanly_and_keeps_the_saved_runs(tmp_path):
     assert 0 < len(saved) < 30
     for path in saved:  # every saved run is whole
         assert json.loads(path.read_text())["metrics"]["cycles"] == 100  # the window of a whole run
+
+
+def test_figures_measure_a_metric_the_safe_driver_never_shows_against_the_drivers_mean():
+    from icarus_lang.experiments.figures import _ratio, _unit
+
+    low = paper_like()["paper"]["low"]
+    assert _unit(low, "cutoffs") == (4.0, False)  # the safe driver's, as in the paper
+    low["safe"]["lane_changes"]["mean"] = 0.0  # the safe driver never changes lanes
+    unit, of_mean = _unit(low, "lane_changes")
+    assert of_mean and unit == pytest.approx((90 + 0 + 5 + 60 + 30 + 40) / 6)
+    assert _ratio(low, "airport", "lane_changes", unit) == pytest.approx(90 / unit)
+    for driver in low:
+        low[driver]["lane_changes"]["mean"] = 0.0
+    assert _unit(low, "lane_changes") == (None, True)  # nothing to measure against: the panel stays empty

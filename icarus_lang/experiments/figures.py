@@ -3,6 +3,8 @@
 Figure 3: the behaviour profile at low density, each metric as a multiple of the safe driver's.
 Figure 4: lane occupancy of the crowd lover and the crowd hater.
 Figure 5: low against high density, as multiples of the safe driver at low density.
+Where the safe driver's mean is 0 (it may never change lanes), a metric is shown
+as a multiple of the mean over the drivers instead, and labelled so.
 Figure 6: road rage against the reckless teenager on the modified skill.
 """
 
@@ -31,12 +33,27 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def _ratio(table: dict, driver: str, metric: str, unit: dict, unit_driver: str) -> float:
-    base = unit.get(unit_driver, {}).get(metric, {}).get("mean")
+def _unit(low: dict, metric: str) -> tuple[float | None, bool]:
+    """The safe driver's mean of ``metric`` at low density, or, where that is 0, the drivers' mean
+    (True): a multiple of 0 would leave the panel empty."""
+    safe = low.get("safe", {}).get(metric, {}).get("mean")
+    if safe:
+        return safe, False
+    means = [t[metric]["mean"] for t in low.values() if t.get(metric, {}).get("mean") is not None]
+    mean = sum(means) / len(means) if means else 0.0
+    return (mean or None), True
+
+
+def _ratio(table: dict, driver: str, metric: str, unit: float | None) -> float:
     value = table.get(driver, {}).get(metric, {}).get("mean")
-    if value is None or not base:
+    if value is None or not unit:
         return float("nan")
-    return value / base
+    return value / unit
+
+
+def _label(metric: str, of_mean: bool, newline: bool) -> str:
+    label = LABEL[metric].replace(" ", "\n", 1) if newline else LABEL[metric]
+    return label + ("\n(× drivers' mean)" if of_mean else "")
 
 
 def profile(summary: dict, out: Path) -> Path | None:
@@ -44,17 +61,18 @@ def profile(summary: dict, out: Path) -> Path | None:
     low = summary.get("paper", {}).get("low")
     if not low or "safe" not in low:
         return None
-    drivers = list(low)
-    fig, ax = plt.subplots(figsize=(9, 4))
+    drivers, units = list(low), {m: _unit(low, m) for m in PROFILE}
+    fig, ax = plt.subplots(figsize=(10, 4), layout="constrained")
     width = 0.8 / len(drivers)
     for i, driver in enumerate(drivers):
-        ax.bar([m + i * width for m in range(len(PROFILE))], [_ratio(low, driver, m, low, "safe") for m in PROFILE],
+        ax.bar([m + i * width for m in range(len(PROFILE))], [_ratio(low, driver, m, units[m][0]) for m in PROFILE],
                width, label=driver)
     ax.axhline(1.0, color="grey", linewidth=0.8)
-    ax.set_xticks([m + 0.4 - width / 2 for m in range(len(PROFILE))], [LABEL[m].replace(" ", "\n", 1) for m in PROFILE])
+    ax.set_xticks([m + 0.4 - width / 2 for m in range(len(PROFILE))],
+                  [_label(m, units[m][1], newline=True) for m in PROFILE])
     ax.set_ylabel("multiple of the safe driver")
     ax.set_title("Figure 3: learned behaviour at low density")
-    ax.legend(fontsize=8, ncol=3)
+    fig.legend(fontsize=8, loc="outside right upper")
     path = _save(fig, out / "figure3-profile.png")
     plt.close(fig)
     return path
@@ -86,12 +104,13 @@ def densities(summary: dict, out: Path) -> Path | None:
     low, high = paper.get("low"), paper.get("high")
     if not low or not high or "safe" not in low:
         return None
-    fig, axes = plt.subplots(1, len(PROFILE), figsize=(14, 3.6), sharey=False)
+    fig, axes = plt.subplots(1, len(PROFILE), figsize=(14, 3.6), sharey=False, layout="constrained")
     drivers = [d for d in low if d in high]
     for ax, metric in zip(axes, PROFILE):
-        ax.plot(drivers, [_ratio(low, d, metric, low, "safe") for d in drivers], "o-", label="low")
-        ax.plot(drivers, [_ratio(high, d, metric, low, "safe") for d in drivers], "s--", label="high")
-        ax.set_title(LABEL[metric], fontsize=9)
+        unit, of_mean = _unit(low, metric)
+        ax.plot(drivers, [_ratio(low, d, metric, unit) for d in drivers], "o-", label="low")
+        ax.plot(drivers, [_ratio(high, d, metric, unit) for d in drivers], "s--", label="high")
+        ax.set_title(_label(metric, of_mean, newline=False), fontsize=9)
         ax.tick_params(axis="x", labelrotation=60, labelsize=7)
     axes[0].set_ylabel("multiple of the safe driver at low density")
     axes[0].legend(fontsize=8)
@@ -107,7 +126,7 @@ def road_rage(summary: dict, out: Path) -> Path | None:
     table = next(iter(study.values()), {})
     if "road-rage" not in table or "reckless" not in table:
         return None
-    fig, axes = plt.subplots(1, 2, figsize=(7, 3.6))
+    fig, axes = plt.subplots(1, 2, figsize=(7, 3.6), layout="constrained")
     for ax, metric in zip(axes, ("cutoffs", "following_distance")):
         drivers = ["reckless", "road-rage"]
         ax.bar(drivers, [table[d][metric]["mean"] for d in drivers],
