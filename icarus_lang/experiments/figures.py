@@ -3,9 +3,10 @@
 Figure 3: the behaviour profile at low density, each metric as a multiple of the safe driver's.
 Figure 4: lane occupancy of the crowd lover and the crowd hater.
 Figure 5: low against high density, as multiples of the safe driver at low density.
+Figure 6: road rage against the reckless teenager on the modified skill.
+
 Where the safe driver's mean is 0 (it may never change lanes), a metric is shown
 as a multiple of the mean over the drivers instead, and labelled so.
-Figure 6: road rage against the reckless teenager on the modified skill.
 """
 
 from __future__ import annotations
