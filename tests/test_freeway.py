@@ -356,6 +356,7 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
     def checking(self, x, v, v0, accel, layout):
         s = self.settings
         fresh = Layout(x, self.LANE[:len(x)], s.lanes, s.road_length, s.car_length)
+        fresh.measure(x)
         for name in ("order", "key", "starts", "counts", "leader", "follower", "gap"):
             np.testing.assert_array_equal(getattr(layout, name), getattr(fresh, name), err_msg=name)
         made = real(self, x, v, v0, accel, layout)
@@ -367,7 +368,7 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
             x, v, v0, accel, fresh, self.n, self._moves, s.idm, anything)
         checked.append(self.cycle)
         changes.extend(made)
-        lone.append(bool(fresh.alone) or 0 in fresh.counts)
+        lone.append(len(fresh.alone) > 0 or 0 in fresh.counts)
         return made
 
     monkeypatch.setattr(FreewayWorld, "_lane_changes", checking)

@@ -28,9 +28,9 @@ class Layout:
     Built by sorting (lane, position); valid until some vehicle changes lane,
     because IDM never lets a car pass the one ahead in its lane and the ring
     keeps every lane's cyclic order as cars wrap round. :meth:`resort` sorts
-    again for MOBIL's searches without rebuilding who follows whom.
-    :meth:`measure` computes the gaps for the positions it was built with;
-    the world measures each cycle with ``kernels.follow``, which gives the same.
+    again for MOBIL's searches without rebuilding who follows whom. The gaps
+    (``ahead``, ``gap``) are filled each cycle by ``kernels.follow``;
+    :meth:`measure` is its numpy reference.
     """
 
     def __init__(self, x: np.ndarray, lane: np.ndarray, lanes: int, length: float, car: float):
@@ -53,11 +53,12 @@ class Layout:
         self.leader[order] = order[lead]
         self.follower = np.empty(m, dtype=np.int64)
         self.follower[order] = order[follow]
-        self.alone = [int(order[start]) for start, count in zip(starts, counts) if count == 1]  # alone in a lane
-        self.alone_ids = np.array(self.alone, dtype=np.int64)
+        # Entries alone in their lane: the ring ahead of them is clear.
+        self.alone = np.array([order[start] for start, count in zip(starts, counts) if count == 1], dtype=np.int64)
         self.leaders = self.leader.tolist()  # the same, as Python ints for scalar walks
         self.followers = self.follower.tolist()
-        self.measure(x)
+        self.ahead = np.empty(m)  # leader's position minus own, in [0, length] (ft)
+        self.gap = np.empty(m)  # bumper to bumper (ft)
 
     def resort(self, x: np.ndarray, lane: np.ndarray) -> None:
         """Sort again for new positions in the same lanes, for MOBIL's searches by position.
@@ -71,12 +72,10 @@ class Layout:
         self.order, self.key = order, key[order]
 
     def measure(self, x: np.ndarray) -> None:
-        """Gaps for the current positions (same order as when built)."""
-        ahead = (x[self.leader] - x) % self.length
-        if self.alone:
-            ahead[self.alone] = self.length  # alone in its lane: the ring is clear
-        self.ahead = ahead  # leader's position minus own, in [0, length] (ft)
-        self.gap = ahead - self.car  # bumper to bumper (ft)
+        """Gaps for the current positions (same order as when built), as ``kernels.follow`` fills them."""
+        self.ahead[:] = (x[self.leader] - x) % self.length
+        self.ahead[self.alone] = self.length
+        np.subtract(self.ahead, self.car, out=self.gap)
 
     def neighbours(self, x: float, lanes: np.ndarray):
         """For a position and some lanes, the entries just ahead (key above) and just behind (at or below).

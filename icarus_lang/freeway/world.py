@@ -216,7 +216,7 @@ class FreewayWorld(World):
                 layout.resort(self.X[:self.m], self.LANE[:self.m])
         m = self.m
         x, v, v0, accel = self.X[:m], self.V[:m], self.V0[:m], self._accel[:m]
-        kernels.follow(x, v, v0, layout.leader, layout.alone_ids, s.road_length, s.car_length, *self._idm,
+        kernels.follow(x, v, v0, layout.leader, layout.alone, s.road_length, s.car_length, *self._idm,
                        layout.ahead, layout.gap, accel)
         if mobil_now:
             if self._moves is None:
