@@ -337,21 +337,10 @@ def test_a_car_exactly_level_with_the_agent_blocks_the_lane():
 def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_reference(density, monkeypatch):
     """Between lane changes the world re-sorts its layout for MOBIL instead of rebuilding it, and
     decides MOBIL's lane changes with a compiled kernel: both must change nothing."""
-    from icarus_lang.freeway import kernels
     from icarus_lang.freeway.traffic import Layout, mobil_candidates, resolve_conflicts
 
     checked, changes, lone = [], [], []
     real = FreewayWorld._lane_changes
-
-    def every_move(world, x, v, v0, accel, layout, mobil):
-        """The kernel's (incentive, car, lane) for each move with room on both sides, whatever its gain."""
-        moves, k = world._moves, len(world._moves.car)
-        gains, cars, lanes = np.empty(k), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
-        found = kernels.mobil(x, v, v0, accel, layout.key, layout.order, layout.starts, layout.counts,
-                              layout.leader, layout.follower, moves.car, moves.lane, moves.bias,
-                              world.settings.road_length, world.settings.car_length, *world._idm, mobil.politeness,
-                              mobil.threshold, mobil.safe_decel, gains, cars, lanes)
-        return list(zip(gains[:found].tolist(), cars[:found].tolist(), lanes[:found].tolist()))
 
     def checking(self, x, v, v0, accel, layout):
         s = self.settings
@@ -362,9 +351,9 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
         made = real(self, x, v, v0, accel, layout)
         reference = mobil_candidates(x, v, v0, accel, fresh, self.n, self._moves, s.idm, s.mobil)
         assert made == resolve_conflicts(reference, x, s.road_length, self._mobil_gap)
-        # The incentives themselves, for every move, not only those over the threshold.
+        # The incentives themselves, for every move with room on both sides, not only those over the threshold.
         anything = replace(s.mobil, threshold=-np.inf, safe_decel=np.inf)
-        assert every_move(self, x, v, v0, accel, layout, anything) == mobil_candidates(
+        assert self._mobil_candidates(x, v, v0, accel, layout, anything) == mobil_candidates(
             x, v, v0, accel, fresh, self.n, self._moves, s.idm, anything)
         checked.append(self.cycle)
         changes.extend(made)

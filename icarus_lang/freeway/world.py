@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import IcarusError
 from ..world import World
 from . import kernels
-from .params import MPH, Freeway
+from .params import MOBIL, MPH, Freeway
 from .traffic import Layout, Moves, candidate_moves, idm_scalar, resolve_conflicts
 from .vocabulary import ACTIONS, SENSORS
 
@@ -233,18 +233,20 @@ class FreewayWorld(World):
             self.cycle += 1
 
     def _lane_changes(self, x, v, v0, accel, layout: Layout) -> list[tuple[int, int]]:
-        """MOBIL's lane changes this cycle (traffic.mobil_candidates is the reference for the kernel)."""
+        """MOBIL's lane changes this cycle."""
+        candidates = self._mobil_candidates(x, v, v0, accel, layout, self.settings.mobil)
+        return resolve_conflicts(candidates, x, self.settings.road_length, self._mobil_gap) if candidates else []
+
+    def _mobil_candidates(self, x, v, v0, accel, layout: Layout, mobil: MOBIL) -> list[tuple[float, int, int]]:
+        """The moves ``mobil`` allows, as (incentive, car, new lane): traffic.mobil_candidates, compiled."""
         s, moves = self.settings, self._moves
         k = len(moves.car)
         gains, cars, lanes = np.empty(k), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
         found = kernels.mobil(x, v, v0, accel, layout.key, layout.order, layout.starts, layout.counts,
                               layout.leader, layout.follower, moves.car, moves.lane, moves.bias, s.road_length,
-                              s.car_length, *self._idm, s.mobil.politeness, s.mobil.threshold, s.mobil.safe_decel,
+                              s.car_length, *self._idm, mobil.politeness, mobil.threshold, mobil.safe_decel,
                               gains, cars, lanes)
-        if not found:
-            return []
-        candidates = list(zip(gains[:found].tolist(), cars[:found].tolist(), lanes[:found].tolist()))
-        return resolve_conflicts(candidates, x, s.road_length, self._mobil_gap)
+        return list(zip(gains[:found].tolist(), cars[:found].tolist(), lanes[:found].tolist()))
 
     def _step_agent(self, layout: Layout, dx: np.ndarray) -> None:
         s, a = self.settings, self.settings.agent
