@@ -1,0 +1,44 @@
+"""SHARSHA's update written plainly, with eager traces: the meaning ``Learner.update`` must keep.
+
+Every trace decays every cycle and every weight is written at once, over
+numpy arrays, in the order of docs/learning.md's equations. It is slow
+(work for every value function alive, every cycle) and exists to be read
+and to test the fast learner against: ``tests/test_reference_learner.py``
+drives the freeway with the fast learner and checks that this one, fed the
+same encodings, reaches the same weights for every value function of the
+multi-level driving skill.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class EagerSharsha:
+    """Weights w and traces z per value function key, updated eagerly."""
+
+    def __init__(self, gamma: float, lam: float, replacing: bool = False):
+        self.gamma, self.lam, self.replacing = gamma, lam, replacing
+        self.w: dict[str, np.ndarray] = {}
+        self.z: dict[str, np.ndarray] = {}
+
+    def value(self, key: str, x) -> float:
+        return float(self.w.setdefault(key, np.zeros(len(x))) @ np.asarray(x))
+
+    def update(self, previous: list[tuple[str, list[float]]], reward: float, next_primitive: tuple[str, list[float]],
+               alpha: float) -> None:
+        """previous: the last cycle's stack as (key, normalised features), top plan first."""
+        target = reward + self.gamma * self.value(*next_primitive)
+        own = [self.value(key, x) for key, x in previous]
+        delta_p = target - own[-1]  # the primitive action's error: what past frames' traces earn
+        if self.replacing:
+            for key, _ in previous:
+                self.z.pop(key, None)
+        for key in self.z:
+            self.z[key] *= self.gamma * self.lam
+            self.w[key] += delta_p * self.z[key]
+        for (key, x), estimate in zip(previous, own):
+            x = np.asarray(x)
+            rate = alpha / max(1.0, float(x @ x))  # normalised LMS
+            self.w[key] += rate * (target - estimate) * x  # each frame toward the target, its own error
+            self.z[key] = self.z.get(key, 0.0) + rate * x
