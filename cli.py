@@ -6,6 +6,7 @@ and exit non-zero; only a genuine crash shows a Python traceback.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -22,6 +23,7 @@ console = Console()
 errors = Console(stderr=True)
 
 WORLDS = ("freeway", "none")
+PIPED_WIDTH = 1000  # columns of output to a file or pipe: tables at their natural width (COLUMNS still wins)
 
 
 def abort(message: str, code: int = 1) -> None:
@@ -82,6 +84,8 @@ _top = click.option("--top", metavar="PLAN", help="The plan evaluated each cycle
 @click.version_option(icarus_lang.__version__, prog_name="icarus")
 def main() -> None:
     """Icarus: write skills as reactive plans, define agents by reward, train them with SHARSHA."""
+    if not console.is_terminal and "COLUMNS" not in os.environ:
+        console.width = PIPED_WIDTH  # rich would cut tables at 80 columns in a file or pipe
 
 
 @main.command(short_help="Check a plan file; exit 1 with diagnostics.")
@@ -151,6 +155,9 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
     from icarus_lang.freeway.features import METRICS
     from icarus_lang.freeway.world import FreewayWorld
 
+    if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
+        abort("--watch draws a live view and needs a terminal, but the output is not one; "
+              "use --trace for a plain log of every cycle, or leave --watch out for the metrics", 2)
     settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density))
     world = FreewayWorld(settings, seed)
     program = icarus_lang.load(file, world.vocabulary)
@@ -225,6 +232,7 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density), ("freeway", "learner"))
     resume = load_model(resume_file, file) if resume_file else None
     learner = load_learner(config, resume.learner if resume else None)
+    _warn_exploration(learner, iterations, window, resume.cycles if resume else 0)
     out = Path(out_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
     try:  # find out now, not after the training, that the model cannot be written there
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -297,13 +305,16 @@ def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage
                              densities=split(densities), seed=seed, road_rage=road_rage,
                              config=config or None)
     jobs = protocol.jobs()
+    from icarus_lang.learning.settings import load_learner
+
+    _warn_exploration(load_learner(protocol.config or None), protocol.cycles, protocol.window)
     for job in jobs:  # fail early on a bad plan or reward file, before any process starts
         for key in ("plan", "reward"):
             if not Path(job[key]).is_file():
                 abort(f"{job[key]}: no such file (needed by {job_name(job)})")
     out = Path(out_dir)
     with _progress() as progress:
-        task = progress.add_task("experiment", total=len(jobs), rate="")
+        task = progress.add_task("experiment", total=len(jobs), rate="", unit="run")
         started = time.perf_counter()
         done = {"n": 0, "cycles": 0}
 
@@ -351,17 +362,17 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     reward feature, and the objective as coefficients on behaviour metrics
     (see rewards/search/road-rage.toml).
     """
-    import os
-
     from icarus_lang.experiments.search import load_space, run_search
 
     space = load_space(space_file)
+    from icarus_lang.learning.settings import load_learner
+
+    _warn_exploration(load_learner(None), cycles, min(window, cycles))
     for path in (space.plan, space.baseline):
         if path and not Path(path).is_file():
             abort(f"{space_file}: {path}: no such file")
-    workers = workers or os.cpu_count() or 1
     with _progress() as progress:
-        task = progress.add_task(f"searching {space.name}", total=trials, rate="")
+        task = progress.add_task(f"searching {space.name}", total=trials, rate="", unit="trial")
         best = {"score": None}
 
         def on_trial(number, weights, score):
@@ -387,12 +398,54 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
                   f"({result['trials']} trials)", highlight=False)
 
 
+def _warn_exploration(learner, cycles: int, window: int, start: int = 0) -> None:
+    from icarus_lang.experiments.runner import exploration_warning
+
+    warning = exploration_warning(learner, cycles, window, start)
+    if warning:
+        errors.print(f"[yellow]warning:[/] {escape(warning)}", highlight=False, soft_wrap=True)
+
+
 def _progress():
-    """A progress bar on stderr that disappears when done; tasks carry a ``rate`` text field."""
+    """Progress on stderr, tasks carrying a ``rate`` text field (and a ``unit``, "cycle" by default).
+
+    On a terminal, a bar that disappears when done; elsewhere (a CI log, a
+    file) plain lines, since a bar would print nothing there until the end.
+    """
+    if not errors.is_terminal:
+        return _PlainProgress()
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                     TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), console=errors, transient=True)
+
+
+class _PlainProgress:
+    """Progress as plain lines: one per tenth of the work, and one at least every ``SECONDS`` of wall time."""
+
+    SECONDS = 30.0
+
+    def __enter__(self):
+        self.tasks = []
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def add_task(self, description: str, total: int, rate: str = "", unit: str = "cycle") -> int:
+        self.tasks.append({"description": description, "total": total, "unit": unit, "completed": 0,
+                           "shown": 0, "at": time.monotonic()})
+        return len(self.tasks) - 1
+
+    def update(self, task: int, completed: int | None = None, advance: int = 0, rate: str = "", **_) -> None:
+        t = self.tasks[task]
+        t["completed"] = completed if completed is not None else t["completed"] + advance
+        due = t["completed"] - t["shown"] >= t["total"] / 10 or time.monotonic() - t["at"] >= self.SECONDS
+        if t["completed"] > t["shown"] and (due or t["completed"] >= t["total"]):
+            t["shown"], t["at"] = t["completed"], time.monotonic()
+            percent = 100 * t["completed"] / max(t["total"], 1)
+            errors.print(f"{t['description']}: {t['unit']} {t['completed']:,}/{t['total']:,} ({percent:.0f}%)"
+                         f"{'  ' + rate if rate else ''}", markup=False, highlight=False, soft_wrap=True)
 
 
 def _watch(drive, cycles: int, speed: float) -> None:

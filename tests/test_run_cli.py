@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import time
+import sys
 
-from test_cli import DRIVE, icarus, icarus_command
+import pytest
+from test_cli import DRIVE, icarus
 
 
 def test_run_prints_the_behaviour_metrics(tmp_path):
@@ -68,19 +66,20 @@ def test_an_illegal_action_stops_the_run_with_its_reason(tmp_path):
     assert "change-left:" in result.stderr
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="needs a pseudo-terminal")
 def test_watch_draws_and_finishes(tmp_path):
-    result = icarus("run", str(DRIVE), "--watch", "--cycles", "5", "--speed", "1000", cwd=tmp_path)
-    assert result.returncode == 0, result.stderr
-    assert "freeway" in result.stdout and "calling stack" in result.stdout and "Drive" in result.stdout
+    from test_interrupt import on_terminal
+
+    code, drawn = on_terminal(["run", str(DRIVE), "--watch", "--cycles", "5", "--speed", "1000"], tmp_path)
+    assert code == 0, drawn
+    assert "freeway" in drawn and "calling stack" in drawn and "Drive" in drawn
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="needs a pseudo-terminal")
 def test_ctrl_c_ends_a_watch_cleanly(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    process = subprocess.Popen([icarus_command(), "run", str(DRIVE), "--watch", "--speed", "1"], cwd=tmp_path,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(2.5)
-    process.send_signal(signal.SIGINT)
-    out, err = process.communicate(timeout=20)
-    assert process.returncode == 130
-    assert "Traceback" not in err and "interrupted after" in err
-    assert "behaviour over" in out
+    from test_interrupt import on_terminal
+
+    code, drawn = on_terminal(["run", str(DRIVE), "--watch", "--speed", "1"], tmp_path, interrupt_when=b"calling stack")
+    assert code == 130
+    assert "Traceback" not in drawn and "interrupted after" in drawn
+    assert "behaviour over" in drawn

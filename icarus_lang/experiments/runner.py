@@ -5,6 +5,11 @@ the result is the same. A finished run is written to ``runs/<name>.json``
 atomically as soon as it ends; rerunning the same experiment skips the runs
 already saved. A run that fails is reported with its seed and error; the
 others still finish and are saved.
+
+Interrupted (Ctrl-C, or an exception in the caller), the local pool drops
+its queued runs and stops the running ones at once; only finished runs are
+on disk. Pool workers ignore Ctrl-C (the parent decides) and exit by
+themselves when their parent dies (``kill -9``), so none is left orphaned.
 """
 
 from __future__ import annotations
@@ -12,17 +17,22 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import signal
+import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from ..errors import IcarusError
 from .protocol import job_name
 
 BACKENDS = ("local", "ray")
+WATCHDOG_SECONDS = 0.5  # how often a pool worker checks that its parent is still alive
 
 
 def run_job(job: dict, root: str = ".") -> dict:
@@ -175,15 +185,59 @@ def _read(path: Path, job: dict, root: str) -> dict | None:
 
 
 def _run_local(pending: list[dict], root: str, workers: int | None, finish) -> None:
-    workers = workers or os.cpu_count() or 1
+    workers = min(workers or os.cpu_count() or 1, len(pending))
     if workers == 1:
         for job in pending:
             finish(job, *_guarded(job, root))
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),))
+    try:
         futures = {pool.submit(_guarded, job, root): job for job in pending}
         for future in as_completed(futures):
             finish(futures[future], *future.result())
+    except BaseException:
+        _stop(pool)  # waiting would run every queued job to its end only to discard it
+        raise
+    pool.shutdown()
+
+
+def _worker_start(parent: int) -> None:
+    """In each pool worker: leave Ctrl-C to the parent, and exit as soon as the parent is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    first = os.getppid()
+
+    def orphaned() -> bool:
+        if os.getppid() != first:  # reparented: the process that started this one has died
+            return True
+        if os.name != "posix":  # os.kill(pid, 0) would terminate the process on Windows
+            return False
+        try:
+            os.kill(parent, 0)  # also covers a parent that died before this worker started
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            return False
+        return False
+
+    def watch() -> None:
+        while not orphaned():
+            time.sleep(WATCHDOG_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Drop the queued jobs and end the running ones now (Python 3.14 has pool.terminate_workers)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(5)
+        if process.is_alive():
+            process.kill()
+            process.join(5)
 
 
 def _guarded(job: dict, root: str):
@@ -194,7 +248,42 @@ def _guarded(job: dict, root: str):
         return None, Failure(job, f"{type(error).__name__}: {error}", traceback.format_exc())
 
 
-def _run_ray(pending: list[dict], root: str, address: str | None, finish) -> None:
+@lru_cache(maxsize=1)
+def code_identity() -> dict[str, str]:
+    """The version and SHA-256 of the icarus_lang code this process imported (its .py files and grammar)."""
+    from .. import __file__ as package_file
+    from .. import __version__
+    from ..parser import _grammar_text
+
+    return {"version": __version__, "digest": package_digest(Path(package_file).parent, _grammar_text())}
+
+
+def package_digest(package: Path, grammar: str) -> str:
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        if "__pycache__" not in path.parts:
+            digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    digest.update(grammar.encode())
+    return digest.hexdigest()
+
+
+def same_code(driver: dict[str, str], worker: dict[str, str]) -> None:
+    """Refuse results made by other code than this command's (a checkout pulled but not reinstalled)."""
+    if driver != worker:
+        raise IcarusError(
+            f"the Ray workers run other icarus_lang code (version {worker['version']}, digest {worker['digest'][:12]}) "
+            f"than this command (version {driver['version']}, digest {driver['digest'][:12]}): reinstall the "
+            "package (pip install .) where the workers run, or start Ray from a folder that is not an older "
+            "checkout; no result of theirs was saved")
+
+
+def _guarded_on_ray(job: dict, root: str):
+    return code_identity(), *_guarded(job, root)
+
+
+@contextmanager
+def ray_session(address: str | None) -> Iterator[int]:
+    """Ray, started here (or joined at ``address``) unless already running; yields the cluster's CPUs."""
     try:
         import ray
     except ImportError:
@@ -204,14 +293,50 @@ def _run_ray(pending: list[dict], root: str, address: str | None, finish) -> Non
         ray.init(address=address, include_dashboard=False, log_to_driver=False,
                  runtime_env={"working_dir": None} if address is None else None)
     try:
-        remote = ray.remote(_guarded)
-        root = str(Path(root).resolve())
-        refs = {remote.remote(job, root): job for job in pending}
-        waiting = list(refs)
-        while waiting:
-            done, waiting = ray.wait(waiting, num_returns=1)
-            for ref in done:
-                finish(refs[ref], *ray.get(ref))
+        yield max(1, int(ray.cluster_resources().get("CPU", 1)))
     finally:
         if started_here:
             ray.shutdown()
+
+
+def _run_ray(pending: list[dict], root: str, address: str | None, finish) -> None:
+    import ray
+
+    with ray_session(address):
+        remote = ray.remote(_guarded_on_ray)
+        root = str(Path(root).resolve())
+        refs = {remote.remote(job, root): job for job in pending}
+        waiting = list(refs)
+        try:
+            while waiting:
+                done, waiting = ray.wait(waiting, num_returns=1)
+                for ref in done:
+                    worker, result, failure = ray.get(ref)
+                    same_code(code_identity(), worker)
+                    finish(refs[ref], result, failure)
+        except BaseException:
+            for ref in waiting:
+                ray.cancel(ref, force=True)
+            raise
+
+
+def exploration_warning(learner, cycles: int, window: int, start: int = 0) -> str | None:
+    """Why metrics over the last ``window`` of ``cycles`` would measure a driver still exploring, or None.
+
+    The learner's exploration schedule is fixed in cycles (epsilon reaches 0 at
+    ``learner.epsilon.cycles``), not scaled to the run; ``start`` is the cycle a
+    resumed learner starts from. Only a schedule that ends is checked (a
+    constant or exponential one, or softmax, explores throughout by design).
+    """
+    epsilon = learner.epsilon
+    if not learner.learn or learner.exploration != "epsilon-greedy" or epsilon.shape != "linear" \
+            or epsilon.end != 0 or epsilon.start == 0:
+        return None
+    ends, measured = epsilon.cycles, start + cycles - min(window, cycles)
+    if measured >= ends:
+        return None
+    still = "the run ends while still exploring" if start + cycles < ends else \
+        f"the measured window starts at cycle {measured:,}"
+    return (f"exploration (learner.epsilon, {epsilon.start:g} down to 0) ends at cycle {ends:,}, but {still}: "
+            f"the metrics include random exploratory choices; use at least {ends - start + min(window, cycles):,} "
+            "cycles for this window, or a shorter window")

@@ -10,7 +10,9 @@ the best table is written as a reward TOML beside its measured metrics.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -20,7 +22,7 @@ from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
 from ..learning.settings import load_learner
 from ..models import plan_hash
-from .runner import run_jobs, write_json, write_text
+from .runner import ray_session, run_jobs, write_json, write_text
 from .summary import mean_ci
 
 
@@ -102,8 +104,7 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
     if others:
         raise IcarusError(f"{out} holds the study {others[0]!r}, not {space.name!r}; "
                           "use another --out, or delete that folder to start again")
-    study = optuna.create_study(study_name=space.name, storage=storage, load_if_exists=True, direction="maximize",
-                                sampler=optuna.samplers.TPESampler(seed=seed))
+    study = optuna.create_study(study_name=space.name, storage=storage, load_if_exists=True, direction="maximize")
     setup = {"weights": {f: list(b) for f, b in space.weights.items()}, "objective": space.objective,
              "plan": space.plan, "plan_sha256": plan_hash(space.plan), "density": space.density,
              "runs": runs, "cycles": cycles, "window": window, "seed": seed,
@@ -115,17 +116,61 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
         changed = sorted(k for k in setup if before.get(k) != setup[k])
         raise IcarusError(f"{out} holds a study of a different search (changed: {', '.join(changed)}); "
                           "use another --out, or delete that folder to start again")
-    if space.baseline and not study.trials:
+    from optuna.trial import TrialState
+
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        study.tell(trial.number, state=TrialState.FAIL)  # left by a killed search: its proposal is made again
+    complete = lambda: len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))  # noqa: E731
+    if space.baseline and not complete() and not study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
         baseline = read_toml(space.baseline).get("weights", {})
         study.enqueue_trial({f: min(max(float(baseline.get(f, 0.0)), lo), hi) for f, (lo, hi) in space.weights.items()})
-    batch = max(1, workers or 1)
-    while len([t for t in study.trials if t.state.is_finished()]) < trials:
-        asked = [study.ask() for _ in range(min(batch, trials - len([t for t in study.trials if t.state.is_finished()])))]
-        jobs, by_trial = [], {}
-        for trial in asked:
+    with _backend(backend, address) as cpus:
+        batch = max(1, workers or cpus)
+        while complete() < trials:
+            _batch(study, space, out, min(batch, trials - complete()), runs, cycles, window, seed, workers, backend,
+                   address, on_trial)
+    return _write_outcome(space, study, out)
+
+
+def sampler(seed: int, finished: int):
+    """The sampler for the proposal after ``finished`` completed trials.
+
+    Seeded from the search's seed and that count, not once per process: a
+    resumed search then makes the proposals an uninterrupted one makes
+    (Optuna's TPE seeds its random stream once, so a new process would
+    repeat the first proposals), and a trial lost to a kill is proposed again.
+    """
+    import numpy as np
+    import optuna
+
+    state = np.random.SeedSequence([seed & 0xFFFFFFFF, finished]).generate_state(1)[0]
+    return optuna.samplers.TPESampler(seed=int(state))
+
+
+@contextmanager
+def _backend(backend: str, address: str | None):
+    """One Ray session for the whole search (not one per batch); yields the CPUs trials can use at once."""
+    if backend == "ray":
+        with ray_session(address) as cpus:
+            yield cpus
+    else:
+        yield os.cpu_count() or 1
+
+
+def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, window: int, seed: int,
+           workers: int | None, backend: str, address: str | None, on_trial) -> None:
+    """Ask ``size`` trials, train their runs together, tell their scores (or their failure)."""
+    from optuna.trial import TrialState
+
+    done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+    asked, jobs, by_trial = [], [], {}
+    try:
+        for index in range(size):
+            study.sampler = sampler(seed, done + index)
+            trial = study.ask()
+            asked.append(trial)
             weights = {f: trial.suggest_float(f, lo, hi) for f, (lo, hi) in space.weights.items()}
             table = out / "tables" / f"trial-{trial.number:04d}.toml"
-            table.parent.mkdir(parents=True, exist_ok=True)
             write_text(table, reward_toml(f"{space.name} trial {trial.number}", "proposed by the reward search", weights))
             trial_jobs = [{"study": "search", "plan": space.plan, "reward": str(table), "driver": f"trial-{trial.number:04d}",
                            "density": space.density, "seed": seed + k, "cycles": cycles, "window": window, "config": ""}
@@ -135,15 +180,18 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
         outcome = run_jobs(jobs, out, ".", workers, backend, address)
         if outcome.failures:
             raise IcarusError(f"a search run failed: {outcome.failures[0].error}")
-        for number, (trial, weights, trial_jobs) in by_trial.items():
-            names = {json.dumps(j, sort_keys=True) for j in trial_jobs}
-            results = [r for r in outcome.results if json.dumps(r["job"], sort_keys=True) in names]
-            value = score(space, results)
-            trial.set_user_attr("metrics", _means(results))
-            study.tell(trial, value)
-            if on_trial:
-                on_trial(number, weights, value)
-    return _write_outcome(space, study, out)
+    except BaseException:  # Ctrl-C or a failed run: these trials are proposed again on resume
+        for trial in asked:
+            study.tell(trial, state=TrialState.FAIL)
+        raise
+    for number, (trial, weights, trial_jobs) in by_trial.items():
+        names = {json.dumps(j, sort_keys=True) for j in trial_jobs}
+        results = [r for r in outcome.results if json.dumps(r["job"], sort_keys=True) in names]
+        value = score(space, results)
+        trial.set_user_attr("metrics", _means(results))
+        study.tell(trial, value)
+        if on_trial:
+            on_trial(number, weights, value)
 
 
 def _means(results: list[dict]) -> dict[str, float | None]:
@@ -161,7 +209,7 @@ def _write_outcome(space: Space, study, out: Path) -> dict:
     rows = [{"trial": t.number, "score": t.value, "weights": t.params, "metrics": t.user_attrs.get("metrics", {})}
             for t in finished]
     write_json(out / "trials.json", rows)
-    baseline = rows[0] if space.baseline and rows and rows[0]["trial"] == 0 else None
+    baseline = rows[0] if space.baseline and rows else None  # enqueued first, and again if it was lost to a kill
     note = (f"Found by icarus search ({len(rows)} trials) for: "
             + ", ".join(f"{c:+g} x {m}" for m, c in space.objective.items())
             + f"\nscore {best.value:.4g}; metrics: "

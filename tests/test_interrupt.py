@@ -1,0 +1,246 @@
+"""Interruption and output off a terminal: real processes are interrupted or killed, then checked for leftovers."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from test_cli import ROOT, icarus, icarus_command
+
+linux_only = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads processes from /proc")
+
+
+def environment(**extra: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "COLUMNS")}
+    return {**env, **extra}
+
+
+def start(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([icarus_command(), *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=environment())
+
+
+def children(pid: int) -> list[int]:
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    """Running (a zombie waiting for a reaper has exited)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def wait_for(condition, seconds: float, what: str):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.05)
+    pytest.fail(f"timed out waiting for {what}")
+
+
+def experiment_args(out: Path, runs: int) -> list[str]:
+    return ["experiment", "--drivers", "safe", "--runs", str(runs), "--cycles", "2000", "--window", "100",
+            "--densities", "low", "--no-road-rage", "--workers", "2", "--out", str(out)]
+
+
+@linux_only
+def test_ctrl_c_on_a_local_pool_drops_the_queued_runs_at_once_and_keeps_only_finished_ones(tmp_path):
+    # The reproducer: runs on 2 workers, Ctrl-C after the first; it used to run every queued run, then drop it.
+    out = tmp_path / "stopped"
+    process = start(*experiment_args(out, 16))
+    saved = wait_for(lambda: list((out / "runs").rglob("*.json")), 60, "a first finished run")
+    workers = children(process.pid)
+    assert len(workers) == 2
+    interrupted = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    stopping = time.monotonic() - interrupted
+    assert process.returncode == 130 and "Traceback" not in err and "interrupted" in err
+    assert stopping < 2.0  # a run takes about 1 s here: the 14 or so still queued would take 7 s or more
+    kept = list((out / "runs").rglob("*.json"))
+    assert len(saved) <= len(kept) <= len(saved) + 2  # at most the two running then finished meanwhile
+    for path in kept:  # only whole runs
+        assert json.loads(path.read_text())["metrics"]["cycles"] == 100
+    assert not list(out.rglob("*.tmp"))
+    assert not [pid for pid in workers if alive(pid)]
+
+
+@linux_only
+def test_kill_9_of_an_experiment_leaves_no_pool_worker_behind(tmp_path):
+    process = start(*experiment_args(tmp_path / "killed", 4))
+    workers = wait_for(lambda: len(children(process.pid)) == 2 and children(process.pid), 30, "two pool workers")
+    time.sleep(0.5)  # into their first runs
+    process.kill()
+    process.wait(timeout=10)
+    wait_for(lambda: not [pid for pid in workers if alive(pid)], 5, "the orphaned workers to exit")
+
+
+def trials(out: Path) -> list[tuple[int, str, dict]]:
+    """(number, state, params) of every trial in the study, from its database."""
+    with sqlite3.connect(out / "study.db") as db:
+        rows = db.execute("SELECT trial_id, number, state FROM trials ORDER BY number").fetchall()
+        params = {}
+        for trial_id, name, value in db.execute("SELECT trial_id, param_name, param_value FROM trial_params"):
+            params.setdefault(trial_id, {})[name] = value
+    return [(number, state, params.get(trial_id, {})) for trial_id, number, state in rows]
+
+
+@linux_only
+def test_a_search_killed_mid_batch_resumes_with_the_uninterrupted_proposals(tmp_path):
+    pytest.importorskip("optuna")
+    space = str(ROOT / "rewards" / "search" / "road-rage.toml")
+    args = ["--trials", "4", "--runs", "1", "--cycles", "100", "--window", "50", "--workers", "2"]
+    whole = icarus("search", space, *args, "--out", str(tmp_path / "whole"), cwd=ROOT)
+    assert whole.returncode == 0, whole.stderr
+    expected = [params for _, state, params in trials(tmp_path / "whole") if state == "COMPLETE"]
+    assert len(expected) == 4 and len({json.dumps(p, sort_keys=True) for p in expected}) == 4
+
+    out = tmp_path / "killed"
+    process = start("search", space, *args, "--out", str(out))
+    second_batch = lambda: (out / "tables" / "trial-0003.toml").exists() and len(children(process.pid)) == 2  # noqa: E731
+    wait_for(second_batch, 60, "the second batch of trials to start")
+    workers = children(process.pid)
+    process.kill()
+    process.wait(timeout=10)
+    wait_for(lambda: not [pid for pid in workers if alive(pid)], 5, "the orphaned workers to exit")
+    assert [state for _, state, _ in trials(out)] == ["COMPLETE", "COMPLETE", "RUNNING", "RUNNING"]
+
+    resumed = icarus("search", space, *args, "--out", str(out), cwd=ROOT)
+    assert resumed.returncode == 0, resumed.stderr
+    after = trials(out)
+    assert [state for _, state, _ in after] == ["COMPLETE", "COMPLETE", "FAIL", "FAIL", "COMPLETE", "COMPLETE"]
+    # The resumed search proposes what the uninterrupted one did, the killed trials' tables first:
+    # neither the first batch again (a sampler seeded once per process) nor something new.
+    assert [params for _, state, params in after if state == "COMPLETE"] == expected
+    assert len(json.loads((out / "trials.json").read_text())) == 4
+
+
+def test_train_off_a_terminal_prints_plain_progress_lines_with_the_mean_reward(tmp_path):
+    from icarus_lang.freeway.features import FEATURES
+    from icarus_lang.freeway.run import freeway_settings, parse_density
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.learning.settings import load_learner
+    from icarus_lang.rewards import load_reward
+
+    result = icarus("train", "plans/drive.icarus", "--reward", "rewards/safe.toml", "--iterations", "1000",
+                    "--window", "500", "--out", str(tmp_path / "m.json"), cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.startswith("training ")]
+    assert [line.split(":")[1].split("(")[0].strip() for line in lines] == ["cycle 500/1,000", "cycle 1,000/1,000"]
+    assert all(" cycles/s" in line for line in lines)
+    # The mean reward printed is the mean over the cycles since the previous line, as trained here.
+    training = Training(ROOT / "plans/drive.icarus", None, load_reward(ROOT / "rewards/safe.toml", FEATURES),
+                        freeway_settings(None, parse_density("low"), ("freeway", "learner")), load_learner(None),
+                        0, 1000, 500)
+    rewards = []
+    for _ in range(1000):
+        training.step()
+        rewards.append(training.drive.reward)
+    shown = [float(line.rsplit("mean reward", 1)[1]) for line in lines]
+    assert shown == [round(sum(rewards[:500]) / 500, 3), round(sum(rewards[500:]) / 500, 3)]
+    # 1,000 cycles end inside the exploration schedule (to 12,000): said, not silently measured.
+    assert "warning: exploration" in result.stderr and "ends at cycle 12,000" in result.stderr
+
+
+def on_terminal(args: list[str], cwd: Path, interrupt_when: bytes | None = None) -> tuple[int, str]:
+    """Run icarus with a pseudo-terminal as stdout and stderr (Ctrl-C once it drew ``interrupt_when``).
+
+    Returns the exit code and what it drew.
+    """
+    import pty
+    import select
+
+    leader, follower = pty.openpty()
+    process = subprocess.Popen([icarus_command(), *args], cwd=cwd, stdout=follower, stderr=follower,
+                               env=environment(COLUMNS="120"))
+    os.close(follower)
+    drawn = b""
+    while True:
+        if interrupt_when is not None and interrupt_when in drawn:
+            process.send_signal(signal.SIGINT)
+            interrupt_when = None
+        if not select.select([leader], [], [], 0.1)[0]:
+            if process.poll() is not None:
+                break
+            continue
+        try:
+            chunk = os.read(leader, 65536)
+        except OSError:  # the terminal closed: the command ended
+            break
+        if not chunk:
+            break
+        drawn += chunk
+    os.close(leader)
+    return process.wait(timeout=30), drawn.decode("utf-8", "replace")
+
+
+def test_watch_off_a_terminal_refuses_clearly():
+    refused = icarus("run", "plans/drive.icarus", "--watch", "--cycles", "5", cwd=ROOT)
+    assert refused.returncode == 2 and "--watch draws a live view and needs a terminal" in refused.stderr
+    assert "Traceback" not in refused.stderr and refused.stdout == ""
+
+
+def test_piped_tables_keep_their_full_width(tmp_path):
+    from icarus_lang.freeway.features import METRICS
+
+    result = subprocess.run([icarus_command(), "run", "plans/drive.icarus", "--cycles", "50"], cwd=ROOT,
+                            capture_output=True, text=True, env=environment(), timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert "…" not in result.stdout
+    rows = {line.split("│")[1].strip(): line.split("│")[3].strip() for line in result.stdout.splitlines()
+            if line.startswith("│")}
+    assert rows == dict(METRICS)  # every definition whole on its row, none wrapped or cut at 80 columns
+    narrow = subprocess.run([icarus_command(), "run", "plans/drive.icarus", "--cycles", "50"], cwd=ROOT,
+                            capture_output=True, text=True, env=environment(COLUMNS="60"), timeout=60)
+    assert max(len(line) for line in narrow.stdout.splitlines()) <= 60  # an explicit COLUMNS still rules
+
+
+@pytest.mark.parametrize("cycles, window, start, warned", [
+    (32_000, 20_000, 0, False),  # the paper's protocol: the window starts at 12,000, as exploration ends
+    (32_000, 20_001, 0, True),
+    (16_000, 10_000, 0, True),  # window from cycle 6,000
+    (4_000, 1_000, 0, True),  # ends exploring
+    (4_000, 1_000, 16_000, False),  # resumed after 16,000 cycles: exploration is over
+    (4_000, 2_000, 9_000, True),  # resumed at 9,000: the window starts at 11,000
+    (4_000, 1_000, 9_000, False),  # ... and this one at 12,000
+])
+def test_the_exploration_warning_compares_the_window_with_the_schedule(cycles, window, start, warned):
+    from icarus_lang.experiments.runner import exploration_warning
+    from icarus_lang.learning.settings import Sharsha
+
+    learner = Sharsha()
+    assert learner.epsilon.cycles == 12_000 and learner.epsilon.end == 0
+    measured_from = start + cycles - window
+    assert (exploration_warning(learner, cycles, window, start) is not None) is warned
+    assert warned is (measured_from < 12_000)
+
+
+def test_no_exploration_warning_without_exploration_that_ends():
+    import dataclasses
+
+    from icarus_lang.experiments.runner import exploration_warning
+    from icarus_lang.learning.settings import Schedule, Sharsha
+
+    assert exploration_warning(Sharsha(exploration="greedy"), 100, 50) is None
+    assert exploration_warning(Sharsha(learn=False), 100, 50) is None
+    assert exploration_warning(Sharsha(epsilon=Schedule(0.1, 0.1, shape="constant")), 100, 50) is None
+    short = dataclasses.replace(Sharsha(), epsilon=Schedule(0.2, 0.0, cycles=50))
+    assert exploration_warning(short, 100, 50) is None and exploration_warning(short, 100, 51) is not None
