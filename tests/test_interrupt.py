@@ -244,3 +244,64 @@ def test_no_exploration_warning_without_exploration_that_ends():
     assert exploration_warning(Sharsha(epsilon=Schedule(0.1, 0.1, shape="constant")), 100, 50) is None
     short = dataclasses.replace(Sharsha(), epsilon=Schedule(0.2, 0.0, cycles=50))
     assert exploration_warning(short, 100, 50) is None and exploration_warning(short, 100, 51) is not None
+
+
+def test_ray_workers_running_other_code_than_the_command_are_refused(tmp_path, monkeypatch):
+    # The reproducer: the workers import icarus_lang from the folder Ray starts in (here a stale checkout,
+    # one comment apart), the driver from its install; nothing noticed. Now the first result is refused.
+    ray = pytest.importorskip("ray")
+    import shutil
+
+    from icarus_lang.errors import IcarusError
+    from icarus_lang.experiments.protocol import Protocol
+    from icarus_lang.experiments.runner import code_identity, package_digest, run_jobs
+
+    stale = tmp_path / "checkout"
+    shutil.copytree(ROOT / "icarus_lang", stale / "icarus_lang", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "grammar", stale / "grammar")
+    with (stale / "icarus_lang" / "rewards.py").open("a") as file:
+        file.write("# edited after the install\n")
+    grammar = (ROOT / "grammar" / "icarus.lark").read_text(encoding="utf-8")
+    assert package_digest(stale / "icarus_lang", grammar) != code_identity()["digest"]
+    assert package_digest(ROOT / "icarus_lang", grammar) == code_identity()["digest"]
+
+    job = Protocol(drivers=("safe",), runs=1, cycles=20, window=10, densities=("low",), road_rage=False).jobs()[0]
+    monkeypatch.chdir(stale)  # enough today for Ray workers to import it; PYTHONPATH makes sure
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": str(stale)}})
+    try:
+        with pytest.raises(IcarusError, match="the Ray workers run other icarus_lang code"):
+            run_jobs([job], tmp_path / "out", str(ROOT), backend="ray")
+    finally:
+        ray.shutdown()
+    assert not list((tmp_path / "out").rglob("*.json"))  # nothing made by the stale code was kept
+
+
+def test_a_ray_search_starts_ray_once_and_sizes_its_batches_by_the_cluster(tmp_path, monkeypatch):
+    # The reproducer: a search on Ray started and stopped a Ray instance for every batch, and sized
+    # its batches by the local core count. Here the cluster has 3 CPUs, a core count no machine here has.
+    ray = pytest.importorskip("ray")
+    pytest.importorskip("optuna")
+    from icarus_lang.experiments import search
+
+    started, batches, real_init = [], [], ray.init
+
+    def init(**options):
+        started.append(options)
+        return real_init(**options, num_cpus=3)
+
+    def run_jobs(jobs, *args, **kwargs):
+        batches.append((len(jobs), ray.is_initialized()))
+        return real_run_jobs(jobs, *args, **kwargs)
+
+    real_run_jobs = search.run_jobs
+    monkeypatch.setattr(ray, "init", init)
+    monkeypatch.setattr(search, "run_jobs", run_jobs)
+    monkeypatch.chdir(ROOT)
+    space = search.load_space(ROOT / "rewards" / "search" / "road-rage.toml")
+    assert os.cpu_count() != 3
+    result = search.run_search(space, tmp_path / "s", trials=4, runs=1, cycles=60, window=30, seed=0, workers=None,
+                               backend="ray")
+    assert len(started) == 1 and not ray.is_initialized()  # started once, and stopped at the end
+    assert batches == [(3, True), (1, True)]
+    assert result["trials"] == 4
