@@ -65,7 +65,7 @@ def experiment_args(out: Path, runs: int) -> list[str]:
 def test_ctrl_c_on_a_local_pool_drops_the_queued_runs_at_once_and_keeps_only_finished_ones(tmp_path):
     # The reproducer: runs on 2 workers, Ctrl-C after the first; it used to run every queued run, then drop it.
     out = tmp_path / "stopped"
-    process = start(*experiment_args(out, 16))
+    process = start(*experiment_args(out, 24))
     saved = wait_for(lambda: list((out / "runs").rglob("*.json")), 60, "a first finished run")
     workers = children(process.pid)
     assert len(workers) == 2
@@ -74,7 +74,7 @@ def test_ctrl_c_on_a_local_pool_drops_the_queued_runs_at_once_and_keeps_only_fin
     _, err = process.communicate(timeout=60)
     stopping = time.monotonic() - interrupted
     assert process.returncode == 130 and "Traceback" not in err and "interrupted" in err
-    assert stopping < 2.0  # a run takes about 1 s here: the 14 or so still queued would take 7 s or more
+    assert stopping < 4.0  # a run takes 1-2 s here: the 22 or so still queued would take 11 s or more
     kept = list((out / "runs").rglob("*.json"))
     assert len(saved) <= len(kept) <= len(saved) + 2  # at most the two running then finished meanwhile
     for path in kept:  # only whole runs
