@@ -165,14 +165,10 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
         errors.print(display.diagnostic(d), soft_wrap=True)
     learner = None
     if model_file:
-        import dataclasses
-
-        from icarus_lang.learning import Learner
+        from icarus_lang.freeway.train import evaluation_learner
         from icarus_lang.models import load_model
 
-        model = load_model(model_file, file)
-        frozen = dataclasses.replace(model.learner, learn=False, exploration="greedy")
-        learner = Learner(frozen, seed=seed, functions=model.functions, cycle=model.cycles)
+        learner = evaluation_learner(load_model(model_file, file), world, seed)
     drive = freeway_run.Drive(program, world, record_from=cycles - window if window else 0, learner=learner)
     try:
         if watch:

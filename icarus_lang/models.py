@@ -82,7 +82,8 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
         raise ConfigError(file, "version", f"expected {VERSION}, found {data.get('version')!r}")
     try:
         plan = data["plan"]
-        learner = build(Sharsha, data["learner"], file, "learner.")
+        # Models saved before state features existed were trained without them.
+        learner = build(Sharsha, {"state_features": False, **data["learner"]}, file, "learner.")
         functions = {key: ValueFunction.from_json(key, vf) for key, vf in data["value_functions"].items()}
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
                       data.get("world", {}), int(data.get("seed", 0)), int(data.get("cycles", 0)),

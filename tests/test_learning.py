@@ -117,7 +117,7 @@ def test_converges_to_the_analytic_values_of_the_policy_it_follows():
 def test_a_one_level_plan_learns_exactly_what_plain_sarsa_lambda_learns(traces, lam):
     alpha, cycles = 0.3, 3000
     settings = Sharsha(alpha=Schedule(alpha, alpha, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
-                       normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"))
+                       normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values="separate")
     record: list = []
     _, learner, _ = train(CONTINUOUS, settings, cycles, seed=4, record=record)
 
@@ -143,6 +143,39 @@ def test_a_one_level_plan_learns_exactly_what_plain_sarsa_lambda_learns(traces, 
         (vf,) = [f for k, f in learner.functions.items() if k.split(">")[-1].startswith(action + "@")]
         assert vf.names == ["bias", "Top.?a", "Top.?b"]
         assert vf.weights == pytest.approx(list(w[action]), abs=1e-9)
+
+
+@pytest.mark.parametrize("traces, lam", [("accumulating", 0.7), ("replacing", 0.7)])
+def test_additive_values_are_plain_sarsa_lambda_over_the_frames_features_side_by_side(traces, lam):
+    # Q(s, a) = w_top . x + w_a . x: one linear function of [x, x if a is left, x if a is right].
+    alpha, cycles = 0.3, 3000
+    settings = Sharsha(alpha=Schedule(alpha, alpha, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
+                       normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values="additive")
+    record: list = []
+    _, learner, _ = train(CONTINUOUS, settings, cycles, seed=4, record=record)
+
+    def features(state, action):
+        x = np.array([1.0, (0.3, -1.2, 2.0)[state], (1.5, 0.4, -0.7)[state]])
+        return np.concatenate([x, x * (action == "left"), x * (action == "right")])
+
+    w, z = np.zeros(9), np.zeros(9)
+    for t in range(len(record) - 1):
+        (state, action, _), (next_state, next_action, reward) = record[t], record[t + 1]
+        x = features(state, action)
+        delta = reward + GAMMA * w @ features(next_state, next_action) - w @ x
+        step = alpha / max(1.0, x @ x) * x
+        if traces == "replacing":  # the two frames' traces are replaced: the stack's blocks of z
+            z *= GAMMA * lam
+            for block in (slice(0, 3), slice(3, 6) if action == "left" else slice(6, 9)):
+                z[block] = step[block]
+        else:
+            z = GAMMA * lam * z + step
+        w += delta * z
+    learner.finite()
+    assert learner.functions["Top"].weights == pytest.approx(list(w[:3]), abs=1e-9)
+    for action, block in (("left", w[3:6]), ("right", w[6:])):
+        (vf,) = [f for k, f in learner.functions.items() if k.split(">")[-1].startswith(action + "@")]
+        assert vf.weights == pytest.approx(list(block), abs=1e-9)
 
 
 TWO_CHOICES = """

@@ -21,15 +21,21 @@ def shadowed(driver: str, density: str, settings: Sharsha, cycles: int, referenc
     training = Training("plans/drive.icarus", None, reward, freeway_settings(None, density), settings, 3, cycles)
     learner = training.learner
     lam = settings.lam if reference_lam is None else reference_lam
-    reference = EagerSharsha(settings.gamma, lam, settings.traces == "replacing")
+    reference = EagerSharsha(settings.gamma, lam, settings.traces == "replacing", settings.values == "additive")
     fast_update = learner.update
     depths = []
 
-    def update(previous, reward, next_primitive):
-        for encoding in (*previous, next_primitive):
+    def chain(encoding):
+        out = []
+        while encoding is not None:
             learner._features(encoding)  # the normalised features the fast update is about to use
-        reference.update([(e.vf.key, list(e.x)) for e in previous], reward,
-                         (next_primitive.vf.key, list(next_primitive.x)), learner.settings.alpha.at(learner.cycle))
+            out.append((encoding.vf.key, list(encoding.x)))
+            encoding = encoding.parent
+        return out[::-1]
+
+    def update(previous, reward, next_primitive):
+        assert chain(previous[-1]) == [(e.vf.key, e.x) for e in previous]  # a stack is its primitive's chain
+        reference.update(chain(previous[-1]), reward, chain(next_primitive), learner.settings.alpha.at(learner.cycle))
         depths.append(len(previous))
         fast_update(previous, reward, next_primitive)
 
@@ -40,11 +46,12 @@ def shadowed(driver: str, density: str, settings: Sharsha, cycles: int, referenc
     return learner.functions, reference, depths
 
 
-@pytest.mark.parametrize("driver, density, traces", [("crowd-hater", "high", "accumulating"),
-                                                     ("safe", "low", "accumulating"),
-                                                     ("airport", "high", "replacing")])
-def test_fast_learner_equals_eager_reference_on_the_driving_skill(driver, density, traces):
-    settings = dataclasses.replace(Sharsha(), traces=traces)
+@pytest.mark.parametrize("driver, density, traces, values", [("crowd-hater", "high", "accumulating", "additive"),
+                                                             ("safe", "low", "accumulating", "separate"),
+                                                             ("airport", "high", "replacing", "additive"),
+                                                             ("goldfish", "high", "replacing", "separate")])
+def test_fast_learner_equals_eager_reference_on_the_driving_skill(driver, density, traces, values):
+    settings = dataclasses.replace(Sharsha(), traces=traces, values=values)
     functions, reference, depths = shadowed(driver, density, settings, 2_000)
     assert max(depths) >= 4  # stacks of four frames and more: Drive > plan > option > action
     assert set(reference.w) <= set(functions) and len(reference.w) >= 8

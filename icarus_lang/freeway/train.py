@@ -20,6 +20,21 @@ from .world import FreewayWorld
 EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the world's
 
 
+def reward_state(world: FreewayWorld, weights: dict[str, float], settings: Sharsha) -> dict:
+    """The state features a learner values frames by: the current values of the reward's own features."""
+    if not settings.state_features:
+        return {}
+    names = tuple(weights)
+    return {"state": names, "read_state": lambda: [world.features[name] for name in names]}
+
+
+def evaluation_learner(model: Model, world: FreewayWorld, seed: int = 0) -> Learner:
+    """A trained model's greedy policy, learning off: what ``icarus run --model`` drives with."""
+    frozen = dataclasses.replace(model.learner, learn=False, exploration="greedy")
+    return Learner(frozen, seed=seed, functions=model.functions, cycle=model.cycles,
+                   **reward_state(world, model.reward["weights"], frozen))
+
+
 class Training:
     """One training run: ``cycles`` cycles, metrics over the last ``window`` of them."""
 
@@ -34,7 +49,8 @@ class Training:
             program = load(plan_file, self.world.vocabulary)
         functions = resume.functions if resume is not None else {}
         start = resume.cycles if resume is not None else 0
-        self.learner = Learner(learner, seed=seed + EXPLORATION_SEED, functions=functions, cycle=start)
+        self.learner = Learner(learner, seed=seed + EXPLORATION_SEED, functions=functions, cycle=start,
+                               **reward_state(self.world, reward.weights, learner))
         window = cycles if window is None else min(window, cycles)
         self.drive = Drive(program, self.world, learner=self.learner, reward=reward, record_from=cycles - window)
         self.plan_sha256 = plan_hash(plan_file)

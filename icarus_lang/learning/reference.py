@@ -17,19 +17,31 @@ import numpy as np
 class EagerSharsha:
     """Weights w and traces z per value function key, updated eagerly."""
 
-    def __init__(self, gamma: float, lam: float, replacing: bool = False):
-        self.gamma, self.lam, self.replacing = gamma, lam, replacing
+    def __init__(self, gamma: float, lam: float, replacing: bool = False, additive: bool = True):
+        self.gamma, self.lam, self.replacing, self.additive = gamma, lam, replacing, additive
         self.w: dict[str, np.ndarray] = {}
         self.z: dict[str, np.ndarray] = {}
 
     def value(self, key: str, x) -> float:
         return float(self.w.setdefault(key, np.zeros(len(x))) @ np.asarray(x))
 
-    def update(self, previous: list[tuple[str, list[float]]], reward: float, next_primitive: tuple[str, list[float]],
+    def estimate(self, stack: list[tuple[str, list[float]]]) -> float:
+        """The value of a stack's last frame: its own term, plus its callers' when values are additive."""
+        if self.additive:
+            return sum(self.value(key, x) for key, x in stack)
+        return self.value(*stack[-1])
+
+    def update(self, previous: list[tuple[str, list[float]]], reward: float, following: list[tuple[str, list[float]]],
                alpha: float) -> None:
-        """previous: the last cycle's stack as (key, normalised features), top plan first."""
-        target = reward + self.gamma * self.value(*next_primitive)
-        own = [self.value(key, x) for key, x in previous]
+        """previous, following: two cycles' stacks as (key, normalised features), top plan first."""
+        target = reward + self.gamma * self.estimate(following)
+        if self.additive:  # one estimate, moved by one normalised step over all the frames' features
+            own = [self.estimate(previous)] * len(previous)
+            norm = sum(float(np.dot(x, x)) for _, x in previous)
+            rates = [alpha / max(1.0, norm)] * len(previous)
+        else:  # each frame its own estimate and step
+            own = [self.value(key, x) for key, x in previous]
+            rates = [alpha / max(1.0, float(np.dot(x, x))) for _, x in previous]
         delta_p = target - own[-1]  # the primitive action's error: what past frames' traces earn
         if self.replacing:
             for key, _ in previous:
@@ -37,8 +49,7 @@ class EagerSharsha:
         for key in self.z:
             self.z[key] *= self.gamma * self.lam
             self.w[key] += delta_p * self.z[key]
-        for (key, x), estimate in zip(previous, own):
+        for (key, x), estimate, rate in zip(previous, own, rates):
             x = np.asarray(x)
-            rate = alpha / max(1.0, float(x @ x))  # normalised LMS
             self.w[key] += rate * (target - estimate) * x  # each frame toward the target, its own error
             self.z[key] = self.z.get(key, 0.0) + rate * x

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 EXPLORATION = ("epsilon-greedy", "softmax", "greedy")
+VALUES = ("additive", "separate")
 TRACES = ("accumulating", "replacing")
 SHAPES = ("constant", "linear", "exponential")
 
@@ -45,6 +46,14 @@ class Sharsha:
     # as many lane changes as the drivers' preferences did, and hid the differences between them.
     epsilon: Schedule = field(default_factory=lambda: Schedule(0.2, 0.0, cycles=12_000))  #: epsilon-greedy: chance of a random option
     temperature: Schedule = field(default_factory=lambda: Schedule(1.0, 0.05))  #: softmax: temperature, in units of value
+    # Without them a frame is valued by plan bindings alone, and a lane change's value could not see
+    # that the lane it led to is emptier: the values the targets bootstrap on ignored the state the
+    # reward is paid for (docs/learning.md, "State features", gives the measurements).
+    # Separate value functions learn each option's whole value from zero out of its own visits, so a
+    # rarely taken option stays undervalued and the greedy policy locked in on whichever option
+    # exploration happened to favour (docs/learning.md, "Additive values", gives the measurements).
+    values: str = "additive"  #: additive: a frame's estimate is its callers' terms plus its own; separate: each its own (the paper's reading)
+    state_features: bool = True  #: every value function also sees the current values of the reward table's features
     normalize: bool = True  #: normalise features by running mean and standard deviation
     clip: float = 5.0  #: normalised features are clipped to [-clip, clip]
     learn: bool = True  #: update values and normalisation statistics (False: evaluate a trained model)
@@ -53,6 +62,8 @@ class Sharsha:
         """What is wrong with these settings, or None."""
         if self.exploration not in EXPLORATION:
             return f"exploration must be one of {', '.join(EXPLORATION)}"
+        if self.values not in VALUES:
+            return f"values must be one of {', '.join(VALUES)}"
         if self.traces not in TRACES:
             return f"traces must be one of {', '.join(TRACES)}"
         for name in ("alpha", "epsilon", "temperature"):

@@ -50,10 +50,13 @@ class Learner:
     """
 
     def __init__(self, settings: Sharsha | None = None, seed: int = 0,
-                 functions: dict[str, ValueFunction] | None = None, cycle: int = 0):
+                 functions: dict[str, ValueFunction] | None = None, cycle: int = 0,
+                 state: tuple[str, ...] = (), read_state=None):
+        """``state``: names of world quantities every value function also sees; ``read_state()`` their values now."""
         self.settings = settings or Sharsha()
         self.functions: dict[str, ValueFunction] = functions if functions is not None else {}
-        self.encoder = Encoder(self.functions)
+        self.encoder = Encoder(self.functions, state, read_state)
+        self._additive = self.settings.values == "additive"
         self.random = random.Random(seed)
         self.cycle = cycle  # cycles trained: drives the schedules
         self._scale = 1.0  # product of gamma lambda since the traces were last rescaled
@@ -78,7 +81,8 @@ class Learner:
             encoding.x = encoding.vf.normalise(encoding.raw, s.clip) if s.normalize else encoding.raw
         return encoding.x
 
-    def value(self, encoding: Encoding) -> float:
+    def _term(self, encoding: Encoding) -> float:
+        """The frame's own value function at its features."""
         vf = encoding.vf
         x = encoding.x
         if x is None:
@@ -92,6 +96,16 @@ class Learner:
             d = self._accumulator - vf.mark
             if d:
                 value += d * sum(map(mul, trace, x))
+        return value
+
+    def value(self, encoding: Encoding) -> float:
+        """The estimate for a frame: its own term, plus its callers' terms when values are additive."""
+        value = self._term(encoding)
+        if self._additive:
+            parent = encoding.parent
+            while parent is not None:
+                value += self._term(parent)
+                parent = parent.parent
         return value
 
     def value_of(self, frame) -> float:
@@ -109,8 +123,11 @@ class Learner:
         return "greedy", 0.0
 
     def choose(self, point, frame, candidates):
-        # A statement option (no callee frame) is valued by the action it returned.
-        values = [self.value(self.encoder.encode(c.frame if c.frame is not None else c.value)) for c in candidates]
+        # Additive values rate an option by the action it returned, the stack SARSA would take;
+        # separate ones by the option's own frame. A statement option has only the action.
+        additive = self._additive
+        values = [self.value(self.encoder.encode(c.value if additive or c.frame is None else c.frame))
+                  for c in candidates]
         self.last_values[id(frame)] = list(zip(candidates, values))
         mode, parameter = self._explore()
         if mode == "epsilon-greedy" and self.random.random() < parameter:
@@ -180,8 +197,16 @@ class Learner:
         s = self.settings
         alpha = s.alpha.at(self.cycle)
         target = reward + s.gamma * self.value(next_primitive)
-        # Each frame's own estimate, with the weights as they are now (Sutton & Barto's Sarsa(lambda)).
-        own = [self.value(e) for e in previous]
+        if self._additive:
+            # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
+            # Sarsa(lambda) over the frames' features side by side (docs/learning.md).
+            terms = [self._term(e) for e in previous]
+            own = [sum(terms)] * len(previous)
+            rates = [alpha / max(1.0, sum(sum(map(mul, e.x, e.x)) for e in previous))] * len(previous)
+        else:
+            # Each frame's own estimate, with the weights as they are now (Sutton & Barto's Sarsa(lambda)).
+            own = [self.value(e) for e in previous]
+            rates = [alpha / max(1.0, sum(map(mul, e.x, e.x))) for e in previous]
         delta_p = target - own[-1]
         if not math.isfinite(delta_p):
             raise Divergence(f"cycle {self.cycle}: the value of {previous[-1].vf.key} diverged "
@@ -197,10 +222,9 @@ class Learner:
         # size, so the accumulator holds delta_p * scale alone.
         self._accumulator += delta_p * self._scale
         accumulator = self._accumulator
-        for encoding, estimate in zip(previous, own):
+        for encoding, estimate, rate in zip(previous, own, rates):
             vf = encoding.vf
             x = encoding.x  # computed by value() above
-            rate = alpha / max(1.0, sum(map(mul, x, x)))
             step = rate * (target - estimate)
             trace = vf.trace
             if trace is not None:  # fold this cycle's primitive error and add the frame's own, in one pass

@@ -1,16 +1,19 @@
 """Linear value functions over frames, and the features a frame is valued by.
 
-A frame's features (paper 2.2): a bias, the numeric bindings of every plan
-above it (the implicit context, outermost first), and its own numeric
-bindings (a plan's parameters and the variables its :objective and
-:requires bound; an action's arguments). Non-numbers (a car, a missing
-value) count 0. Each distinct *calling path* (the chain of call sites from
-the top plan) has its own value function, so its feature layout is fixed.
+A frame's features (paper 2.2): a bias, the world's state features (by
+default the current values of the reward's own features; docs/learning.md
+says why), the numeric bindings of every plan above it (the implicit
+context, outermost first), and its own numeric bindings (a plan's
+parameters and the variables its :objective and :requires bound; an
+action's arguments). Non-numbers (a car, a missing value) count 0. Each
+distinct *calling path* (the chain of call sites from the top plan) has its
+own value function, so its feature layout is fixed.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -153,20 +156,29 @@ class ValueFunction:
         return vf
 
 class Encoding:
-    """A frame as the learner sees it: its value function and raw features (cached per cycle)."""
+    """A frame as the learner sees it: its value function, raw features and caller (cached per cycle)."""
 
-    __slots__ = ("vf", "raw", "x")
+    __slots__ = ("vf", "raw", "x", "parent")
 
-    def __init__(self, vf: ValueFunction, raw: list[float]):
-        self.vf, self.raw = vf, raw
+    def __init__(self, vf: ValueFunction, raw: list[float], parent: Encoding | None = None):
+        self.vf, self.raw, self.parent = vf, raw, parent
         self.x: list[float] | None = None  # normalised features, filled on first use
 
 
 class Encoder:
-    """Maps frames to their calling path's value function and feature vector."""
+    """Maps frames to their calling path's value function and feature vector.
 
-    def __init__(self, functions: dict[str, ValueFunction]):
+    ``state`` names quantities of the world that every frame is also valued
+    by, and ``read_state`` returns their current values; they come right
+    after the bias, as the top plan's implicit context.
+    """
+
+    def __init__(self, functions: dict[str, ValueFunction], state: tuple[str, ...] = (),
+                 read_state: Callable[[], list[float]] | None = None):
         self.functions = functions  # key -> ValueFunction, shared with the learner and the model file
+        self.state, self._read_state = tuple(state), read_state
+        if self.state and read_state is None:
+            raise ValueError("state features need a function that reads them")
         self._paths: dict[tuple, ValueFunction] = {}
         # id(frame) -> (path, Encoding, frame); cleared each cycle. Holding the frame keeps it
         # alive, so that no other object can take its id within the cycle.
@@ -178,7 +190,7 @@ class Encoder:
             return hit[1]
         parent = frame.parent
         if parent is None:
-            path, raw = (frame.plan,), [1.0] + _own(frame)
+            path, raw = (frame.plan,), self._root() + _own(frame)
         else:
             above = self.cache.get(id(parent))
             if above is None:
@@ -186,7 +198,7 @@ class Encoder:
                 above = self.cache[id(parent)]
             path, raw = above[0] + (frame.site,), above[1].raw + _own(frame)  # bias, the callers' features, own
         vf = self._paths.get(path) or self._function(path, frame)
-        encoding = Encoding(vf, raw)
+        encoding = Encoding(vf, raw, None if parent is None else above[1])
         self.cache[id(frame)] = (path, encoding, frame)
         return encoding
 
@@ -197,19 +209,27 @@ class Encoder:
         normalised features computed for the choice) if its features have not
         changed since; a caller may have bound more variables after the choice.
         """
-        encodings, path, raw, cache = [], None, [1.0], self.cache
+        encodings, path, raw, cache = [], None, self._root(), self.cache
         for frame in stack:
             path = (frame.plan,) if path is None else path + (frame.site,)
             raw = raw + _own(frame)
             hit = cache.get(id(frame))
+            parent = encodings[-1] if encodings else None
             if hit is not None and hit[1].raw == raw:
+                hit[1].parent = parent
                 encodings.append(hit[1])
             else:
-                encodings.append(Encoding(self._paths.get(path) or self._function(path, frame), raw))
+                encodings.append(Encoding(self._paths.get(path) or self._function(path, frame), raw, parent))
         return encodings
 
+    def _root(self) -> list[float]:
+        """The bias and the state features: what every frame's features begin with."""
+        if not self.state:
+            return [1.0]
+        return [1.0, *map(float, self._read_state())]
+
     def _function(self, path: tuple, frame) -> ValueFunction:
-        labels, names, node, chain = [], ["bias"], frame, []
+        labels, names, node, chain = [], ["bias", *(f"state.{name}" for name in self.state)], frame, []
         while node is not None:
             chain.append(node)
             node = node.parent
