@@ -279,15 +279,20 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
 @click.option("--densities", help="Comma-separated densities (default: low,high).")
 @click.option("--seed", type=int, help="Seed of the first run (default 0).")
 @click.option("--road-rage/--no-road-rage", default=None, help="Also run section 3.5 (default: yes).")
+@click.option("--fixed-policies/--no-fixed-policies", default=None,
+              help="Also drive fixed policies on the same seeds, to check the learned policies against "
+                   "(default: yes).")
+@click.option("--policies", help="Comma-separated fixed policies: first, random, prefer-K (default: first,random).")
 @click.option("--out", "out_dir", default="results", show_default=True, type=click.Path(file_okay=False),
               help="Results folder; rerunning resumes, skipping the runs saved there.")
 @click.option("--workers", type=click.IntRange(1), help="Local processes (default: every core).")
 @click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
               help="Run on a local process pool, or on a Ray cluster (pip install 'icarus-lang[ray]').")
 @click.option("--address", help="With --backend ray: the cluster to join (default: start one here).")
-def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage, out_dir, workers, backend,
-               address) -> None:
+def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage, fixed_policies, policies, out_dir,
+               workers, backend, address) -> None:
     """Reproduce the paper's experiments: train every driver many times, summarise, check the claims."""
+    from icarus_lang.experiments import tables
     from icarus_lang.experiments.protocol import job_name, load_protocol
     from icarus_lang.experiments.report import write_report
     from icarus_lang.experiments.runner import run_jobs
@@ -295,11 +300,11 @@ def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage
     split = lambda text: tuple(t.strip() for t in text.split(",") if t.strip()) if text else None  # noqa: E731
     protocol = load_protocol(config, drivers=split(drivers), runs=runs, cycles=cycles, window=window,
                              densities=split(densities), seed=seed, road_rage=road_rage,
-                             config=config or None)
+                             fixed_policies=fixed_policies, policies=split(policies), config=config or None)
     jobs = protocol.jobs()
     for job in jobs:  # fail early on a bad plan or reward file, before any process starts
         for key in ("plan", "reward"):
-            if not Path(job[key]).is_file():
+            if job[key] and not Path(job[key]).is_file():
                 abort(f"{job[key]}: no such file (needed by {job_name(job)})")
     out = Path(out_dir)
     with _progress() as progress:
@@ -322,11 +327,15 @@ def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage
         progress.update(task, completed=already)
         outcome = run_jobs(jobs, out, ".", workers, backend, address, on_done)
     elapsed = time.perf_counter() - started
-    summary, claims, pictures = write_report(outcome, protocol, out)
-    console.print(display.summary_table(summary))
-    console.print(display.claims_table(claims))
+    report = write_report(outcome, protocol, out)
+    console.print(display.summary_table(report.summary))
+    console.print(tables.claims_table(report))
+    if report.quality:
+        console.print(tables.quality_table(report))
+    for table in tables.reliability_tables(report):
+        console.print(table)
     console.print(f"{outcome.ran} runs made in {elapsed:,.1f} s, {outcome.reused} reused; results, "
-                  f"figures ({len(pictures)}) and claims in [bold]{escape(str(out))}/[/]", highlight=False)
+                  f"figures ({len(report.figures)}) and claims in [bold]{escape(str(out))}/[/]", highlight=False)
     if outcome.failures:
         abort(f"{len(outcome.failures)} runs failed (listed in {out / 'failures.json'}); "
               "rerun the same command to retry them")

@@ -1,17 +1,26 @@
-"""The paper's qualitative findings, checked against an experiment's summary.
+"""The paper's qualitative findings, checked against an experiment's summary and runs.
 
 Each claim is stated as the paper makes it and evaluated on the means
-across runs; where a driver it needs was not run, it is "not measured".
-The claims themselves are never changed to fit the results.
+across runs; where a driver it needs was not run, or a metric was never
+measured (no car ever ahead), it is "not measured". The claims themselves
+are never changed to fit the results. With the runs, each claim also says
+whether the claimed side's 95% interval separates from the runner-up's,
+and gives a sign test paired by seed (every driver's run k has seed k).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .evidence import Runs, bootstrap_ratio, separated, sign_test, spearman
+
 PROFILE = ("speed_deviation", "following_distance", "lane_changes", "speed_changes", "cutoffs")
 LABEL = {"speed_deviation": "deviation from target speed", "following_distance": "following distance",
          "lane_changes": "lane changes", "speed_changes": "speed changes", "cutoffs": "cutoffs"}
+SHAPE_RHO = 0.8  # every metric's rank agreement at least this: "virtually identical" (as the outside checker reads it)
+PAPER_SHIFTS = 2  # "only two shifts in relative order, for the maximum number of lane changes and minimum ..."
+
+__all__ = ["Claim", "evaluate", "spearman", "PROFILE", "LABEL"]
 
 
 @dataclass(frozen=True)
@@ -20,6 +29,8 @@ class Claim:
     statement: str
     holds: bool | None  # None: not measured
     evidence: str
+    separated: bool | None = None  # the 95% intervals of the claimed side and its runner-up do not overlap
+    paired: dict | None = None  # sign test by seed: wins, losses, ties of the claimed side, two-sided p
 
 
 def _mean(cell: dict | None, metric: str) -> float | None:
@@ -34,10 +45,12 @@ def _fmt(cell: dict, metric: str) -> str:
     return f"{c['mean']:.3g}{ci}"
 
 
-def _extreme(table: dict, metric: str, driver: str, highest: bool, section: str, statement: str) -> Claim:
+def _extreme(table: dict, runs: Runs, metric: str, driver: str, highest: bool, section: str,
+             statement: str, density: str = "low") -> Claim:
     present = {d: cells for d, cells in table.items() if _mean(cells, metric) is not None}
     if driver not in present or len(present) < 2:
-        return Claim(section, statement, None, f"{driver} or the other drivers were not run")
+        return Claim(section, statement, None, f"{driver} or the other drivers were not run, or {LABEL[metric]} "
+                     "was never measured")
     ranked = sorted(present, key=lambda d: present[d][metric]["mean"], reverse=highest)
     best = present[ranked[0]][metric]["mean"]
     # A tie at the extreme holds (nobody has fewer), whichever order the drivers were listed in.
@@ -45,57 +58,43 @@ def _extreme(table: dict, metric: str, driver: str, highest: bool, section: str,
     tied = [d for d in ranked if d != driver and present[d][metric]["mean"] == best]
     shown = ", ".join(f"{d} {_fmt(present[d], metric)}" for d in ranked)
     note = f" (tied with {', '.join(tied)})" if holds and tied else ""
-    return Claim(section, statement, holds, f"{'highest' if highest else 'lowest'} first: {shown}{note}")
+    rival = next(d for d in ranked if d != driver)  # the runner-up if it holds, the winner if not
+    better = (lambda a, b: a > b) if highest else (lambda a, b: a < b)
+    paired = sign_test(runs.pairs("paper", density, driver, metric, rival, metric), better, rival)
+    return Claim(section, statement, holds, f"{'highest' if highest else 'lowest'} first: {shown}{note}",
+                 separated(present[driver][metric], present[rival][metric]), paired)
 
 
-def spearman(a: list[float], b: list[float]) -> float:
-    """Spearman's rank correlation, ties given their average rank."""
-    def ranks(values):
-        order = sorted(range(len(values)), key=values.__getitem__)
-        out = [0.0] * len(values)
-        i = 0
-        while i < len(order):
-            j = i
-            while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
-                j += 1
-            for k in range(i, j + 1):
-                out[order[k]] = (i + j) / 2 + 1
-            i = j + 1
-        return out
-    ra, rb = ranks(a), ranks(b)
-    n = len(a)
-    ma, mb = sum(ra) / n, sum(rb) / n
-    cov = sum((x - ma) * (y - mb) for x, y in zip(ra, rb))
-    va = sum((x - ma) ** 2 for x in ra) ** 0.5
-    vb = sum((y - mb) ** 2 for y in rb) ** 0.5
-    return cov / (va * vb) if va and vb else 0.0
-
-
-def evaluate(summary: dict, total_collisions: int | None = None) -> list[Claim]:
+def evaluate(summary: dict, total_collisions: int | None = None, runs: list[dict] | None = None) -> list[Claim]:
+    """The claims of section 3, from the summary; ``runs`` (the trained runs) add the paired sign tests."""
     paper = summary.get("paper", {})
     low, high = paper.get("low", {}), paper.get("high", {})
+    seeds = Runs(runs or [])
     s32, s33, s34, s35 = "3.2", "3.3", "3.4", "3.5"
-    claims = [
-        _extreme(low, "speed_deviation", "airport", False, s32, "The airport driver has the lowest deviation from target speed"),
-        _extreme(low, "speed_deviation", "safe", True, s32, "The safe driver has the highest deviation from target speed"),
-        _extreme(low, "following_distance", "safe", True, s32, "The safe driver has the longest following distance"),
-        _extreme(low, "following_distance", "goldfish", False, s32, "The goldfish driver has the shortest following distance"),
-        _extreme(low, "lane_changes", "airport", True, s32, "The airport driver makes the most lane changes"),
-        _extreme(low, "lane_changes", "goldfish", False, s32, "The goldfish driver makes the fewest lane changes"),
-        _extreme(low, "cutoffs", "goldfish", False, s32, "The goldfish driver performs the fewest cutoffs"),
-        _extreme(low, "cutoffs", "reckless", True, s32, "The reckless teenager performs the most cutoffs"),
-        _lanes(low.get("crowd-lover"), "lane_center", s33,
-               "The crowd lover evolves a slight preference for the middle lane", strong=False),
-        _lanes(low.get("crowd-hater"), "lane_right", s33,
-               "The crowd hater evolves a strong preference for the right lane", strong=True),
-        *_densities(low, high, s34),
-        _collisions(total_collisions),
-        _road_rage(summary.get("road-rage", {}), s35),
+    extremes = [
+        ("speed_deviation", "airport", False, "The airport driver has the lowest deviation from target speed"),
+        ("speed_deviation", "safe", True, "The safe driver has the highest deviation from target speed"),
+        ("following_distance", "safe", True, "The safe driver has the longest following distance"),
+        ("following_distance", "goldfish", False, "The goldfish driver has the shortest following distance"),
+        ("lane_changes", "airport", True, "The airport driver makes the most lane changes"),
+        ("lane_changes", "goldfish", False, "The goldfish driver makes the fewest lane changes"),
+        ("cutoffs", "goldfish", False, "The goldfish driver performs the fewest cutoffs"),
+        ("cutoffs", "reckless", True, "The reckless teenager performs the most cutoffs"),
     ]
-    return claims
+    return [
+        *(_extreme(low, seeds, metric, driver, highest, s32, text) for metric, driver, highest, text in extremes),
+        _lanes(low.get("crowd-lover"), seeds, "crowd-lover", "lane_center", s33,
+               "The crowd lover evolves a slight preference for the middle lane", strong=False),
+        _lanes(low.get("crowd-hater"), seeds, "crowd-hater", "lane_right", s33,
+               "The crowd hater evolves a strong preference for the right lane", strong=True),
+        *_densities(low, high, seeds, s34),
+        _collisions(total_collisions),
+        _road_rage(summary.get("road-rage", {}), seeds, s35),
+    ]
 
 
-def _lanes(cell: dict | None, lane: str, section: str, statement: str, strong: bool) -> Claim:
+def _lanes(cell: dict | None, runs: Runs, driver: str, lane: str, section: str, statement: str,
+           strong: bool) -> Claim:
     if not cell or lane not in cell:
         return Claim(section, statement, None, "the driver was not run")
     shares = {name: cell[name]["mean"] for name in ("lane_left", "lane_center", "lane_right")}
@@ -103,31 +102,66 @@ def _lanes(cell: dict | None, lane: str, section: str, statement: str, strong: b
     holds = favourite == lane and (shares[lane] >= 0.5 if strong else True)
     rule = "its most used lane, with at least half the time" if strong else "its most used lane"
     shown = ", ".join(f"{k[5:]} {v:.2f}" for k, v in shares.items())
-    return Claim(section, statement, holds, f"time per lane: {shown} (holds if {lane[5:]} is {rule})")
+    rival = max((n for n in shares if n != lane), key=shares.get)
+    paired = sign_test(runs.pairs("paper", "low", driver, lane, driver, rival), lambda a, b: a > b,
+                       f"the {rival[5:]} lane")
+    return Claim(section, statement, holds, f"time per lane: {shown} (holds if {lane[5:]} is {rule})",
+                 separated(cell[lane], cell[rival]), paired)
 
 
-def _densities(low: dict, high: dict, section: str) -> list[Claim]:
+def _extreme_drivers(table: dict, drivers: list[str], metric: str) -> tuple[set[str], set[str]]:
+    values = {d: table[d][metric]["mean"] for d in drivers}
+    top, bottom = max(values.values()), min(values.values())
+    return {d for d, v in values.items() if v == top}, {d for d, v in values.items() if v == bottom}
+
+
+def _densities(low: dict, high: dict, runs: Runs, section: str) -> list[Claim]:
     drivers = [d for d in low if d in high]
-    statement = "The behaviour profiles keep their shape from low to high density (driver orderings preserved)"
+    statement = ("The behaviour profiles keep their shape from low to high density (each metric's driver "
+                 "ordering preserved)")
     if len(drivers) < 3:
         return [Claim(section, statement, None, "fewer than three drivers were run at both densities")]
+    measured = [m for m in PROFILE if all(_mean(low[d], m) is not None and _mean(high[d], m) is not None
+                                          for d in drivers)]
+    missing = [LABEL[m] for m in PROFILE if m not in measured]
+    if not measured:
+        return [Claim(section, statement, None, "no metric was measured for every driver at both densities")]
     rhos = {m: spearman([low[d][m]["mean"] for d in drivers], [high[d][m]["mean"] for d in drivers])
-            for m in PROFILE if all(m in low[d] and m in high[d] for d in drivers)}
-    mean_rho = sum(rhos.values()) / len(rhos)
-    out = [Claim(section, statement, mean_rho >= 0.7,
-                 f"Spearman rank agreement of the {len(drivers)} drivers, low vs high: "
-                 + ", ".join(f"{LABEL[m]} {r:+.2f}" for m, r in rhos.items())
-                 + f"; mean {mean_rho:+.2f} (holds if at least +0.70)")]
-    for metric, higher, statement in (
+            for m in measured}
+    shifts = []
+    for m in measured:
+        (lo_top, lo_bottom), (hi_top, hi_bottom) = _extreme_drivers(low, drivers, m), _extreme_drivers(high, drivers, m)
+        shifts += [f"most {LABEL[m]}"] if not lo_top & hi_top else []
+        shifts += [f"fewest {LABEL[m]}"] if not lo_bottom & hi_bottom else []
+    evidence = (f"Spearman rank agreement of the {len(drivers)} drivers, low vs high: "
+                + ", ".join(f"{LABEL[m]} {r:+.2f}" for m, r in rhos.items())
+                + f" (holds if every one is at least {SHAPE_RHO:+.2f}); the extreme driver changes "
+                f"{len(shifts)} times{': ' + ', '.join(shifts) if shifts else ''} (the paper: {PAPER_SHIFTS})"
+                + (f"; not measured: {', '.join(missing)}" if missing else ""))
+    out = [Claim(section, statement, all(r >= SHAPE_RHO for r in rhos.values()), evidence)]
+    for metric, higher, text in (
             ("speed_deviation", True, "At high density it is harder to keep the target speed"),
             ("following_distance", False, "At high density following distances shrink"),
             ("lane_changes", False, "At high density there are fewer lane changes"),
             ("speed_changes", True, "At high density there are more speed changes")):
-        a = sum(low[d][metric]["mean"] for d in drivers) / len(drivers)
-        b = sum(high[d][metric]["mean"] for d in drivers) / len(drivers)
-        out.append(Claim(section, statement, (b > a) if higher else (b < a),
-                         f"mean over drivers: low {a:.3g}, high {b:.3g}"))
+        out.append(_direction(low, high, runs, drivers, metric, higher, section, text))
     return out
+
+
+def _direction(low: dict, high: dict, runs: Runs, drivers: list[str], metric: str, higher: bool, section: str,
+               statement: str) -> Claim:
+    both = [d for d in drivers if _mean(low[d], metric) is not None and _mean(high[d], metric) is not None]
+    if not both:
+        return Claim(section, statement, None, f"{LABEL[metric]} was not measured at both densities")
+    a = sum(low[d][metric]["mean"] for d in both) / len(both)
+    b = sum(high[d][metric]["mean"] for d in both) / len(both)
+    # Per seed, the mean over the drivers at each density: a paired sample of densities.
+    per_seed = runs.driver_means("paper", "low", "high", both, metric)
+    better = (lambda h, lo: h > lo) if higher else (lambda h, lo: h < lo)
+    paired = sign_test(per_seed, better, "low density")
+    apart = runs.separated_means(per_seed)
+    return Claim(section, statement, (b > a) if higher else (b < a),
+                 f"mean over drivers: low {a:.3g}, high {b:.3g}", apart, paired)
 
 
 def _collisions(total: int | None) -> Claim:
@@ -137,13 +171,18 @@ def _collisions(total: int | None) -> Claim:
     return Claim("3.2", statement, total == 0, f"{total} collisions over all runs")
 
 
-def _road_rage(study: dict, section: str) -> Claim:
+def _road_rage(study: dict, runs: Runs, section: str) -> Claim:
     statement = "The road-rage driver performs at least ten times the cutoffs of the reckless teenager (modified skill)"
-    table = next(iter(study.values()), {})
+    density, table = next(iter(study.items()), ("low", {}))
     rage, reckless = _mean(table.get("road-rage"), "cutoffs"), _mean(table.get("reckless"), "cutoffs")
     if rage is None or reckless is None:
         return Claim(section, statement, None, "the section 3.5 runs were not made")
     ratio = rage / reckless if reckless else float("inf") if rage else 0.0
+    pairs = runs.pairs("road-rage", density, "road-rage", "cutoffs", "reckless", "cutoffs")
+    interval = bootstrap_ratio([a for a, _ in pairs.values()], [b for _, b in pairs.values()])
+    shown = f" (bootstrap 95% {interval[0]:.3g}-{interval[1]:.3g})" if interval else ""
     return Claim(section, statement, ratio >= 10,
                  f"cutoffs: road rage {_fmt(table['road-rage'], 'cutoffs')}, reckless {_fmt(table['reckless'], 'cutoffs')}; "
-                 f"ratio {ratio:.3g}")
+                 f"ratio {ratio:.3g}{shown}",
+                 separated(table["road-rage"]["cutoffs"], table["reckless"]["cutoffs"]),
+                 sign_test(pairs, lambda a, b: a > b, "reckless"))

@@ -6,7 +6,9 @@ Figure 5: low against high density, as multiples of the safe driver at low densi
 Figure 6: road rage against the reckless teenager on the modified skill.
 
 Where the safe driver's mean is 0 (it may never change lanes), a metric is shown
-as a multiple of the mean over the drivers instead, and labelled so.
+as a multiple of the mean over the drivers instead, and labelled so. Error bars
+are the 95% intervals across runs, scaled like the means; a lane share's stays
+inside [0, 1].
 """
 
 from __future__ import annotations
@@ -14,6 +16,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from .claims import LABEL, PROFILE
+
+UNIT = {"speed_deviation": "mph", "following_distance": "ft", "lane_changes": "count per window",
+        "speed_changes": "count per window", "cutoffs": "count per window"}
 
 
 def _pyplot():
@@ -52,9 +57,16 @@ def _ratio(table: dict, driver: str, metric: str, unit: float | None) -> float:
     return value / unit
 
 
+def _error(table: dict, driver: str, metric: str, unit: float | None) -> float:
+    """The 95% interval's half-width as a multiple of ``unit`` (0 where there is none)."""
+    ci = table.get(driver, {}).get(metric, {}).get("ci95")
+    return ci / unit if ci is not None and unit else 0.0
+
+
 def _label(metric: str, of_mean: bool, newline: bool) -> str:
     label = LABEL[metric].replace(" ", "\n", 1) if newline else LABEL[metric]
-    return label + ("\n(× drivers' mean)" if of_mean else "")
+    unit = f"\n({UNIT[metric]})" if newline else f" ({UNIT[metric]})"
+    return label + unit + ("\n(× drivers' mean)" if of_mean else "")
 
 
 def profile(summary: dict, out: Path) -> Path | None:
@@ -67,12 +79,13 @@ def profile(summary: dict, out: Path) -> Path | None:
     width = 0.8 / len(drivers)
     for i, driver in enumerate(drivers):
         ax.bar([m + i * width for m in range(len(PROFILE))], [_ratio(low, driver, m, units[m][0]) for m in PROFILE],
-               width, label=driver)
+               width, label=driver, yerr=[_error(low, driver, m, units[m][0]) for m in PROFILE], capsize=2,
+               error_kw={"linewidth": 0.8})
     ax.axhline(1.0, color="grey", linewidth=0.8)
     ax.set_xticks([m + 0.4 - width / 2 for m in range(len(PROFILE))],
                   [_label(m, units[m][1], newline=True) for m in PROFILE])
-    ax.set_ylabel("multiple of the safe driver")
-    ax.set_title("Figure 3: learned behaviour at low density")
+    ax.set_ylabel("multiple of the safe driver's mean (ratio)")
+    ax.set_title("Figure 3: learned behaviour at low density (error bars: 95% intervals across runs)")
     fig.legend(fontsize=8, loc="outside right upper")
     path = _save(fig, out / "figure3-profile.png")
     plt.close(fig)
@@ -88,15 +101,29 @@ def lanes(summary: dict, out: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(6, 4))
     names = ("lane_left", "lane_center", "lane_right")
     for i, driver in enumerate(drivers):
-        ax.bar([k + i * 0.4 for k in range(3)], [low[driver][n]["mean"] for n in names], 0.4, label=driver,
-               yerr=[low[driver][n]["ci95"] or 0 for n in names], capsize=3)
+        means = [low[driver][n]["mean"] for n in names]
+        ends = [_ends(low[driver][n]) for n in names]
+        below, above = [m - lo for m, (lo, _) in zip(means, ends)], [hi - m for m, (_, hi) in zip(means, ends)]
+        ax.bar([k + i * 0.4 for k in range(3)], means, 0.4, label=driver, yerr=[below, above], capsize=3)
     ax.set_xticks([k + 0.2 for k in range(3)], ["left", "center", "right"])
-    ax.set_ylabel("fraction of time")
-    ax.set_title("Figure 4: lane preferences")
+    ax.set_xlabel("lane")
+    ax.set_ylabel("fraction of the window's cycles")
+    ax.set_ylim(0, 1.05)
+    ax.set_title("Figure 4: lane preferences at low density")
     ax.legend()
     path = _save(fig, out / "figure4-lanes.png")
     plt.close(fig)
     return path
+
+
+def _ends(cell: dict) -> tuple[float, float]:
+    """A lane share's 95% interval, inside [0, 1]; the mean itself where there is no interval."""
+    mean = cell["mean"]
+    lo, hi = cell.get("lo"), cell.get("hi")
+    if lo is None or hi is None:
+        half = cell.get("ci95") or 0.0
+        lo, hi = mean - half, mean + half
+    return max(lo, 0.0), min(hi, 1.0)
 
 
 def densities(summary: dict, out: Path) -> Path | None:
@@ -109,31 +136,43 @@ def densities(summary: dict, out: Path) -> Path | None:
     drivers = [d for d in low if d in high]
     for ax, metric in zip(axes, PROFILE):
         unit, of_mean = _unit(low, metric)
-        ax.plot(drivers, [_ratio(low, d, metric, unit) for d in drivers], "o-", label="low")
-        ax.plot(drivers, [_ratio(high, d, metric, unit) for d in drivers], "s--", label="high")
+        for table, style, name in ((low, "o-", "low"), (high, "s--", "high")):
+            ax.errorbar(drivers, [_ratio(table, d, metric, unit) for d in drivers], fmt=style, label=name,
+                        yerr=[_error(table, d, metric, unit) for d in drivers], capsize=2, linewidth=1)
         ax.set_title(_label(metric, of_mean, newline=False), fontsize=9)
+        ax.set_ylabel("× drivers' mean at low density" if of_mean else "× safe driver at low density", fontsize=8)
         ax.tick_params(axis="x", labelrotation=60, labelsize=7)
-    axes[0].set_ylabel("multiple of the safe driver at low density")
-    axes[0].legend(fontsize=8)
-    fig.suptitle("Figure 5: behaviour in low and high density traffic")
+    axes[0].legend(fontsize=8, title="density", title_fontsize=8)
+    fig.suptitle("Figure 5: behaviour in low and high density traffic (error bars: 95% intervals across runs)")
     path = _save(fig, out / "figure5-densities.png")
     plt.close(fig)
     return path
 
 
+def _mean_or_nan(table: dict, driver: str, metric: str) -> float:
+    value = table.get(driver, {}).get(metric, {}).get("mean")
+    return float("nan") if value is None else value
+
+
 def road_rage(summary: dict, out: Path) -> Path | None:
     plt = _pyplot()
-    study = summary.get("road-rage", {})
-    table = next(iter(study.values()), {})
+    density, table = next(iter(summary.get("road-rage", {}).items()), ("", {}))
     if "road-rage" not in table or "reckless" not in table:
         return None
-    fig, axes = plt.subplots(1, 2, figsize=(7, 3.6), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(7.5, 3.8), layout="constrained")
+    drivers = ["reckless", "road-rage"]
     for ax, metric in zip(axes, ("cutoffs", "following_distance")):
-        drivers = ["reckless", "road-rage"]
-        ax.bar(drivers, [table[d][metric]["mean"] for d in drivers],
-               yerr=[table[d][metric]["ci95"] or 0 for d in drivers], capsize=4, color=["tab:orange", "tab:red"])
-        ax.set_title(metric.replace("_", " "))
-    fig.suptitle("Figure 6: road rage against the reckless teenager (modified skill)")
+        ax.bar(drivers, [_mean_or_nan(table, d, metric) for d in drivers],
+               yerr=[table.get(d, {}).get(metric, {}).get("ci95") or 0 for d in drivers], capsize=4,
+               color=["tab:orange", "tab:red"])
+        ax.set_title(LABEL[metric])
+        ax.set_xlabel("driver")
+        ax.set_ylabel(f"{LABEL[metric]} ({UNIT[metric]})")
+    reckless = _mean_or_nan(table, "reckless", "cutoffs")
+    if reckless == reckless and reckless > 0:  # not NaN: the paper's claim, ten times the reckless teenager
+        axes[0].axhline(10 * reckless, color="black", linestyle="--", linewidth=1, label="10 × reckless teenager")
+        axes[0].legend(fontsize=8)
+    fig.suptitle(f"Figure 6: road rage against the reckless teenager (modified skill, {density} density)")
     path = _save(fig, out / "figure6-road-rage.png")
     plt.close(fig)
     return path

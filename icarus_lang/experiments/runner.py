@@ -26,23 +26,54 @@ BACKENDS = ("local", "ray")
 
 
 def run_job(job: dict, root: str = ".") -> dict:
-    """Train one driver as the job says; return its metrics (runs in a worker process)."""
+    """Run one job (train a driver, or drive a fixed policy); return its metrics (runs in a worker process).
+
+    Besides the behaviour metrics, every run records the mean of each reward feature over the window
+    (``feature_means``): the reward is linear in them, so any table's window reward follows from them.
+    """
     from ..freeway.features import FEATURES
-    from ..freeway.train import Training
     from ..rewards import load_reward
 
     settings, learner = _settings(job, root)
     read = _fingerprint(job, root, settings, learner)  # before training: a file edited meanwhile must not pass
     base = Path(root)
-    reward = load_reward(base / job["reward"], FEATURES)
+    cycles, window = int(job["cycles"]), min(int(job["window"]), int(job["cycles"]))
     started = time.perf_counter()
-    training = Training(base / job["plan"], None, reward, settings, learner, int(job["seed"]), int(job["cycles"]),
-                        int(job["window"]))
-    for _ in range(int(job["cycles"])):
-        training.step()
+    if job.get("policy"):
+        drive, reward = _fixed_drive(job, base, settings, cycles - window), None
+    else:
+        from ..freeway.train import Training
+
+        reward = load_reward(base / job["reward"], FEATURES)
+        drive = Training(base / job["plan"], None, reward, settings, learner, int(job["seed"]), cycles, window).drive
+    sums = dict.fromkeys(FEATURES, 0.0)
+    for cycle in range(cycles):
+        features = drive.step().features
+        if cycle >= cycles - window:
+            for name in sums:
+                sums[name] += features[name]
     seconds = time.perf_counter() - started
-    return {"job": job, "inputs": read, "metrics": training.drive.metrics.summary(),
-            "reward_mean": training.drive.reward_sum / max(training.cycle, 1), "seconds": seconds}
+    means = {name: total / max(window, 1) for name, total in sums.items()}
+    result = {"job": job, "inputs": read, "metrics": drive.metrics.summary(), "feature_means": means,
+              "seconds": seconds}
+    if reward is not None:
+        from .policies import window_reward
+
+        result.update(weights=dict(reward.weights), window_reward=window_reward(reward.weights, means),
+                      reward_mean=drive.reward_sum / max(drive.cycle, 1))
+    return result
+
+
+def _fixed_drive(job: dict, base: Path, settings, record_from: int):
+    """A fixed policy driving the world exactly as a trained run of the same seed starts it."""
+    from .. import load
+    from ..freeway.run import Drive
+    from ..freeway.world import FreewayWorld
+    from .policies import chooser
+
+    world = FreewayWorld(settings, int(job["seed"]))  # as freeway/train.py seeds it
+    program = load(base / job["plan"], world.vocabulary)
+    return Drive(program, world, chooser=chooser(job["policy"], int(job["seed"])), record_from=record_from)
 
 
 def _settings(job: dict, root: str):

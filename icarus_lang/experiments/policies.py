@@ -1,0 +1,145 @@
+"""Fixed policies on the trained runs' skill, traffic and seeds: is the learner's policy any good?
+
+A trained driver should earn more of its own reward over the window than a
+policy that never learned. The fixed policies choose without values:
+
+- ``first``: the first applicable option (the interpreter's default chooser);
+- ``random``: uniformly among the applicable options, from its own random stream;
+- ``prefer-K``: option K (0-based) of a choice point whenever it applies, else the first.
+
+The reward is linear in the world's reward features, so one run of a fixed
+policy serves every driver: its window reward for a driver is that driver's
+weights dotted with the run's mean features over the window.
+"""
+
+from __future__ import annotations
+
+import random
+import re
+import statistics
+
+from ..choice import FirstChooser
+from ..errors import ConfigError
+
+POLICY_SEED = 104_729  # the random policy's stream is seeded apart from the world's and the learner's
+_PREFER = re.compile(r"prefer-(\d+)")
+
+
+class RandomChooser:
+    """Uniform among applicable options. In commit mode a uniformly shuffled order makes each
+    applicable option equally likely to be the first that applies."""
+
+    def __init__(self, seed: int):
+        self.random = random.Random(seed + POLICY_SEED)
+
+    def choose(self, point, frame, candidates):
+        return candidates[self.random.randrange(len(candidates))]
+
+    def rank(self, point, frame, candidates):
+        order = list(candidates)
+        self.random.shuffle(order)
+        return order
+
+
+class PreferChooser:
+    """Option ``index`` of every choice point whenever it applies, otherwise the first that does."""
+
+    def __init__(self, index: int):
+        self.index = index
+
+    def choose(self, point, frame, candidates):
+        return next((c for c in candidates if c.site.index == self.index), candidates[0])
+
+    def rank(self, point, frame, candidates):
+        return sorted(candidates, key=lambda c: c.site.index != self.index)  # stable: the rest keep source order
+
+
+def check_policy(name: str, file: str = "--policies") -> str:
+    if name in ("first", "random") or _PREFER.fullmatch(name):
+        return name
+    raise ConfigError(file, "experiment.policies", f"unknown fixed policy {name!r}; expected first, random or "
+                      "prefer-K (K an option's 0-based index)")
+
+
+def chooser(name: str, seed: int):
+    """The chooser of a fixed policy, for the run with ``seed``."""
+    check_policy(name)
+    if name == "first":
+        return FirstChooser()
+    if name == "random":
+        return RandomChooser(seed)
+    return PreferChooser(int(_PREFER.fullmatch(name).group(1)))
+
+
+def window_reward(weights: dict[str, float], feature_means: dict[str, float]) -> float:
+    """Mean reward per cycle over the window, from the mean of each feature over it (the reward is linear)."""
+    return sum(w * feature_means[f] for f, w in weights.items())
+
+
+def _spread(values: list[float]) -> dict:
+    return {"mean": statistics.fmean(values), "min": min(values), "median": statistics.median(values),
+            "max": max(values), "n": len(values)}
+
+
+def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
+    """Per study, density and driver: the trained window reward against each fixed policy's, paired by seed.
+
+    ``trained`` and ``fixed`` are run results; a trained result without feature means (saved by an
+    older version) is left out. The best ``prefer-K`` policy per driver is reported as ``best prefer``.
+    """
+    by_seed: dict[tuple, dict[str, dict]] = {}
+    for r in fixed:
+        job = r["job"]
+        by_seed.setdefault((job["study"], str(job["density"])), {}).setdefault(job["policy"], {})[job["seed"]] = r
+    groups: dict[tuple, list[dict]] = {}
+    for r in trained:
+        if r.get("window_reward") is None or "weights" not in r:
+            continue
+        job = r["job"]
+        groups.setdefault((job["study"], str(job["density"]), job["driver"]), []).append(r)
+    rows = []
+    for (study, density, driver), runs in groups.items():
+        weights = runs[0]["weights"]
+        policies = by_seed.get((study, density), {})
+        seeds = [r["job"]["seed"] for r in runs]
+        mine = {r["job"]["seed"]: r["window_reward"] for r in runs}
+        against = {}
+        for policy, saved in policies.items():
+            common = [s for s in seeds if s in saved]
+            if common:
+                against[policy] = {s: window_reward(weights, saved[s]["feature_means"]) for s in common}
+        prefer = {p: v for p, v in against.items() if p.startswith("prefer-")}
+        shown = {p: v for p, v in against.items() if not p.startswith("prefer-")}
+        if prefer:
+            best = max(prefer, key=lambda p: statistics.fmean(prefer[p].values()))
+            shown[f"best prefer ({best})"] = prefer[best]
+        common = [s for s in seeds if all(s in v for v in shown.values())]
+        row = {"study": study, "density": density, "driver": driver, "trained": _spread(list(mine.values())),
+               "fixed": {}, "seeds": len(common),
+               "beats_all": sum(all(mine[s] > v[s] for v in shown.values()) for s in common) if shown else None}
+        for policy, values in shown.items():
+            wins = sum(mine[s] > values[s] for s in values)
+            row["fixed"][policy] = {**_spread(list(values.values())), "trained_wins": wins}
+        rows.append(row)
+    return rows
+
+
+def quality_markdown(rows: list[dict]) -> list[str]:
+    """The policy-quality section of claims.md."""
+    lines = ["## Policy quality: the trained policy against fixed policies on its own reward", "",
+             "Mean reward per cycle over the window; each fixed policy runs on the same skill, traffic and "
+             "seeds. Trained: mean (min / median / max) over seeds; wins: seeds (paired) in which the trained "
+             "policy earns more.", ""]
+    if not rows:
+        return [*lines, "Not measured: no fixed-policy runs (or the runs predate the feature means).", ""]
+    names = sorted({p for r in rows for p in r["fixed"]})
+    lines += ["| study | density | driver | trained | " + " | ".join(names) + " | beats every fixed policy |",
+              "|---|---|---|---|" + "---|" * len(names) + "---|"]
+    for r in rows:
+        t = r["trained"]
+        cells = [f"{r['fixed'][p]['mean']:.3g} (wins {r['fixed'][p]['trained_wins']}/{r['fixed'][p]['n']})"
+                 if p in r["fixed"] else "-" for p in names]
+        beats = "-" if r["beats_all"] is None else f"{r['beats_all']} of {r['seeds']} seeds"
+        lines.append(f"| {r['study']} | {r['density']} | {r['driver']} | {t['mean']:.3g} ({t['min']:.3g} / "
+                     f"{t['median']:.3g} / {t['max']:.3g}) | " + " | ".join(cells) + f" | {beats} |")
+    return [*lines, ""]

@@ -1,0 +1,71 @@
+"""The experiment report's sections as rich tables, for the CLI to print (nothing here prints)."""
+
+from __future__ import annotations
+
+from rich.table import Table
+from rich.text import Text
+
+from .reliability import METRICS
+from .report import Report, paired_text
+
+
+def _g(value) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def claims_table(report: Report) -> Table:
+    table = Table(title="the paper's claims", title_justify="left")
+    for column in ("§", "claim", "result", "evidence", "intervals apart", "paired by seed"):
+        table.add_column(column, style="dim" if column in ("evidence", "paired by seed") else None)
+    for c in report.claims:
+        verdict = Text("not measured", style="dim") if c.holds is None else \
+            Text("holds", style="bold green") if c.holds else Text("does not hold", style="bold red")
+        apart = "-" if c.separated is None else "yes" if c.separated else "no"
+        table.add_row(c.section, c.statement, verdict, c.evidence, apart, paired_text(c))
+    return table
+
+
+def quality_table(report: Report) -> Table:
+    """Trained against fixed policies: mean reward per cycle over the window, wins paired by seed."""
+    rows = report.quality
+    table = Table(title="policy quality: the trained policy's own reward per cycle over the window, against "
+                        "fixed policies on the same seeds", title_justify="left")
+    names = sorted({p for r in rows for p in r["fixed"]})
+    for column in ("study", "density", "driver", "trained mean (min/median/max)", *names, "beats all"):
+        table.add_column(column, justify="left" if column in ("study", "density", "driver") else "right")
+    for r in rows:
+        t = r["trained"]
+        cells = [f"{r['fixed'][p]['mean']:.3g} (wins {r['fixed'][p]['trained_wins']}/{r['fixed'][p]['n']})"
+                 if p in r["fixed"] else "-" for p in names]
+        beats = "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}"
+        table.add_row(r["study"], r["density"], r["driver"],
+                      f"{t['mean']:.3g} ({t['min']:.3g}/{t['median']:.3g}/{t['max']:.3g})", *cells, beats)
+    return table
+
+
+def reliability_tables(report: Report) -> list[Table]:
+    """Identification with its confusion matrices, and the between/within variance ratio per metric."""
+    section = report.reliability
+    found = section.get("identification", {})
+    if not found:
+        return []
+    out = []
+    for density, ident in found.items():
+        names = list(ident["confusion"])
+        table = Table(title=f"driver identified from one run at {density} density: {ident['accuracy']:.0%} "
+                            f"({ident['hits']}/{ident['runs']}, chance {ident['chance']:.0%}); rows: true, "
+                            "columns: guessed", title_justify="left")
+        table.add_column("driver")
+        for name in names:
+            table.add_column(name, justify="right")
+        for truth in names:
+            table.add_row(truth, *(str(ident["confusion"][truth][g]) for g in names))
+        out.append(table)
+    ratio = Table(title="between-driver over within-driver variance (ANOVA F) per metric", title_justify="left")
+    ratio.add_column("density")
+    for metric in METRICS:
+        ratio.add_column(metric.replace("_", " "), justify="right")
+    for density, cells in section["variance_ratio"].items():
+        ratio.add_row(density, *(_g(cells[m]["f"]) for m in METRICS))
+    out.append(ratio)
+    return out
