@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -14,6 +18,7 @@ from icarus_lang.experiments.protocol import Protocol, load_protocol
 from icarus_lang.experiments.runner import run_jobs
 from icarus_lang.experiments.summary import mean_ci
 
+OUTSIDE = Path("/work/shared/tools")
 METRICS = ("speed_deviation", "following_distance", "lane_changes", "speed_changes", "cutoffs",
            "lane_left", "lane_center", "lane_right")
 
@@ -112,10 +117,17 @@ def test_missing_drivers_are_not_measured():
 
 def test_statistics():
     mean, ci, n = mean_ci([1.0, 2.0, 3.0, 4.0])
-    assert (mean, n) == (2.5, 4) and ci == pytest.approx(3.182 * (1.6666667 ** 0.5) / 2)
+    # t(0.975, 3) = 3.182 from the printed tables; beyond 30 degrees of freedom it is not 1.96: t(0.975, 40) = 2.021
+    assert (mean, n) == (2.5, 4) and ci == pytest.approx(3.182 * (1.6666667 ** 0.5) / 2, rel=2e-4)
+    values = [float(v % 7) for v in range(41)]
+    m = sum(values) / 41
+    sd = (sum((v - m) ** 2 for v in values) / 40) ** 0.5
+    assert mean_ci(values)[1] == pytest.approx(2.021 * sd / 41 ** 0.5, rel=2e-4)
     assert spearman([1, 2, 3], [10, 20, 30]) == pytest.approx(1.0)
     assert spearman([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
     assert spearman([1, 1, 2], [5, 5, 9]) == pytest.approx(1.0)
+    # Ties take their average rank: ranks [1.5, 1.5, 3] against [1, 2, 3] correlate 0.866, not 1.
+    assert spearman([1, 1, 2], [1, 2, 3]) == pytest.approx(3 ** 0.5 / 2)
 
 
 def tiny(tmp_path: Path, name: str) -> list[str]:
@@ -132,22 +144,42 @@ def test_a_small_experiment_end_to_end_is_deterministic_and_resumes(tmp_path):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     runs = json.loads((out / "runs.json").read_text())
     assert len(runs) == 2 * 2 * 2 + 2 * 2  # drivers x runs x densities, and section 3.5's two drivers
-    assert len(list((out / "runs").rglob("*.json"))) == len(runs)
+    policies = json.loads((out / "policies.json").read_text())
+    assert len(policies) == 2 * 2 * (2 + 1)  # first and random x seeds x (two densities and section 3.5's)
+    assert len(list((out / "runs").rglob("*.json"))) == len(runs) + len(policies)
     assert (out / "figure3-profile.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "the paper's claims" in first.stdout and "summary: mean" in first.stdout
+    assert "policy quality" in first.stdout and "driver identified from one run" in first.stdout
+    rows = list(csv.DictReader(io.StringIO((out / "runs.csv").read_text())))
+    assert len(rows) == len(runs) and {r["cycles"] for r in rows} == {"600"} and {r["window"] for r in rows} == {"300"}
+    assert not any(r["driver"].startswith("policy-") for r in rows)  # the fixed policies stay out of runs.csv
+    report = json.loads((out / "claims.json").read_text())
+    # 13: with two drivers, section 3.4 is one claim, not measured
+    assert len(report["claims"]) == 13 and {r["driver"] for r in report["policy_quality"]} == {
+        "safe", "crowd-lover", "road-rage", "reckless"}
+    assert set(report["reliability"]["identification"]) == {"low", "high"}
+    markdown = (out / "claims.md").read_text()
+    assert "## Policy quality" in markdown and "## Reliability" in markdown
+    for tool in ("claims.py", "separability.py"):  # the outside checkers still read runs.csv
+        if (OUTSIDE / tool).is_file():
+            checked = subprocess.run([sys.executable, str(OUTSIDE / tool), str(out)], capture_output=True, text=True)
+            assert checked.returncode == 0 and "Traceback" not in checked.stderr, checked.stderr
     # Same seeds, same numbers, in a fresh folder and with one worker.
     second = icarus(*tiny(tmp_path, "b")[:-2], "--workers", "1", cwd=ROOT)
     assert second.returncode == 0
     strip = lambda rs: [{**r, "seconds": 0} for r in rs]  # noqa: E731 - wall time differs
     assert strip(json.loads((tmp_path / "b" / "runs.json").read_text())) == strip(runs)
+    assert strip(json.loads((tmp_path / "b" / "policies.json").read_text())) == strip(policies)
     assert (tmp_path / "b" / "summary.csv").read_text().count("\n") == (out / "summary.csv").read_text().count("\n")
     # Rerunning resumes: nothing is run again.
     again = icarus(*tiny(tmp_path, "a"), cwd=ROOT)
-    assert again.returncode == 0 and "0 runs made" in again.stdout and f"{len(runs)} reused" in again.stdout
+    assert again.returncode == 0 and "0 runs made" in again.stdout
+    assert f"{len(runs) + len(policies)} reused" in again.stdout
 
 
 def test_a_failing_run_is_reported_and_the_others_are_saved(tmp_path):
-    protocol = Protocol(drivers=("airport",), runs=2, cycles=200, window=100, densities=("low",), road_rage=False)
+    protocol = Protocol(drivers=("airport",), runs=2, cycles=200, window=100, densities=("low",), road_rage=False,
+                        fixed_policies=False)
     jobs = protocol.jobs()
     jobs.append({**jobs[0], "seed": 99, "reward": "rewards/no-such-driver.toml"})
     outcome = run_jobs(jobs, tmp_path, str(ROOT), workers=1)
@@ -165,7 +197,7 @@ def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
         shutil.copy(ROOT / "rewards" / f"{driver}.toml", rewards)
     shutil.copytree(ROOT / "plans", tmp_path / "plans")
     protocol = Protocol(drivers=("airport", "safe"), runs=1, cycles=200, window=100, densities=("low",),
-                        road_rage=False, rewards="rewards")
+                        road_rage=False, rewards="rewards", fixed_policies=False)
     first = run_jobs(protocol.jobs(), tmp_path / "out", str(tmp_path), workers=1)
     assert first.ran == 2 and not first.failures
     safe = rewards / "safe.toml"
@@ -195,7 +227,8 @@ def test_protocol_from_toml(tmp_path):
     path.write_text('[experiment]\ndrivers = ["safe", "airport"]\nruns = 3\ncycles = 1000\nwindow = 5000\n')
     protocol = load_protocol(path)
     assert protocol.drivers == ("safe", "airport") and protocol.runs == 3 and protocol.window == 1000
-    assert len(protocol.jobs()) == 2 * 3 * 2 + 2 * 3
+    assert len(protocol.jobs()) == 2 * 3 * 2 + 2 * 3 + 2 * 3 * (2 + 1)  # and first and random on 3 skills x densities
+    assert len(load_protocol(path, fixed_policies=False).jobs()) == 2 * 3 * 2 + 2 * 3
     path.write_text('[experiment]\nrun = 3\n')
     result = icarus("experiment", "--config", str(path), cwd=tmp_path)
     assert result.returncode == 1 and "experiment.run: unknown setting" in result.stderr
@@ -269,7 +302,7 @@ def test_ctrl_c_stops_an_experiment_cleanly_and_keeps_the_saved_runs(tmp_path):
     out = tmp_path / "stopped"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     process = subprocess.Popen([icarus_command(), "experiment", "--drivers", "safe", "--runs", "30", "--cycles", "4000",
-                                "--window", "100", "--densities", "low", "--no-road-rage", "--workers", "1",
+                                "--window", "100", "--densities", "low", "--no-road-rage", "--no-fixed-policies", "--workers", "1",
                                 "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, env=env)
     time.sleep(6)

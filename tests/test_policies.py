@@ -1,0 +1,127 @@
+"""Fixed policies and the policy-quality check: window rewards from feature means, choosers, pairing by seed."""
+
+from __future__ import annotations
+
+import random
+from collections import Counter
+
+import pytest
+from test_cli import ROOT
+
+from icarus_lang.choice import FirstChooser
+from icarus_lang.experiments.policies import PreferChooser, RandomChooser, check_policy, chooser, quality, window_reward
+from icarus_lang.experiments.runner import run_job
+
+
+def job(**changes) -> dict:
+    base = {"study": "paper", "plan": "plans/drive.icarus", "reward": "rewards/reckless.toml", "driver": "reckless",
+            "density": "high", "seed": 3, "cycles": 500, "window": 180, "config": ""}
+    return {**base, **changes}
+
+
+def test_the_window_reward_from_feature_means_is_the_reward_the_table_sums_over_the_window():
+    from icarus_lang.freeway.features import FEATURES
+    from icarus_lang.freeway.run import freeway_settings
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.learning.settings import load_learner
+    from icarus_lang.rewards import load_reward
+
+    result = run_job(job(), str(ROOT))
+    reward = load_reward(ROOT / "rewards" / "reckless.toml", FEATURES)
+    training = Training(ROOT / "plans" / "drive.icarus", None, reward, freeway_settings(None, "high"),
+                        load_learner(None), 3, 500, 180)
+    rewards = []
+    for _ in range(500):
+        training.step()
+        rewards.append(training.drive.reward)  # the table's own reward of the cycle just driven
+    assert result["window_reward"] == pytest.approx(sum(rewards[-180:]) / 180, rel=1e-9, abs=1e-12)
+    assert result["reward_mean"] == pytest.approx(sum(rewards) / 500, rel=1e-9)
+    assert result["window_reward"] != pytest.approx(result["reward_mean"])  # the window is not the whole run
+    assert set(result["feature_means"]) == set(FEATURES) and result["weights"] == reward.weights
+
+
+def test_a_fixed_policy_run_drives_the_trained_runs_world_and_serves_every_driver():
+    from icarus_lang import load
+    from icarus_lang.freeway.run import Drive, freeway_settings
+    from icarus_lang.freeway.world import FreewayWorld
+
+    fixed = run_job(job(reward="", driver="policy-first", policy="first"), str(ROOT))
+    assert "window_reward" not in fixed and fixed["metrics"]["cycles"] == 180
+    world = FreewayWorld(freeway_settings(None, "high"), 3)
+    drive = Drive(load(ROOT / "plans" / "drive.icarus", world.vocabulary), world, chooser=FirstChooser())
+    weights = {"speed-deviation": -1.0, "nearby-cars": 0.5, "lane-change": -3.0}
+    rewards = []
+    for _ in range(500):
+        features = drive.step().features
+        rewards.append(sum(w * features[f] for f, w in weights.items()))
+    assert window_reward(weights, fixed["feature_means"]) == pytest.approx(sum(rewards[-180:]) / 180, rel=1e-9)
+    again = run_job(job(reward="", driver="policy-random", policy="random"), str(ROOT))
+    assert again["feature_means"] == run_job(job(reward="", driver="policy-random", policy="random"),
+                                             str(ROOT))["feature_means"]  # seeded: the same run twice
+
+
+class Site:
+    def __init__(self, index):
+        self.index = index
+
+
+class Option:
+    def __init__(self, index):
+        self.site = Site(index)
+
+
+def test_the_random_policy_is_uniform_over_applicable_options_in_both_modes():
+    options = [Option(i) for i in (0, 2, 3)]
+    picker = RandomChooser(seed=5)
+    chosen = Counter(picker.choose(None, None, options).site.index for _ in range(30_000))
+    assert set(chosen) == {0, 2, 3} and all(abs(n / 30_000 - 1 / 3) < 0.015 for n in chosen.values())
+    # Commit mode: the first applicable option of the shuffled order; only 1 and 3 of 4 apply.
+    applicable = {1, 3}
+    first = Counter(next(c.site.index for c in picker.rank(None, None, [Option(i) for i in range(4)])
+                         if c.site.index in applicable) for _ in range(30_000))
+    assert set(first) == applicable and abs(first[1] / 30_000 - 0.5) < 0.015
+    def picks(seed):
+        fresh = RandomChooser(seed)
+        return [fresh.choose(None, None, options).site.index for _ in range(40)]
+
+    assert picks(1) == picks(1) and picks(1) != picks(2)  # its own stream, fixed by the run's seed
+
+
+def test_prefer_k_takes_option_k_whenever_it_applies_and_the_first_otherwise():
+    prefer = PreferChooser(2)
+    assert prefer.choose(None, None, [Option(0), Option(2), Option(3)]).site.index == 2
+    assert prefer.choose(None, None, [Option(1), Option(3)]).site.index == 1
+    assert [c.site.index for c in prefer.rank(None, None, [Option(i) for i in range(4)])] == [2, 0, 1, 3]
+    assert isinstance(chooser("first", 0), FirstChooser) and isinstance(chooser("prefer-1", 0), PreferChooser)
+    from icarus_lang.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown fixed policy 'greedy'"):
+        check_policy("greedy")
+
+
+def synthetic(seed_rewards: dict[str, list[float]], fixed_features: dict[str, list[float]]):
+    """Trained runs of one driver (weight 1 on nearby-cars) and fixed runs whose nearby-cars means are given."""
+    trained = [{"job": job(driver="crowd-lover", seed=s, density="low"), "window_reward": v,
+                "weights": {"nearby-cars": 1.0}} for s, v in enumerate(seed_rewards["crowd-lover"])]
+    fixed = [{"job": job(driver=f"policy-{p}", policy=p, seed=s, density="low", reward=""),
+              "feature_means": {"nearby-cars": v, "speed-deviation": 9.0}}
+             for p, values in fixed_features.items() for s, v in enumerate(values)]
+    return trained, fixed
+
+
+def test_quality_pairs_by_seed_and_reports_the_best_prefer_policy():
+    rng = random.Random(0)
+    mine = [rng.uniform(0, 3) for _ in range(6)]
+    first = [rng.uniform(0, 3) for _ in range(6)]
+    rand = [rng.uniform(0, 3) for _ in range(6)]
+    prefer1, prefer2 = [0.1] * 6, [2.0] * 6
+    trained, fixed = synthetic({"crowd-lover": mine}, {"first": first, "random": rand, "prefer-1": prefer1,
+                                                        "prefer-2": prefer2})
+    (row,) = quality(trained, fixed)
+    assert row["trained"]["mean"] == pytest.approx(sum(mine) / 6)
+    assert row["trained"]["median"] == pytest.approx(sorted(mine)[2] / 2 + sorted(mine)[3] / 2)
+    assert row["fixed"]["first"]["trained_wins"] == sum(m > f for m, f in zip(mine, first))
+    assert row["fixed"]["random"]["mean"] == pytest.approx(sum(rand) / 6)
+    assert set(row["fixed"]) == {"first", "random", "best prefer (prefer-2)"}
+    assert row["beats_all"] == sum(m > max(f, r, 2.0) for m, f, r in zip(mine, first, rand))
+    assert row["seeds"] == 6
