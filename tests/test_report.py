@@ -175,3 +175,17 @@ def test_figures_have_error_bars_labels_a_ten_times_line_and_lane_intervals_insi
 
 
 
+
+
+def test_the_report_is_written_when_no_run_of_a_density_ever_had_a_car_ahead(tmp_path):
+    """Issue 11's reproducer: traffic as fast as the agent, so following distance is never measured at high
+    density; the report used to die with a KeyError after every run had finished."""
+    runs = paper_runs(seeds=3)
+    for r in runs:
+        if r["job"]["density"] == "high":
+            r["metrics"]["following_distance"] = None
+    report = write_report(Outcome(results=runs), Protocol(runs=3, cycles=600, window=300), tmp_path)
+    shrink = claim(report.claims, "At high density following distances shrink")
+    assert shrink.holds is None and "not measured" in (tmp_path / "claims.md").read_text()
+    spread = report.reliability["spread"]["high"]["safe"]["following_distance"]
+    assert spread == {"n": 0, "missing": 3}
