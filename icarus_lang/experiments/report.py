@@ -71,8 +71,8 @@ def paired_text(claim: Claim) -> str:
     p = claim.paired
     if not p:
         return "-"
-    return (f"better than {p['against']} in {p['wins']} of {p['wins'] + p['losses'] + p['ties']} seeds "
-            f"(worse {p['losses']}, tied {p['ties']}; p = {p['p']:.3g})")
+    return (f"as claimed against {p['against']} in {p['wins']} of {p['wins'] + p['losses'] + p['ties']} seeds "
+            f"(the other way {p['losses']}, tied {p['ties']}; sign test p = {p['p']:.3g})")
 
 
 def claims_markdown(report: Report, protocol: Protocol, outcome: Outcome) -> str:
