@@ -305,7 +305,9 @@ def test_ctrl_c_stops_an_experiment_cleanly_and_keeps_the_saved_runs(tmp_path):
                                 "--window", "100", "--densities", "low", "--no-road-rage", "--no-fixed-policies", "--workers", "1",
                                 "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, env=env)
-    time.sleep(6)
+    deadline = time.monotonic() + 60  # interrupt once a run is saved: a loaded machine may take long to start
+    while not list((out / "runs").rglob("*.json")) and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130 and "Traceback" not in err and "interrupted" in err
