@@ -121,6 +121,9 @@ def test_quality_pairs_by_seed_and_reports_the_best_prefer_policy():
     assert row["trained"]["mean"] == pytest.approx(sum(mine) / 6)
     assert row["trained"]["median"] == pytest.approx(sorted(mine)[2] / 2 + sorted(mine)[3] / 2)
     assert row["fixed"]["first"]["trained_wins"] == sum(m > f for m, f in zip(mine, first))
+    # Probability of improvement, unpaired: over all 36 (trained run, fixed run) pairs, ties counting half.
+    pairs = [(m > f) + 0.5 * (m == f) for m in mine for f in first]
+    assert row["fixed"]["first"]["improvement"] == pytest.approx(sum(pairs) / 36)
     assert row["fixed"]["random"]["mean"] == pytest.approx(sum(rand) / 6)
     assert set(row["fixed"]) == {"first", "random", "best prefer (prefer-2)"}
     assert row["beats_all"] == sum(m > max(f, r, 2.0) for m, f, r in zip(mine, first, rand))

@@ -138,7 +138,8 @@ def test_the_report_writes_every_section_and_keeps_fixed_policies_out_of_runs_cs
     for heading in ("| § | claim | result | evidence | intervals apart | paired by seed |", "## Policy quality",
                     "## Reliability", "Confusion at low density", "ANOVA F", "Spread across runs"):
         assert heading in markdown
-    assert "| paper | low | safe | 0.2 (0.2 / 0.2 / 0.2) | 0.1 (wins 4/4) | 0.3 (wins 0/4) | 0 of 4 seeds |" in markdown
+    assert ("| paper | low | safe | 0.2 (0.2 / 0.2 / 0.2) | 0.1 (wins 4/4, P(better) 1.00) | "
+            "0.3 (wins 0/4, P(better) 0.00) | 0 of 4 seeds |") in markdown
     assert len(report.figures) == 4
 
 

@@ -57,10 +57,20 @@ def _ratio(table: dict, driver: str, metric: str, unit: float | None) -> float:
     return value / unit
 
 
-def _error(table: dict, driver: str, metric: str, unit: float | None) -> float:
-    """The 95% interval's half-width as a multiple of ``unit`` (0 where there is none)."""
-    ci = table.get(driver, {}).get(metric, {}).get("ci95")
-    return ci / unit if ci is not None and unit else 0.0
+def _error(table: dict, driver: str, metric: str, unit: float | None) -> tuple[float, float]:
+    """The 95% interval below and above the mean as multiples of ``unit`` (0 where there is none); every
+    metric drawn is at least 0, so the interval below stops there."""
+    cell = table.get(driver, {}).get(metric, {})
+    ci, mean = cell.get("ci95"), cell.get("mean")
+    if ci is None or mean is None or not unit:
+        return 0.0, 0.0
+    return min(ci, max(mean, 0.0)) / abs(unit), ci / abs(unit)
+
+
+def _errors(table: dict, cells: list[tuple[str, str]], unit) -> list[list[float]]:
+    """matplotlib's asymmetric yerr, [below..., above...], for (driver, metric) cells; ``unit`` per cell."""
+    pairs = [_error(table, d, m, unit(d, m)) for d, m in cells]
+    return [[lo for lo, _ in pairs], [hi for _, hi in pairs]]
 
 
 def _label(metric: str, of_mean: bool, newline: bool) -> str:
@@ -79,7 +89,7 @@ def profile(summary: dict, out: Path) -> Path | None:
     width = 0.8 / len(drivers)
     for i, driver in enumerate(drivers):
         ax.bar([m + i * width for m in range(len(PROFILE))], [_ratio(low, driver, m, units[m][0]) for m in PROFILE],
-               width, label=driver, yerr=[_error(low, driver, m, units[m][0]) for m in PROFILE], capsize=2,
+               width, label=driver, yerr=_errors(low, [(driver, m) for m in PROFILE], lambda d, m: units[m][0]), capsize=2,
                error_kw={"linewidth": 0.8})
     ax.axhline(1.0, color="grey", linewidth=0.8)
     ax.set_xticks([m + 0.4 - width / 2 for m in range(len(PROFILE))],
@@ -138,11 +148,13 @@ def densities(summary: dict, out: Path) -> Path | None:
         unit, of_mean = _unit(low, metric)
         for table, style, name in ((low, "o-", "low"), (high, "s--", "high")):
             ax.errorbar(drivers, [_ratio(table, d, metric, unit) for d in drivers], fmt=style, label=name,
-                        yerr=[_error(table, d, metric, unit) for d in drivers], capsize=2, linewidth=1)
+                        yerr=_errors(table, [(d, metric) for d in drivers], lambda d, m: unit), capsize=2,
+                        linewidth=1)
         ax.set_title(_label(metric, of_mean, newline=False), fontsize=9)
         ax.set_ylabel("× drivers' mean at low density" if of_mean else "× safe driver at low density", fontsize=8)
         ax.tick_params(axis="x", labelrotation=60, labelsize=7)
-    axes[0].legend(fontsize=8, title="density", title_fontsize=8)
+    fig.legend(*axes[0].get_legend_handles_labels(), fontsize=8, title="density", title_fontsize=8,
+               loc="outside right upper")
     fig.suptitle("Figure 5: behaviour in low and high density traffic (error bars: 95% intervals across runs)")
     path = _save(fig, out / "figure5-densities.png")
     plt.close(fig)
@@ -163,7 +175,7 @@ def road_rage(summary: dict, out: Path) -> Path | None:
     drivers = ["reckless", "road-rage"]
     for ax, metric in zip(axes, ("cutoffs", "following_distance")):
         ax.bar(drivers, [_mean_or_nan(table, d, metric) for d in drivers],
-               yerr=[table.get(d, {}).get(metric, {}).get("ci95") or 0 for d in drivers], capsize=4,
+               yerr=_errors(table, [(d, metric) for d in drivers], lambda d, m: 1.0), capsize=4,
                color=["tab:orange", "tab:red"])
         ax.set_title(LABEL[metric])
         ax.set_xlabel("driver")

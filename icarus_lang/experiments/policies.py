@@ -20,6 +20,7 @@ import statistics
 
 from ..choice import FirstChooser
 from ..errors import ConfigError
+from .evidence import improvement
 
 POLICY_SEED = 104_729  # the random policy's stream is seeded apart from the world's and the learner's
 _PREFER = re.compile(r"prefer-(\d+)")
@@ -119,7 +120,8 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
                "beats_all": sum(all(mine[s] > v[s] for v in shown.values()) for s in common) if shown else None}
         for policy, values in shown.items():
             wins = sum(mine[s] > values[s] for s in values)
-            row["fixed"][policy] = {**_spread(list(values.values())), "trained_wins": wins}
+            row["fixed"][policy] = {**_spread(list(values.values())), "trained_wins": wins,
+                                    "improvement": improvement([mine[s] for s in values], list(values.values()))}
         rows.append(row)
     return rows
 
@@ -129,7 +131,8 @@ def quality_markdown(rows: list[dict]) -> list[str]:
     lines = ["## Policy quality: the trained policy against fixed policies on its own reward", "",
              "Mean reward per cycle over the window; each fixed policy runs on the same skill, traffic and "
              "seeds. Trained: mean (min / median / max) over seeds; wins: seeds (paired) in which the trained "
-             "policy earns more.", ""]
+             "policy earns more; P(better): the probability that a trained run earns more than a run of the "
+             "fixed policy, ties counting half (rliable's probability of improvement).", ""]
     if not rows:
         return [*lines, "Not measured: no fixed-policy runs (or the runs predate the feature means).", ""]
     names = sorted({p for r in rows for p in r["fixed"]})
@@ -137,8 +140,8 @@ def quality_markdown(rows: list[dict]) -> list[str]:
               "|---|---|---|---|" + "---|" * len(names) + "---|"]
     for r in rows:
         t = r["trained"]
-        cells = [f"{r['fixed'][p]['mean']:.3g} (wins {r['fixed'][p]['trained_wins']}/{r['fixed'][p]['n']})"
-                 if p in r["fixed"] else "-" for p in names]
+        cells = [f"{r['fixed'][p]['mean']:.3g} (wins {r['fixed'][p]['trained_wins']}/{r['fixed'][p]['n']}, "
+                 f"P(better) {r['fixed'][p]['improvement']:.2f})" if p in r["fixed"] else "-" for p in names]
         beats = "-" if r["beats_all"] is None else f"{r['beats_all']} of {r['seeds']} seeds"
         lines.append(f"| {r['study']} | {r['density']} | {r['driver']} | {t['mean']:.3g} ({t['min']:.3g} / "
                      f"{t['median']:.3g} / {t['max']:.3g}) | " + " | ".join(cells) + f" | {beats} |")
