@@ -128,3 +128,16 @@ def test_quality_pairs_by_seed_and_reports_the_best_prefer_policy():
     assert set(row["fixed"]) == {"first", "random", "best prefer (prefer-2)"}
     assert row["beats_all"] == sum(m > max(f, r, 2.0) for m, f, r in zip(mine, first, rand))
     assert row["seeds"] == 6
+
+
+def test_an_unknown_fixed_policy_is_a_clean_error_naming_where_it_came_from(tmp_path):
+    from test_cli import icarus
+
+    result = icarus("experiment", "--policies", "first,greedy", "--out", str(tmp_path / "out"), cwd=ROOT)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert "--policies: experiment.policies: unknown fixed policy 'greedy'" in result.stderr
+    config = tmp_path / "study.toml"
+    config.write_text('[experiment]\npolicies = ["first", "prefer-x"]\n')
+    result = icarus("experiment", "--config", str(config), "--out", str(tmp_path / "out"), cwd=ROOT)
+    assert result.returncode == 1 and f"{config}: experiment.policies: unknown fixed policy 'prefer-x'" in result.stderr
+    assert not (tmp_path / "out").exists()  # refused before any run
