@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from icarus_lang.experiments.policies import quality  # noqa: E402
+from icarus_lang.experiments.policies import cell, quality  # noqa: E402
 from icarus_lang.experiments.protocol import PAPER_DRIVERS, load_protocol  # noqa: E402
 from icarus_lang.experiments.report import split  # noqa: E402
 from icarus_lang.experiments.runner import run_jobs  # noqa: E402
@@ -40,8 +40,7 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         t = r["trained"]
         lines.append([r["density"], r["driver"], f"{t['mean']:.3g} ({t['min']:.3g}/{t['median']:.3g}/{t['max']:.3g})",
-                      *(f"{r['fixed'][p]['mean']:.3g} (wins {r['fixed'][p]['trained_wins']}/{r['fixed'][p]['n']})"
-                        if p in r["fixed"] else "-" for p in policies),
+                      *(cell(r, p) + ")" if p in r["fixed"] else "-" for p in policies),
                       "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}"])
     widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
     return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip() for line in lines)

@@ -115,17 +115,19 @@ def test_quality_pairs_by_seed_and_reports_the_best_prefer_policy():
     first = [rng.uniform(0, 3) for _ in range(6)]
     rand = [rng.uniform(0, 3) for _ in range(6)]
     prefer1, prefer2 = [0.1] * 6, [2.0] * 6
+    first[4] = mine[4]  # a seed in which the fixed policy earns exactly what the trained one does
     trained, fixed = synthetic({"crowd-lover": mine}, {"first": first, "random": rand, "prefer-1": prefer1,
                                                         "prefer-2": prefer2})
     (row,) = quality(trained, fixed)
     assert row["trained"]["mean"] == pytest.approx(sum(mine) / 6)
     assert row["trained"]["median"] == pytest.approx(sorted(mine)[2] / 2 + sorted(mine)[3] / 2)
     assert row["fixed"]["first"]["trained_wins"] == sum(m > f for m, f in zip(mine, first))
+    assert row["fixed"]["first"]["ties"] == 1 and row["fixed"]["random"]["ties"] == 0
     # Probability of improvement, unpaired: over all 36 (trained run, fixed run) pairs, ties counting half.
     pairs = [(m > f) + 0.5 * (m == f) for m in mine for f in first]
     assert row["fixed"]["first"]["improvement"] == pytest.approx(sum(pairs) / 36)
     assert row["fixed"]["random"]["mean"] == pytest.approx(sum(rand) / 6)
-    assert set(row["fixed"]) == {"first", "random", "best prefer (prefer-2)"}
+    assert set(row["fixed"]) == {"first", "random", "best prefer"} and row["best_prefer"] == "prefer-2"
     assert row["beats_all"] == sum(m > max(f, r, 2.0) for m, f, r in zip(mine, first, rand))
     assert row["seeds"] == 6
 

@@ -86,7 +86,8 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
     """Per study, density and driver: the trained window reward against each fixed policy's, paired by seed.
 
     ``trained`` and ``fixed`` are run results; a trained result without feature means (saved by an
-    older version) is left out. The best ``prefer-K`` policy per driver is reported as ``best prefer``.
+    older version) is left out. The best ``prefer-K`` policy per driver (by mean) is reported as
+    ``best prefer``, its name in ``best_prefer``.
     """
     by_seed: dict[tuple, dict[str, dict]] = {}
     for r in fixed:
@@ -111,19 +112,28 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
                 against[policy] = {s: window_reward(weights, saved[s]["feature_means"]) for s in common}
         prefer = {p: v for p, v in against.items() if p.startswith("prefer-")}
         shown = {p: v for p, v in against.items() if not p.startswith("prefer-")}
-        if prefer:
-            best = max(prefer, key=lambda p: statistics.fmean(prefer[p].values()))
-            shown[f"best prefer ({best})"] = prefer[best]
+        best = max(prefer, key=lambda p: statistics.fmean(prefer[p].values())) if prefer else None
+        if best:
+            shown["best prefer"] = prefer[best]
         common = [s for s in seeds if all(s in v for v in shown.values())]
         row = {"study": study, "density": density, "driver": driver, "trained": _spread(list(mine.values())),
-               "fixed": {}, "seeds": len(common),
+               "fixed": {}, "seeds": len(common), "best_prefer": best,
                "beats_all": sum(all(mine[s] > v[s] for v in shown.values()) for s in common) if shown else None}
         for policy, values in shown.items():
             wins = sum(mine[s] > values[s] for s in values)
             row["fixed"][policy] = {**_spread(list(values.values())), "trained_wins": wins,
+                                    "ties": sum(mine[s] == values[s] for s in values),
                                     "improvement": improvement([mine[s] for s in values], list(values.values()))}
         rows.append(row)
     return rows
+
+
+def cell(row: dict, policy: str) -> str:
+    """A fixed policy's mean and the trained policy's wins against it, unclosed: ``-1.2 (wins 3/5``."""
+    found = row["fixed"][policy]
+    name = f"{row['best_prefer']}: " if policy == "best prefer" else ""
+    ties = f", ties {found['ties']}" if found["ties"] else ""
+    return f"{name}{found['mean']:.3g} (wins {found['trained_wins']}/{found['n']}{ties}"
 
 
 def quality_markdown(rows: list[dict]) -> list[str]:
@@ -131,7 +141,7 @@ def quality_markdown(rows: list[dict]) -> list[str]:
     lines = ["## Policy quality: the trained policy against fixed policies on its own reward", "",
              "Mean reward per cycle over the window; each fixed policy runs on the same skill, traffic and "
              "seeds. Trained: mean (min / median / max) over seeds; wins: seeds (paired) in which the trained "
-             "policy earns more; P(better): the probability that a trained run earns more than a run of the "
+             "policy earns more (ties: seeds with the same reward); P(better): the probability that a trained run earns more than a run of the "
              "fixed policy, ties counting half (rliable's probability of improvement).", ""]
     if not rows:
         return [*lines, "Not measured: no fixed-policy runs (or the runs predate the feature means).", ""]
@@ -140,8 +150,8 @@ def quality_markdown(rows: list[dict]) -> list[str]:
               "|---|---|---|---|" + "---|" * len(names) + "---|"]
     for r in rows:
         t = r["trained"]
-        cells = [f"{r['fixed'][p]['mean']:.3g} (wins {r['fixed'][p]['trained_wins']}/{r['fixed'][p]['n']}, "
-                 f"P(better) {r['fixed'][p]['improvement']:.2f})" if p in r["fixed"] else "-" for p in names]
+        cells = [cell(r, p) + f", P(better) {r['fixed'][p]['improvement']:.2f})" if p in r["fixed"] else "-"
+                 for p in names]
         beats = "-" if r["beats_all"] is None else f"{r['beats_all']} of {r['seeds']} seeds"
         lines.append(f"| {r['study']} | {r['density']} | {r['driver']} | {t['mean']:.3g} ({t['min']:.3g} / "
                      f"{t['median']:.3g} / {t['max']:.3g}) | " + " | ".join(cells) + f" | {beats} |")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from rich.table import Table
 from rich.text import Text
 
+from .policies import cell
 from .reliability import METRICS
 from .report import Report, paired_text
 
@@ -35,8 +36,7 @@ def quality_table(report: Report) -> Table:
         table.add_column(column, justify="left" if column in ("study", "density", "driver") else "right")
     for r in rows:
         t = r["trained"]
-        cells = [f"{r['fixed'][p]['mean']:.3g} (wins {r['fixed'][p]['trained_wins']}/{r['fixed'][p]['n']})"
-                 if p in r["fixed"] else "-" for p in names]
+        cells = [cell(r, p) + ")" if p in r["fixed"] else "-" for p in names]
         beats = "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}"
         table.add_row(r["study"], r["density"], r["driver"],
                       f"{t['mean']:.3g} ({t['min']:.3g}/{t['median']:.3g}/{t['max']:.3g})", *cells, beats)
