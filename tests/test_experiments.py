@@ -170,6 +170,8 @@ def test_a_small_experiment_end_to_end_is_deterministic_and_resumes(tmp_path):
     strip = lambda rs: [{**r, "seconds": 0} for r in rs]  # noqa: E731 - wall time differs
     assert strip(json.loads((tmp_path / "b" / "runs.json").read_text())) == strip(runs)
     assert strip(json.loads((tmp_path / "b" / "policies.json").read_text())) == strip(policies)
+    for name in ("claims.md", "claims.json"):  # the bootstrap is seeded: the same runs, the same report
+        assert (tmp_path / "b" / name).read_text() == (out / name).read_text(), name
     assert (tmp_path / "b" / "summary.csv").read_text().count("\n") == (out / "summary.csv").read_text().count("\n")
     # Rerunning resumes: nothing is run again.
     again = icarus(*tiny(tmp_path, "a"), cwd=ROOT)
