@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import statistics
+
 from rich.table import Table
 from rich.text import Text
 
@@ -12,6 +14,12 @@ from .report import Report, paired_text
 
 def _g(value) -> str:
     return "-" if value is None else f"{value:.3g}"
+
+
+def median_cv(drivers: dict, metric: str) -> float | None:
+    """The median over drivers of a metric's coefficient of variation across runs (drivers without one left out)."""
+    found = [cells[metric]["cv"] for cells in drivers.values() if cells[metric].get("cv") is not None]
+    return statistics.median(found) if found else None
 
 
 def claims_table(report: Report) -> Table:
@@ -61,11 +69,14 @@ def reliability_tables(report: Report) -> list[Table]:
         for truth in names:
             table.add_row(truth, *(str(ident["confusion"][truth][g]) for g in names))
         out.append(table)
-    ratio = Table(title="between-driver over within-driver variance (ANOVA F) per metric", title_justify="left")
+    ratio = Table(title="per metric: between-driver over within-driver variance (ANOVA F; near 1: the seed "
+                        "decides as much as the reward), and the drivers' median CV across runs", title_justify="left")
     ratio.add_column("density")
+    ratio.add_column("statistic")
     for metric in METRICS:
         ratio.add_column(metric.replace("_", " "), justify="right")
     for density, cells in section["variance_ratio"].items():
-        ratio.add_row(density, *(_g(cells[m]["f"]) for m in METRICS))
+        ratio.add_row(density, "F", *(_g(cells[m]["f"]) for m in METRICS))
+        ratio.add_row(density, "median CV", *(_g(median_cv(section["spread"][density], m)) for m in METRICS))
     out.append(ratio)
     return out
