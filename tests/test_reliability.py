@@ -17,6 +17,7 @@ import pytest
 
 from icarus_lang.experiments.reliability import METRICS, identification, spread, variance_ratio
 from icarus_lang.experiments.summary import runs_csv
+from icarus_lang.experiments.tables import median_cv
 
 SEPARABILITY = Path("/work/shared/tools/separability.py")
 DRIVERS = ("airport", "safe", "goldfish", "reckless", "crowd-lover", "crowd-hater")
@@ -93,6 +94,11 @@ def test_identification_agrees_with_the_outside_checkers_method(tmp_path, seed):
                              check=True).stdout
         tool = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+): .*?\((\d+)/\d+;", out, re.M)}
         assert tool == expected
+        cells = spread(results)
+        for line in out.splitlines():
+            density = line.split(":")[0]
+            for metric, shown in re.findall(r"(\w+) (\d+\.\d\d)", line.split("median CV across runs:")[1]):
+                assert f"{median_cv(cells[density], metric):.2f}" == shown, (density, metric)
 
 
 def test_spread_and_cv_by_hand():
