@@ -6,6 +6,8 @@ and exit non-zero; only a genuine crash shows a Python traceback.
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
 import time
 from pathlib import Path
@@ -197,65 +199,89 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
 @_plan_file
 @click.option("--reward", "reward_file", required=True, type=click.Path(exists=True, dir_okay=False),
               help="The agent: a reward weight table (rewards/*.toml).")
-@click.option("--iterations", default=32_000, show_default=True, type=click.IntRange(1), help="Training cycles.")
+@click.option("--iterations", default=32_000, show_default=True, type=click.IntRange(1),
+              help="Training cycles in all (with --resume, the model's included).")
 @click.option("--density", default="low", show_default=True, metavar="low|high|N", help="Traffic density.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Fixes traffic, start and exploration.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
               help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), metavar="MODEL",
-              help="Where to save the model (default: models/<reward>-seed<seed>.json).")
-@click.option("--resume", "resume_file", type=click.Path(exists=True, dir_okay=False), metavar="MODEL",
-              help="Continue training a saved model (same plan file) in a new run of the world.")
+              help="Where to save the model (default: the --resume model, else models/<reward>-seed<seed>.json); "
+                   "its checkpoint goes beside it as MODEL.state.json.")
+@click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="MODEL",
+              help="Continue training a saved model (same plan file) to --iterations cycles in all: exactly as "
+                   "one uninterrupted run, from its checkpoint, if the settings are the same; otherwise its "
+                   "values in a new run of the world.")
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
               help="TOML file with [freeway] and [learner] settings.")
 @click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
-              help="Save the model every N cycles (0: only at the end).")
+              help="Save the model and its checkpoint every N cycles (0: only at the end).")
 def train(file: Path, reward_file: str, iterations: int, density: str, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int) -> None:
     """Train a driver with SHARSHA from a reward table, save the model, report what it learned."""
+    from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway import run as freeway_run
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
     from icarus_lang.learning import Divergence
     from icarus_lang.learning.settings import load_learner
-    from icarus_lang.models import load_model, save_model
+    from icarus_lang.models import save_model
     from icarus_lang.rewards import load_reward
 
     reward = load_reward(reward_file, FEATURES)
     settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density), ("freeway", "learner"))
-    resume = load_model(resume_file, file) if resume_file else None
-    learner = load_learner(config, resume.learner if resume else None)
-    out = Path(out_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
+    resume, state = _read_resume(resume_file, file) if resume_file else (None, None)
+    learner = load_learner(config, resume.learner if resume else checkpoints.learner_settings(state) if state else None)
+    out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
     try:  # find out now, not after the training, that the model cannot be written there
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
     if out.is_dir():
         abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
-    training = Training(file, None, reward, settings, learner, seed, iterations, window, resume)
+    identity = checkpoints.identity(file, reward, settings, learner, seed)
+    if state is not None:
+        state = _matching_checkpoint(state, identity, resume_file, resume is not None)
+    if state is not None:
+        window = _resumed_window(state, iterations, window)
+    start = state["cycles"] if state else resume.cycles if resume else 0
+    if start >= iterations:
+        abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
+              "--iterations is the number of cycles to train to, theirs included")
+    training = Training(file, None, reward, settings, learner, seed, iterations, window, resume, state)
     for d in training.drive.interpreter.program.warnings:
         errors.print(display.diagnostic(d), soft_wrap=True)
-    saved = None
+
+    def save():  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
+        model = training.model()
+        checkpoints.save_state(training, identity, checkpoints.state_path(out))
+        save_model(model, out)
+        return model
+
+    saved = start if resume_file and out == Path(resume_file) else None
     try:
-        with _progress() as progress:
-            task = progress.add_task(f"training {reward.name}", total=iterations, rate="")
+        with _progress() as progress, _interrupts_between_cycles() as interrupted:
+            task = progress.add_task(f"training {reward.name}", total=iterations, completed=start, rate="")
             started, recent = time.perf_counter(), []
-            for cycle in range(1, iterations + 1):
+            while training.cycle < iterations:
                 training.step()
+                cycle = training.cycle
                 recent.append(training.drive.reward)
                 if cycle % 500 == 0:
-                    rate = cycle / (time.perf_counter() - started)
+                    rate = (cycle - start) / (time.perf_counter() - started)
                     mean = sum(recent) / len(recent)
                     recent.clear()
                     progress.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
                 if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
-                    save_model(training.model(), out)
+                    save()
                     saved = cycle
-        model = training.model()
-        save_model(model, out)
+                if interrupted:
+                    raise KeyboardInterrupt
+            model = save()
     except KeyboardInterrupt:
-        save_model(training.model(), out)
-        errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}[/]")
+        save()
+        errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}; "
+                     f"rerun with --resume {escape(str(out))} to continue the run[/]")
         sys.exit(130)
     except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
         kept = f"the model saved at cycle {saved:,} is kept in {out}" if saved else "no model was saved"
@@ -385,6 +411,66 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     console.print(table)
     console.print(f"best reward table written to [bold]{escape(str(Path(out_dir) / 'best.toml'))}[/] "
                   f"({result['trials']} trials)", highlight=False)
+
+
+def _read_resume(model_file: str, plan_file: Path):
+    """The model to resume and its checkpoint, either of which may be missing (not both).
+
+    A run killed between writing its first checkpoint and its first model leaves only the checkpoint.
+    """
+    from icarus_lang import checkpoint as checkpoints
+    from icarus_lang.models import load_model
+
+    path = checkpoints.state_path(model_file)
+    model = load_model(model_file, plan_file) if Path(model_file).exists() else None
+    state = checkpoints.load_state(path)
+    if model is None and state is None:
+        abort(f"--resume {model_file}: no such model, nor a checkpoint {path} beside it")
+    if state is None:
+        errors.print(f"[yellow]warning:[/] no checkpoint {escape(str(path))} beside the model: its values train on "
+                     "in a new run of the world, not as one uninterrupted run", highlight=False, soft_wrap=True)
+    return model, state
+
+
+def _matching_checkpoint(state: dict, identity: dict, model_file: str, have_model: bool) -> dict | None:
+    """The checkpoint if this run is the one it came from; otherwise None (with a warning), or an error
+    if there is no model to fall back on."""
+    from icarus_lang import checkpoint as checkpoints
+
+    changed = checkpoints.differences(state, identity)
+    if not changed:
+        return state
+    listed = f"{'; '.join(changed[:4])}{'; ...' if len(changed) > 4 else ''}"
+    if not have_model:
+        abort(f"--resume {model_file}: there is only its checkpoint {state['file']}, from a run with other "
+              f"settings ({listed})")
+    errors.print(f"[yellow]warning:[/] this run's settings differ from the checkpoint's ({escape(listed)}): "
+                 "the model's values train on in a new run of the world", highlight=False, soft_wrap=True)
+    return None
+
+
+def _resumed_window(state: dict, iterations: int, window: int) -> int:
+    """--window, or if not given the checkpoint's; refused if it starts before the behaviour the checkpoint kept."""
+    from icarus_lang import checkpoint as checkpoints
+
+    if click.get_current_context().get_parameter_source("window") is click.core.ParameterSource.DEFAULT:
+        window = state["window"] or iterations  # None: the whole run
+    first = checkpoints.first_recorded(state)
+    if iterations - min(window, iterations) < first:
+        abort(f"--window {window:,}: {state['file']} kept the behaviour of the cycles from {first:,} on, "
+              f"so a window ending at cycle {iterations:,} can hold at most {iterations - first:,} cycles")
+    return window
+
+
+@contextlib.contextmanager
+def _interrupts_between_cycles():
+    """Ctrl-C takes effect at the end of the cycle under way, so what is saved is a whole cycle's state."""
+    interrupted: list[bool] = []
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
+    try:
+        yield interrupted
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _progress():

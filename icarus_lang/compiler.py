@@ -357,7 +357,8 @@ class _PlanCompiler:
                 path.append(id(frame.site))
                 frame = frame.parent
             key = tuple(path)
-            position, seen = interp.sequences.get(key, (0, -1))
+            entry = interp.sequences.get(key)
+            position, seen = entry if entry is not None else interp.new_sequence(key, stmt, fr)
             if seen != interp.cycle - 1 and seen != interp.cycle:
                 position = 0  # not evaluated last cycle: start again from the first step
             while position < last:

@@ -40,6 +40,8 @@ class Interpreter:
         self.depth = 0  # nesting of recursive plan calls in the current cycle
         self.sensor_cache: dict = {}
         self.sequences: dict = {}  # key -> (position, last cycle evaluated)
+        self.sequence_names: dict = {}  # key (object ids) -> a name that holds across processes
+        self._restored_sequences: dict = {}  # name -> (position, cycle) from a checkpoint, until seen
         self.pending_sequences: list = []  # (key, position) written this cycle, in order
         self.plans = compile_program(program, world, self)
         self._top = self.plans[program.top]
@@ -73,6 +75,40 @@ class Interpreter:
         for key, position in self.pending_sequences:
             self.sequences[key] = (position, self.cycle)
         self.pending_sequences.clear()
+
+    def new_sequence(self, key: tuple, statement, frame: Frame) -> tuple[int, int]:
+        """A sequence's first evaluation at this calling path: name its key, which is made of object
+        ids, so that a checkpoint can hold its position; (position, last cycle evaluated)."""
+        labels = [f"sequence@{statement.span.line}:{statement.span.column}"]
+        while frame is not None:
+            site = frame.site
+            labels.append(frame.plan.name if site is None else f"{site.callee or 'statement'}@{site.span.line}:{site.span.column}")
+            frame = frame.parent
+        name = "<".join(labels)
+        self.sequence_names[key] = name
+        entry = self._restored_sequences.pop(name, None)
+        if entry is None:
+            return 0, -1
+        self.sequences[key] = entry
+        return entry
+
+    def state(self) -> dict:
+        """The cycle and the positions of the sequences evaluated in it, as JSON values (checkpoint.py).
+
+        A position not evaluated in the last cycle restarts from the first step, so it is left out.
+        """
+        live = {name: list(entry) for name, entry in self._restored_sequences.items() if entry[1] == self.cycle}
+        for key, entry in self.sequences.items():
+            if entry[1] == self.cycle:
+                live[self.sequence_names[key]] = list(entry)
+        return {"cycle": self.cycle, "sequences": live}
+
+    def restore(self, state: dict) -> None:
+        """Continue from :meth:`state`: positions are matched by name as their sequences come round."""
+        self.cycle = int(state["cycle"])
+        self.sequences.clear()
+        self.sequence_names.clear()
+        self._restored_sequences = {str(name): (int(p), int(c)) for name, (p, c) in state["sequences"].items()}
 
     def error(self, message: str, frame: Frame, span) -> IcarusRuntimeError:
         """The runtime error for ``frame``, with the Icarus calling stack above it."""

@@ -52,9 +52,13 @@ class Model:
 
 def save_model(model: Model, path: str | Path) -> None:
     """Write atomically: a crash or Ctrl-C mid-write leaves the old file, never a corrupt one."""
+    write_atomically(path, json.dumps(model.to_json(), indent=1, allow_nan=False))
+
+
+def write_atomically(path: str | Path, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path``, flush it to disk, then rename it over ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(model.to_json(), indent=1, allow_nan=False)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(handle, "w", encoding="utf-8") as out:

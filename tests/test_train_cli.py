@@ -70,7 +70,7 @@ def test_run_and_show_a_trained_model(trained):
 def test_resume_continues_and_refuses_another_plan(trained, tmp_path):
     folder, model, _ = trained
     resumed = tmp_path / "more.json"
-    result = icarus("train", str(DRIVE), "--reward", str(REWARDS / "airport.toml"), "--iterations", "500",
+    result = icarus("train", str(DRIVE), "--reward", str(REWARDS / "airport.toml"), "--iterations", "3500",
                     "--resume", str(model), "--out", str(resumed), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert json.loads(resumed.read_text())["cycles"] == 3500

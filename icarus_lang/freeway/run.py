@@ -6,6 +6,7 @@ the action and advances one time step, and the metrics record the result.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +56,10 @@ def freeway_settings(config: str | Path | None = None, density: float | str | No
     return settings
 
 
+# The reward features Metrics.record reads: a checkpoint keeps these of each cycle recorded.
+RECORDED_FEATURES = ("speed-deviation", "lane-change", "cutoff", "collision", "passed")
+
+
 @dataclass
 class Step:
     """What one cycle produced, for traces, views and learners."""
@@ -73,7 +78,7 @@ class Drive:
     """
 
     def __init__(self, program: CheckedProgram, world: FreewayWorld, chooser=None, record_from: int = 0,
-                 learner=None, reward=None):
+                 learner=None, reward=None, history: int = 0):
         self.world = world
         self.learner = learner
         self.reward_table = reward
@@ -83,6 +88,9 @@ class Drive:
         self.cycle = 0
         self.reward: float | None = None  # the reward that followed the last action
         self.reward_sum = 0.0
+        # What the metrics recorded, of the last ``history`` cycles: a run resumed and trained for
+        # longer measures a later window, and replays its start from here.
+        self.history: deque | None = deque(maxlen=history) if history else None
 
     def step(self) -> Step:
         decision = self.interpreter.decide()
@@ -95,6 +103,45 @@ class Drive:
             self.reward = self.reward_table.reward(features)
             self.reward_sum += self.reward
         if self.cycle >= self.record_from:
-            self.metrics.record(world.last_action, features, world.agent_lane, world.following_gap())
+            record = (world.last_action, features, world.agent_lane, world.following_gap())
+            self.metrics.record(*record)
+            if self.history is not None:
+                self.history.append(record)
         self.cycle += 1
         return Step(self.cycle, decision, features)
+
+    # -- checkpoints ------------------------------------------------------------------
+
+    def state(self) -> dict:
+        """The counters and the recorded history, as JSON values (``icarus_lang/checkpoint.py``)."""
+        records = list(self.history or ())
+        history = {"actions": [r[0] for r in records], "lanes": [r[2] for r in records],
+                   "following": [r[3] for r in records],
+                   "features": {name: [r[1][name] for r in records] for name in RECORDED_FEATURES}}
+        return {"cycle": self.cycle, "reward": self.reward, "reward_sum": self.reward_sum, "history": history}
+
+    def restore(self, state: dict) -> None:
+        """Continue from :meth:`state`: the metrics are those of the cycles from ``record_from`` on,
+        replayed from the history in the order they were recorded."""
+        self.cycle, self.reward_sum = int(state["cycle"]), float(state["reward_sum"])
+        self.reward = None if state["reward"] is None else float(state["reward"])
+        saved = state["history"]
+        columns = {name: [float(v) for v in values] for name, values in saved["features"].items()}
+        kept = len(saved["actions"])
+        if not all(len(c) == kept for c in (saved["lanes"], saved["following"], *columns.values())):
+            raise ValueError("history: its columns differ in length")
+        first = self.cycle - kept  # the cycle of the oldest record kept, or this one if none is
+        if self.record_from < first:
+            raise ValueError(f"history: the metrics window starts at cycle {self.record_from}, "
+                             f"but the records kept start at cycle {first}")
+        self.metrics = Metrics()
+        if self.history is not None:
+            self.history.clear()
+        for i in range(kept):
+            following = saved["following"][i]
+            record = (saved["actions"][i], {name: column[i] for name, column in columns.items()},
+                      int(saved["lanes"][i]), None if following is None else float(following))
+            if self.history is not None:
+                self.history.append(record)
+            if first + i >= self.record_from:
+                self.metrics.record(*record)

@@ -94,6 +94,35 @@ class Layout:
         below[empty] = -1
         return above, below
 
+    def state(self) -> dict:
+        """The order as JSON values, for a training checkpoint (``icarus_lang/checkpoint.py``).
+
+        The gaps are left out: ``kernels.follow`` refills them before any use,
+        and until then they hold uninitialised memory (possibly NaN).
+        """
+        return {"length": self.length, "car": self.car, "order": self.order.tolist(), "key": self.key.tolist(),
+                "starts": self.starts.tolist(), "counts": self.counts.tolist(), "leader": self.leader.tolist(),
+                "follower": self.follower.tolist(), "alone": self.alone.tolist()}
+
+    @classmethod
+    def from_state(cls, state: dict) -> Layout:
+        """The layout :meth:`state` described, exactly: a lane's order is kept, not sorted afresh."""
+        layout = cls.__new__(cls)
+        layout.length, layout.car = float(state["length"]), float(state["car"])
+        layout.order = np.array(state["order"], dtype=np.int64)
+        layout.key = np.array(state["key"], dtype=np.float64)
+        layout.starts = np.array(state["starts"], dtype=np.int64)
+        layout.counts = np.array(state["counts"], dtype=np.int64)
+        layout.leader = np.array(state["leader"], dtype=np.int64)
+        layout.follower = np.array(state["follower"], dtype=np.int64)
+        layout.alone = np.array(state["alone"], dtype=np.int64)
+        m = len(layout.order)
+        if not len(layout.key) == len(layout.leader) == len(layout.follower) == m:
+            raise ValueError("layout: order, keys, leaders and followers differ in length")
+        layout.leaders, layout.followers = layout.leader.tolist(), layout.follower.tolist()
+        layout.ahead, layout.gap = np.empty(m), np.empty(m)
+        return layout
+
 
 def idm_scalar(v: float, v0: float, gap: float, v_lead: float, p: IDM) -> float:
     """IDM acceleration for one car (plain floats: a one-element numpy call costs far more)."""

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..check import CheckedProgram
 from ..learning import Divergence, Learner, Sharsha
+from ..learning.values import ValueFunction
 from ..models import Model, plan_hash
 from ..rewards import RewardTable
 from .params import Freeway
@@ -21,35 +22,61 @@ EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the 
 
 
 class Training:
-    """One training run: ``cycles`` cycles, metrics over the last ``window`` of them."""
+    """One training run to ``cycles`` cycles in all; metrics over the last ``window`` of them.
+
+    ``state``, a checkpoint of this run (``icarus_lang/checkpoint.py``),
+    continues it exactly: to the same end it gives the run never
+    interrupted, bit for bit. Without one, ``resume`` continues a saved
+    model's values (and its cycle count, which drives the schedules) in a
+    new run of the world, whose metrics cover only the cycles it trains.
+    """
 
     def __init__(self, plan_file: str | Path, program: CheckedProgram | None, reward: RewardTable,
                  freeway: Freeway, learner: Sharsha, seed: int, cycles: int, window: int | None = None,
-                 resume: Model | None = None):
+                 resume: Model | None = None, state: dict | None = None):
         self.plan_file, self.reward, self.freeway, self.seed, self.cycles = str(plan_file), reward, freeway, seed, cycles
         self.world = FreewayWorld(freeway, seed)
         if program is None:
             from .. import load
 
             program = load(plan_file, self.world.vocabulary)
-        functions = resume.functions if resume is not None else {}
-        start = resume.cycles if resume is not None else 0
+        functions = resume.functions if resume is not None and state is None else {}
+        start = resume.cycles if resume is not None and state is None else 0
         self.learner = Learner(learner, seed=seed + EXPLORATION_SEED, functions=functions, cycle=start)
-        window = cycles if window is None else min(window, cycles)
-        self.drive = Drive(program, self.world, learner=self.learner, reward=reward, record_from=cycles - window)
+        self.requested_window, measured = window, cycles - start
+        self.window = measured if window is None else min(window, measured)
+        self.drive = Drive(program, self.world, learner=self.learner, reward=reward, record_from=cycles - self.window,
+                           history=self.window)
+        self.drive.cycle = start
         self.plan_sha256 = plan_hash(plan_file)
+        if state is not None:
+            from ..checkpoint import restore
+
+            restore(self, state)
 
     @property
     def cycle(self) -> int:
+        """Cycles trained, those of the model resumed included."""
         return self.drive.cycle
 
     def step(self):
         return self.drive.step()
 
     def model(self) -> Model:
-        """The model reached so far (traces folded into the weights); Divergence if not finite."""
-        if not self.learner.finite():
-            raise Divergence(f"cycle {self.learner.cycle}: a value estimate is not a finite number")
-        return Model(self.plan_file, self.plan_sha256, self.learner.settings, self.learner.functions,
-                     self.reward.to_json(), {"freeway": dataclasses.asdict(self.freeway)}, self.seed,
-                     self.learner.cycle, self.drive.metrics.summary())
+        """The model reached so far (traces folded into the weights); Divergence if not finite.
+
+        Folding and saving change the learner's arithmetic from then on (rescaled
+        traces, statistics merged early), so the learner is put back as it was:
+        a run saved at every checkpoint trains the same values as one never saved.
+        """
+        learner = self.learner
+        before = learner.state()
+        try:
+            if not learner.finite():
+                raise Divergence(f"cycle {learner.cycle}: a value estimate is not a finite number")
+            functions = {key: ValueFunction.from_json(key, vf.to_json()) for key, vf in learner.functions.items()}
+        finally:
+            learner.restore(before)
+        return Model(self.plan_file, self.plan_sha256, learner.settings, functions, self.reward.to_json(),
+                     {"freeway": dataclasses.asdict(self.freeway)}, self.seed, learner.cycle,
+                     self.drive.metrics.summary())

@@ -588,3 +588,64 @@ class FreewayWorld(World):
     def following_gap(self) -> float | None:
         """The gap to the car ahead in the agent's lane, if one is within sensor range (for metrics)."""
         return self.sense_distance_ahead()
+
+    # -- checkpoints --------------------------------------------------------------
+
+    def state(self) -> dict:
+        """Everything this world's future depends on, as JSON values (``icarus_lang/checkpoint.py``).
+
+        Left out: what each step recomputes before reading it (accelerations,
+        displacements, the layout's gaps) and MOBIL's candidate moves, which
+        are a function of the lanes and home lanes and are rebuilt on demand.
+        """
+        def neighbour(entry):
+            return None if entry is None else [int(entry[0]), float(entry[1])]
+
+        return {
+            "seed": self.seed, "rng": self.rng.bit_generator.state, "cycle": self.cycle, "time": self.time,
+            "x": self.X.tolist(), "v": self.V.tolist(), "v0": self.V0.tolist(), "lane": self.LANE.tolist(),
+            "home": self.home.tolist(), "present": self.present, "stale": self._stale, "entries": self.m,
+            "layout": self.layout.state(),
+            "agent": {"lane": self.agent_lane, "from": self.agent_from, "change_time": self.change_time,
+                      "x": self.ax, "v": self.av, "command": self.command},
+            "slots": [list(slot) for slot in self._slots],
+            "ahead": [neighbour(e) for e in self.ahead], "behind": [neighbour(e) for e in self.behind],
+            "closest_ahead": neighbour(self.closest_ahead), "closest_behind": neighbour(self.closest_behind),
+            "near": list(self.near), "started_change": self.started_change, "cutoff": self.cutoff,
+            "collided": self.collided, "passed_now": self.passed_now, "last_action": self.last_action,
+            "features": dict(self.features),
+        }
+
+    def restore(self, state: dict) -> None:
+        """Put this world (built with the same settings) into the state :meth:`state` described."""
+        def neighbour(entry):
+            return None if entry is None else (int(entry[0]), float(entry[1]))
+
+        def optional(value):
+            return None if value is None else int(value)
+
+        n = self.n
+        if len(state["x"]) != n + 2:
+            raise ValueError(f"world: {len(state['x']) - 2} traffic cars, expected {n}")
+        self.rng.bit_generator.state = state["rng"]
+        self.seed, self.cycle, self.time = int(state["seed"]), int(state["cycle"]), float(state["time"])
+        # In place: x, v, v0 and lane are views of these arrays.
+        self.X[:], self.V[:], self.V0[:] = state["x"], state["v"], state["v0"]
+        self.LANE[:] = state["lane"]
+        self.home = np.array(state["home"], dtype=np.int64)
+        self.present, self._stale, self.m = bool(state["present"]), bool(state["stale"]), int(state["entries"])
+        self.layout = Layout.from_state(state["layout"])
+        self._moves = None  # a function of lane and home: rebuilt identically at the next MOBIL decision
+        agent = state["agent"]
+        self.agent_lane, self.agent_from = int(agent["lane"]), optional(agent["from"])
+        self.change_time, self.ax, self.av = float(agent["change_time"]), float(agent["x"]), float(agent["v"])
+        self.command = float(agent["command"])
+        self._slots = [(optional(a), optional(b)) for a, b in state["slots"]]
+        self.ahead = [neighbour(e) for e in state["ahead"]]
+        self.behind = [neighbour(e) for e in state["behind"]]
+        self.closest_ahead, self.closest_behind = neighbour(state["closest_ahead"]), neighbour(state["closest_behind"])
+        self.near = [int(k) for k in state["near"]]
+        self.started_change, self.cutoff = bool(state["started_change"]), bool(state["cutoff"])
+        self.collided, self.passed_now = bool(state["collided"]), int(state["passed_now"])
+        self.last_action = state["last_action"]
+        self.features = {str(k): float(v) for k, v in state["features"].items()}

@@ -242,3 +242,39 @@ class Learner:
         if self.settings.learn:
             self._rescale()
         return all(all(map(math.isfinite, vf.weights)) for vf in self.functions.values())
+
+    # -- checkpoints -------------------------------------------------------------------
+
+    def state(self) -> dict:
+        """Everything the learner's future depends on, as JSON values (``icarus_lang/checkpoint.py``).
+
+        Between cycles the encoder's cache is empty; the values offered at the
+        last choices are for display only.
+        """
+        version, internal, gauss = self.random.getstate()
+        previous = None if self._previous is None else [
+            {"function": e.vf.key, "raw": list(e.raw), "x": None if e.x is None else list(e.x)} for e in self._previous]
+        return {"random": [version, list(internal), gauss], "cycle": self.cycle, "scale": self._scale,
+                "accumulator": self._accumulator, "previous": previous,
+                "functions": {key: vf.state() for key, vf in self.functions.items()}}
+
+    def restore(self, state: dict) -> None:
+        """Continue exactly from :meth:`state` (same settings and program)."""
+        version, internal, gauss = state["random"]
+        self.random.setstate((int(version), tuple(int(i) for i in internal), None if gauss is None else float(gauss)))
+        self.cycle, self._scale, self._accumulator = int(state["cycle"]), float(state["scale"]), float(state["accumulator"])
+        functions = {}
+        for key, saved in state["functions"].items():
+            vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]])
+            vf.restore(saved)
+        self.functions.clear()  # the same dict: a model holding it sees the restored functions
+        self.functions.update(functions)
+        self.encoder = Encoder(self.functions)  # its calling paths are found again on first use
+        self._previous = None
+        if state["previous"] is not None:
+            self._previous = []
+            for saved in state["previous"]:
+                encoding = Encoding(functions[saved["function"]], [float(v) for v in saved["raw"]])
+                encoding.x = None if saved["x"] is None else [float(v) for v in saved["x"]]
+                self._previous.append(encoding)
+        self.last_values, self.shown_values = {}, {}

@@ -152,6 +152,40 @@ class ValueFunction:
                 raise ValueError(f"value function {key}: applied normalisation differs in length")
         return vf
 
+    def state(self) -> dict:
+        """Everything, unmerged observations and trace included, as JSON values (checkpoint.py).
+
+        Unlike :meth:`to_json` it changes nothing: merging or refreshing the
+        statistics early would round differently from the run not checkpointed.
+        """
+        applied = None if self._stamp < 0 else {"at": self._stamp, "centre": list(self._centre),
+                                                "scale": list(self._scale)}
+        return {"names": list(self.names), "weights": list(self.weights),
+                "trace": None if self.trace is None else list(self.trace), "mark": self.mark, "count": self.count,
+                "mean": list(self._mean), "m2": list(self._m2), "pending": [list(row) for row in self._pending],
+                "applied": applied}
+
+    def restore(self, state: dict) -> None:
+        """Take the state :meth:`state` described (for a function with the same feature names)."""
+        def floats(values):
+            values = [float(v) for v in values]
+            if len(values) != len(self.names):
+                raise ValueError(f"value function {self.key}: {len(values)} numbers for {len(self.names)} features")
+            return values
+
+        if [str(name) for name in state["names"]] != self.names:
+            raise ValueError(f"value function {self.key}: its features differ from the checkpoint's")
+        self.weights = floats(state["weights"])
+        self.trace = None if state["trace"] is None else floats(state["trace"])
+        self.mark, self.count = float(state["mark"]), int(state["count"])
+        self._mean, self._m2 = floats(state["mean"]), floats(state["m2"])
+        self._pending = [floats(row) for row in state["pending"]]
+        applied = state["applied"]
+        if applied is None:
+            self._stamp = -1
+        else:
+            self._stamp, self._centre, self._scale = int(applied["at"]), floats(applied["centre"]), floats(applied["scale"])
+
 class Encoding:
     """A frame as the learner sees it: its value function and raw features (cached per cycle)."""
 

@@ -1,0 +1,227 @@
+"""Exact resume: a training run stopped at a checkpoint (or by kill -9, or Ctrl-C) and resumed is,
+bit for bit, the run never stopped: the same model file, the same metrics, the same state.
+
+The reference is one uninterrupted run per density; everything is compared as a user sees it
+(the model file, the behaviour reported) plus the checkpoint a further resume would start from.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+from click.testing import CliRunner
+from test_cli import DRIVE, ROOT, icarus, icarus_command
+
+import cli
+from icarus_lang import checkpoint
+from icarus_lang.freeway.features import FEATURES, Metrics
+from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.run import RECORDED_FEATURES
+from icarus_lang.freeway.train import Training
+from icarus_lang.learning.settings import Sharsha
+from icarus_lang.models import save_model
+from icarus_lang.rewards import load_reward
+
+REWARD = ROOT / "rewards" / "safe.toml"
+SEED, CYCLES, WINDOW, EVERY = 3, 3000, 2000, 500
+
+
+def training(density: str, cycles: int, state: dict | None = None, plan=DRIVE, window: int = WINDOW) -> Training:
+    reward = load_reward(REWARD, FEATURES)
+    return Training(str(plan), None, reward, Freeway().with_density(density), Sharsha(), SEED, cycles, window,
+                    state=state)
+
+
+def identity(density: str, plan=DRIVE) -> dict:
+    return checkpoint.identity(str(plan), load_reward(REWARD, FEATURES), Freeway().with_density(density), Sharsha(),
+                               SEED)
+
+
+def run_to(run: Training, end: int, saves=None) -> Training:
+    """Step to cycle ``end``; at every EVERY cycles call ``saves(run)``, as ``icarus train`` checkpoints."""
+    while run.cycle < end:
+        run.step()
+        if saves is not None and run.cycle % EVERY == 0:
+            saves(run)
+    return run
+
+
+def outcome(run: Training, density: str) -> dict:
+    """What the run leaves: its model file, its metrics, and the checkpoint a resume would continue from."""
+    return {"model": run.model().to_json(), "metrics": run.drive.metrics.summary(),
+            "state": json.loads(json.dumps(checkpoint.capture(run, identity(density))))}
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """One uninterrupted run of CYCLES per density, never saved before its end."""
+    return {density: outcome(run_to(training(density, CYCLES), CYCLES), density) for density in ("low", "high")}
+
+
+@pytest.mark.parametrize("density", ["low", "high"])  # high: MOBIL's lane changes, lane-change caches, contacts
+def test_half_a_run_resumed_for_the_other_half_is_the_whole_run(reference, density, tmp_path):
+    """The issue's reproducer at small scale: 1,500 cycles, then --resume to 3,000, against 3,000 in one run.
+
+    The first run's metrics window (all its 1,500 cycles) is not the whole run's (the last 2,000), so the
+    resumed run must measure from cycle 1,000, behind its checkpoint; the first run saved its model and
+    checkpoint every 500 cycles, and saving must not change what it learns.
+    """
+    ident = identity(density)
+
+    def saves(run):
+        checkpoint.save_state(run, ident, tmp_path / f"{run.cycle}.state.json")
+        save_model(run.model(), tmp_path / "model.json")
+
+    run_to(training(density, CYCLES // 2), CYCLES // 2, saves)
+    resumed = run_to(training(density, CYCLES, checkpoint.load_state(tmp_path / f"{CYCLES // 2}.state.json")),
+                     CYCLES, saves)
+    expected = reference[density]
+    assert expected["metrics"]["cycles"] == WINDOW
+    if density == "high":  # the traffic changed lanes, so MOBIL's decisions were part of what was resumed
+        assert expected["state"]["world"]["lane"] != reference["low"]["state"]["world"]["lane"]
+    assert outcome(resumed, density) == expected
+    # From a later checkpoint too: any of them continues to the same end.
+    late = run_to(training(density, CYCLES, checkpoint.load_state(tmp_path / f"{CYCLES - EVERY}.state.json")), CYCLES)
+    assert outcome(late, density) == expected
+
+
+def test_a_run_killed_with_sigkill_after_a_checkpoint_resumes_to_the_same_model(reference, tmp_path):
+    """A real ``icarus train`` process, killed with SIGKILL once a checkpoint exists, then the same command
+    with --resume: the model file, its metrics and the final checkpoint are the uninterrupted run's."""
+    out = tmp_path / "killed.json"
+    command = ["train", str(DRIVE), "--reward", str(REWARD), "--density", "high", "--seed", str(SEED),
+               "--iterations", str(CYCLES), "--window", str(WINDOW), "--checkpoint", str(EVERY), "--out", str(out)]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    process = subprocess.Popen([icarus_command(), *command], cwd=tmp_path, env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    state_file = checkpoint.state_path(out)
+    deadline = time.monotonic() + 120
+    while not state_file.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    process.kill()
+    assert process.wait(timeout=30) == -signal.SIGKILL, "the run ended before it could be killed"
+    reached = json.loads(state_file.read_text())["cycles"]
+    assert 0 < reached < CYCLES and reached % EVERY == 0
+    result = icarus(*command, "--resume", str(out), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "warning" not in result.stderr
+    expected = reference["high"]
+    assert json.loads(out.read_text()) == expected["model"]
+    assert json.loads(state_file.read_text()) == expected["state"]
+    # The report printed is the uninterrupted run's: its counts, over the last WINDOW cycles.
+    assert f"behaviour over the last {WINDOW:,} cycles" in result.stdout
+
+
+def test_ctrl_c_between_checkpoints_saves_a_whole_cycle_and_resumes_exactly(reference, tmp_path):
+    """SIGINT takes effect at the end of the cycle under way: what is saved is a consistent state."""
+    out = tmp_path / "stopped.json"
+    command = ["train", str(DRIVE), "--reward", str(REWARD), "--density", "low", "--seed", str(SEED),
+               "--iterations", str(CYCLES), "--window", str(WINDOW), "--checkpoint", str(EVERY), "--out", str(out)]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    process = subprocess.Popen([icarus_command(), *command], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not checkpoint.state_path(out).exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)  # until the training loop is under way
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err, err
+    reached = json.loads(out.read_text())["cycles"]
+    assert json.loads(checkpoint.state_path(out).read_text())["cycles"] == reached
+    assert 0 < reached < CYCLES
+    result = icarus(*command, "--resume", str(out), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(out.read_text()) == reference["low"]["model"]
+
+
+SEQUENCE_PLAN = """
+; A sequence that is always evaluated: its position at a checkpoint decides the next actions.
+Top ()
+  :objective [ sequence [ accelerate() cruise() decelerate() ]
+               Choose() ]
+Choose () :means [ cruise() accelerate() decelerate() ]
+"""
+
+
+def test_a_sequence_resumes_at_the_step_it_reached(tmp_path):
+    plan = tmp_path / "sequence.icarus"
+    plan.write_text(SEQUENCE_PLAN)
+    whole = run_to(training("low", 600, plan=plan, window=600), 600)
+    first = run_to(training("low", 600, plan=plan, window=600), 301)
+    saved = json.loads(json.dumps(checkpoint.capture(first, identity("low", plan))))
+    positions = saved["interpreter"]["sequences"]
+    assert list(positions.values()) == [[1, 301]], positions  # mid-sequence: a restart would change the actions
+    resumed = run_to(training("low", 600, state=saved, plan=plan, window=600), 600)
+    assert resumed.model().to_json() == whole.model().to_json()
+    assert resumed.drive.metrics.summary() == whole.drive.metrics.summary()
+
+
+def test_the_metrics_history_keeps_every_feature_the_metrics_read():
+    """A checkpoint keeps RECORDED_FEATURES of each cycle, from which a resumed run replays its metrics."""
+    read = set()
+
+    class Spy(dict):
+        def __getitem__(self, name):
+            read.add(name)
+            return dict.__getitem__(self, name)
+
+    features = Spy({name: 1.0 for name in FEATURES})
+    Metrics().record("accelerate", features, 1, 100.0)
+    assert read == set(RECORDED_FEATURES)
+
+
+@pytest.fixture
+def small(tmp_path):
+    """A model trained 200 cycles with its checkpoint beside it, and a way to run ``icarus train`` on it."""
+    runner = CliRunner()
+
+    def train(*args):
+        return runner.invoke(cli.main, ["train", str(DRIVE), "--reward", str(REWARD), "--window", "100", *args],
+                             catch_exceptions=False)
+
+    model = tmp_path / "small.json"
+    result = train("--iterations", "200", "--out", str(model))
+    assert result.exit_code == 0, result.output
+    return model, train
+
+
+def test_resume_without_out_writes_back_to_the_resumed_model(small, tmp_path, monkeypatch):
+    model, train = small
+    monkeypatch.chdir(tmp_path)
+    result = train("--iterations", "300", "--resume", str(model))
+    assert result.exit_code == 0, result.output
+    assert json.loads(model.read_text())["cycles"] == 300
+    assert json.loads(checkpoint.state_path(model).read_text())["cycles"] == 300
+    assert not (tmp_path / "models").exists()
+
+
+def test_resume_refuses_what_cannot_be_resumed_exactly(small):
+    model, train = small
+    result = train("--iterations", "200", "--resume", str(model))
+    assert result.exit_code == 1 and "has trained 200 cycles already" in result.output
+    # The checkpoint kept the behaviour of cycles 100-200 (its window): one of 200 ending at 250 needs cycle 50.
+    result = train("--iterations", "250", "--window", "200", "--resume", str(model))
+    assert result.exit_code == 1 and "can hold at most 150 cycles" in result.output
+    state = checkpoint.state_path(model)
+    state.write_text("{broken")
+    result = train("--iterations", "300", "--resume", str(model))
+    assert result.exit_code == 1 and "not a training checkpoint" in result.output and "Traceback" not in result.output
+
+
+def test_resume_without_a_matching_checkpoint_trains_the_values_on_in_a_new_world(small, tmp_path):
+    model, train = small
+    other = tmp_path / "other.json"
+    result = train("--iterations", "300", "--density", "high", "--resume", str(model), "--out", str(other))
+    assert result.exit_code == 0, result.output
+    assert "freeway.density: 25.0 (checkpoint: 8.0)" in result.output and "new run of the world" in result.output
+    assert json.loads(other.read_text())["cycles"] == 300
+    checkpoint.state_path(model).unlink()  # a model alone still loads: to run, to show, to train on
+    result = train("--iterations", "300", "--resume", str(model), "--out", str(other))
+    assert result.exit_code == 0 and "no checkpoint" in result.output
+    result = CliRunner().invoke(cli.main, ["show", str(DRIVE), "--model", str(model)])
+    assert result.exit_code == 0 and "value = " in result.output
