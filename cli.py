@@ -230,8 +230,8 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
 
     reward = load_reward(reward_file, FEATURES)
     settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density), ("freeway", "learner"))
-    resume, state = _read_resume(resume_file, file) if resume_file else (None, None)
-    learner = load_learner(config, resume.learner if resume else checkpoints.learner_settings(state) if state else None)
+    resume = checkpoints.read_resume(resume_file, file) if resume_file else None
+    learner = load_learner(config, checkpoints.resumed_learner(resume) if resume else None)
     out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
     try:  # find out now, not after the training, that the model cannot be written there
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -240,15 +240,20 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     if out.is_dir():
         abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
     identity = checkpoints.identity(file, reward, settings, learner, seed)
+    base, state = None, None  # the model resumed, and the checkpoint it continues exactly
+    if resume:
+        resume = checkpoints.match(resume, identity)
+        if resume.warning:
+            errors.print(f"[yellow]warning:[/] {escape(resume.warning)}", highlight=False, soft_wrap=True)
+        base, state = resume.model, resume.state
     if state is not None:
-        state = _matching_checkpoint(state, identity, resume_file, resume is not None)
-    if state is not None:
-        window = _resumed_window(state, iterations, window)
-    start = state["cycles"] if state else resume.cycles if resume else 0
+        given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
+        window = checkpoints.resumed_window(state, iterations, window if given else None)
+    start = state["cycles"] if state else base.cycles if base else 0
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
-    training = Training(file, None, reward, settings, learner, seed, iterations, window, resume, state)
+    training = Training(file, None, reward, settings, learner, seed, iterations, window, base, state)
     for d in training.drive.interpreter.program.warnings:
         errors.print(display.diagnostic(d), soft_wrap=True)
 
@@ -411,55 +416,6 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     console.print(table)
     console.print(f"best reward table written to [bold]{escape(str(Path(out_dir) / 'best.toml'))}[/] "
                   f"({result['trials']} trials)", highlight=False)
-
-
-def _read_resume(model_file: str, plan_file: Path):
-    """The model to resume and its checkpoint, either of which may be missing (not both).
-
-    A run killed between writing its first checkpoint and its first model leaves only the checkpoint.
-    """
-    from icarus_lang import checkpoint as checkpoints
-    from icarus_lang.models import load_model
-
-    path = checkpoints.state_path(model_file)
-    model = load_model(model_file, plan_file) if Path(model_file).exists() else None
-    state = checkpoints.load_state(path)
-    if model is None and state is None:
-        abort(f"--resume {model_file}: no such model, nor a checkpoint {path} beside it")
-    if state is None:
-        errors.print(f"[yellow]warning:[/] no checkpoint {escape(str(path))} beside the model: its values train on "
-                     "in a new run of the world, not as one uninterrupted run", highlight=False, soft_wrap=True)
-    return model, state
-
-
-def _matching_checkpoint(state: dict, identity: dict, model_file: str, have_model: bool) -> dict | None:
-    """The checkpoint if this run is the one it came from; otherwise None (with a warning), or an error
-    if there is no model to fall back on."""
-    from icarus_lang import checkpoint as checkpoints
-
-    changed = checkpoints.differences(state, identity)
-    if not changed:
-        return state
-    listed = f"{'; '.join(changed[:4])}{'; ...' if len(changed) > 4 else ''}"
-    if not have_model:
-        abort(f"--resume {model_file}: there is only its checkpoint {state['file']}, from a run with other "
-              f"settings ({listed})")
-    errors.print(f"[yellow]warning:[/] this run's settings differ from the checkpoint's ({escape(listed)}): "
-                 "the model's values train on in a new run of the world", highlight=False, soft_wrap=True)
-    return None
-
-
-def _resumed_window(state: dict, iterations: int, window: int) -> int:
-    """--window, or if not given the checkpoint's; refused if it starts before the behaviour the checkpoint kept."""
-    from icarus_lang import checkpoint as checkpoints
-
-    if click.get_current_context().get_parameter_source("window") is click.core.ParameterSource.DEFAULT:
-        window = state["window"] or iterations  # None: the whole run
-    first = checkpoints.first_recorded(state)
-    if iterations - min(window, iterations) < first:
-        abort(f"--window {window:,}: {state['file']} kept the behaviour of the cycles from {first:,} on, "
-              f"so a window ending at cycle {iterations:,} can hold at most {iterations - first:,} cycles")
-    return window
 
 
 @contextlib.contextmanager

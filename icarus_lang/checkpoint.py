@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .config import build
 from .errors import ConfigError
-from .models import plan_hash, write_atomically
+from .models import Model, load_model, plan_hash, write_atomically
 
 if TYPE_CHECKING:
     from .freeway.params import Freeway
@@ -104,21 +106,70 @@ def load_state(path: str | Path) -> dict | None:
     return data
 
 
-def learner_settings(state: dict) -> Sharsha:
-    """The learner settings of the run that wrote the checkpoint."""
-    from .config import build
+@dataclass
+class Resume:
+    """What ``icarus train --resume MODEL`` continues."""
+
+    model: Model | None  #: the model; None if only its checkpoint was written before the run was killed
+    state: dict | None  #: the checkpoint the run continues exactly; None: the model's values train on in a new world
+    warning: str | None = None  #: why the run is not continued exactly, for the user
+
+
+def read_resume(model_file: str | Path, plan_file: str | Path) -> Resume:
+    """The model at ``model_file`` (trained on ``plan_file``) and the checkpoint beside it; one may be missing."""
+    path = state_path(model_file)
+    model = load_model(model_file, plan_file) if Path(model_file).exists() else None
+    state = load_state(path)
+    if model is None and state is None:
+        raise ConfigError(str(model_file), "", f"no such model, nor a checkpoint {path} beside it")
+    if state is None:
+        return Resume(model, None, f"no checkpoint {path} beside the model: its values train on in a new run "
+                                   "of the world, not as one uninterrupted run")
+    return Resume(model, state)
+
+
+def resumed_learner(resume: Resume) -> Sharsha:
+    """The learner settings to resume with (before a --config file's)."""
+    if resume.model is not None:
+        return resume.model.learner
     from .learning.settings import Sharsha
 
-    return build(Sharsha, state["identity"].get("learner", {}), state["file"], "identity.learner.")
+    return build(Sharsha, resume.state["identity"].get("learner", {}), resume.state["file"], "identity.learner.")
 
 
-def first_recorded(state: dict) -> int:
-    """The first cycle whose behaviour the checkpoint kept (its own cycle if none): a window resumed
-    may not start earlier, unless it starts after the checkpoint."""
+def match(resume: Resume, current: dict) -> Resume:
+    """``resume`` with its checkpoint if this run, of identity ``current``, is the one it came from;
+    otherwise without it (and a warning), or an error if there is no model to fall back on."""
+    if resume.state is None:
+        return resume
+    changed = differences(resume.state, current)
+    if not changed:
+        return resume
+    listed = "; ".join(changed[:4]) + ("; ..." if len(changed) > 4 else "")
+    if resume.model is None:
+        raise ConfigError(resume.state["file"], "identity", f"the only trace of the model resumed, from a run "
+                                                            f"with other settings ({listed})")
+    return Resume(resume.model, None, f"this run's settings differ from the checkpoint's ({listed}): "
+                                      "the model's values train on in a new run of the world")
+
+
+def resumed_window(state: dict, cycles: int, window: int | None) -> int:
+    """The metrics window of a run resumed to ``cycles``: ``window``, or if None the checkpoint's.
+
+    It may not start before the first cycle whose behaviour the checkpoint kept (its window's start,
+    or its own cycle if that is later): those cycles' records are all it has.
+    """
+    if window is None:
+        window = state["window"] or cycles  # None: the whole run
     try:
-        return state["cycles"] - len(state["drive"]["history"]["actions"])
+        first = state["cycles"] - len(state["drive"]["history"]["actions"])
     except (KeyError, TypeError) as error:
-        raise ConfigError(state.get("file", "checkpoint"), "drive.history", f"malformed: {error!r}") from None
+        raise ConfigError(state["file"], "drive.history", f"malformed: {error!r}") from None
+    if cycles - min(window, cycles) < first:
+        raise ConfigError(state["file"], "drive.history",
+                          f"the behaviour of the cycles from {first:,} on is all it kept, so a window ending at "
+                          f"cycle {cycles:,} can hold at most {cycles - first:,} cycles, not --window {window:,}")
+    return window
 
 
 def restore(training: Training, state: dict) -> None:

@@ -225,3 +225,17 @@ def test_resume_without_a_matching_checkpoint_trains_the_values_on_in_a_new_worl
     assert result.exit_code == 0 and "no checkpoint" in result.output
     result = CliRunner().invoke(cli.main, ["show", str(DRIVE), "--model", str(model)])
     assert result.exit_code == 0 and "value = " in result.output
+
+
+def test_a_checkpoint_without_its_model_resumes_the_run(small, tmp_path):
+    """Killed between writing its first checkpoint and its first model, a run leaves only the checkpoint."""
+    model, train = small
+    model.unlink()
+    result = train("--iterations", "300", "--resume", str(model))
+    assert result.exit_code == 0, result.output
+    assert "warning" not in result.output
+    whole = tmp_path / "whole.json"
+    assert train("--iterations", "300", "--out", str(whole)).exit_code == 0
+    assert json.loads(model.read_text()) == json.loads(whole.read_text())
+    result = train("--iterations", "400", "--resume", str(model.with_name("missing.json")))
+    assert result.exit_code == 1 and "no such model, nor a checkpoint" in result.output
