@@ -82,8 +82,9 @@ def test_half_a_run_resumed_for_the_other_half_is_the_whole_run(reference, densi
                      CYCLES, saves)
     expected = reference[density]
     assert expected["metrics"]["cycles"] == WINDOW
-    if density == "high":  # the traffic changed lanes, so MOBIL's decisions were part of what was resumed
-        assert expected["state"]["world"]["lane"] != reference["low"]["state"]["world"]["lane"]
+    if density == "high":  # traffic changed lanes after the checkpoint: MOBIL's decisions were resumed too
+        halfway = checkpoint.load_state(tmp_path / f"{CYCLES // 2}.state.json")["world"]["lane"]
+        assert halfway != expected["state"]["world"]["lane"]
     assert outcome(resumed, density) == expected
     # From a later checkpoint too: any of them continues to the same end.
     late = run_to(training(density, CYCLES, checkpoint.load_state(tmp_path / f"{CYCLES - EVERY}.state.json")), CYCLES)
