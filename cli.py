@@ -239,6 +239,7 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
         abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
     if out.is_dir():
         abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
+    checkpoints.remove_leftovers(out)
     identity = checkpoints.identity(file, reward, settings, learner, seed)
     base, state = None, None  # the model resumed, and the checkpoint it continues exactly
     if resume:

@@ -20,6 +20,7 @@ a new run of the world.
 from __future__ import annotations
 
 import dataclasses
+import glob
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,17 @@ def state_path(model_path: str | Path) -> Path:
     path = Path(model_path)
     stem = path.name[:-len(".json")] if path.name.endswith(".json") else path.name
     return path.with_name(f"{stem}.state.json")
+
+
+def remove_leftovers(model_path: str | Path) -> None:
+    """Delete the temporary files a run killed mid-write left beside its model and checkpoint.
+
+    Only one run trains into a model at a time, so any there are belong to a writer that is gone.
+    """
+    path = Path(model_path)
+    for target in (path, state_path(path)):
+        for leftover in path.parent.glob(f".{glob.escape(target.name)}.*.tmp"):
+            leftover.unlink(missing_ok=True)
 
 
 def identity(plan_file: str | Path, reward: RewardTable, freeway: Freeway, learner: Sharsha, seed: int) -> dict:
@@ -147,8 +159,8 @@ def match(resume: Resume, current: dict) -> Resume:
         return resume
     listed = "; ".join(changed[:4]) + ("; ..." if len(changed) > 4 else "")
     if resume.model is None:
-        raise ConfigError(resume.state["file"], "identity", f"the only trace of the model resumed, from a run "
-                                                            f"with other settings ({listed})")
+        raise ConfigError(resume.state["file"], "identity", f"the model beside it is missing, and this checkpoint "
+                                                            f"is of a run with other settings ({listed})")
     return Resume(resume.model, None, f"this run's settings differ from the checkpoint's ({listed}): "
                                       "the model's values train on in a new run of the world")
 

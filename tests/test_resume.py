@@ -116,6 +116,7 @@ def test_a_run_killed_with_sigkill_after_a_checkpoint_resumes_to_the_same_model(
     assert json.loads(state_file.read_text()) == expected["state"]
     # The report printed is the uninterrupted run's: its counts, over the last WINDOW cycles.
     assert f"behaviour over the last {WINDOW:,} cycles" in result.stdout
+    assert not list(tmp_path.glob(".*.tmp"))  # what a kill mid-write left, the resumed run removed
 
 
 def test_ctrl_c_between_checkpoints_saves_a_whole_cycle_and_resumes_exactly(reference, tmp_path):
@@ -194,11 +195,15 @@ def small(tmp_path):
 def test_resume_without_out_writes_back_to_the_resumed_model(small, tmp_path, monkeypatch):
     model, train = small
     monkeypatch.chdir(tmp_path)
+    left = [tmp_path / f".{model.name}.x1y2.tmp", tmp_path / f".{checkpoint.state_path(model).name}.x1y2.tmp"]
+    for path in left:  # as a run killed mid-write leaves them
+        path.write_text("{half a fi")
     result = train("--iterations", "300", "--resume", str(model))
     assert result.exit_code == 0, result.output
     assert json.loads(model.read_text())["cycles"] == 300
     assert json.loads(checkpoint.state_path(model).read_text())["cycles"] == 300
     assert not (tmp_path / "models").exists()
+    assert not any(path.exists() for path in left)
 
 
 def test_resume_refuses_what_cannot_be_resumed_exactly(small):
@@ -232,6 +237,8 @@ def test_a_checkpoint_without_its_model_resumes_the_run(small, tmp_path):
     """Killed between writing its first checkpoint and its first model, a run leaves only the checkpoint."""
     model, train = small
     model.unlink()
+    result = train("--iterations", "300", "--density", "high", "--resume", str(model))
+    assert result.exit_code == 1 and "model beside it is missing" in result.output and "freeway.density" in result.output
     result = train("--iterations", "300", "--resume", str(model))
     assert result.exit_code == 0, result.output
     assert "warning" not in result.output
