@@ -480,9 +480,9 @@ class _PlainProgress:
     def __exit__(self, *exc) -> None:
         pass
 
-    def add_task(self, description: str, total: int, rate: str = "", unit: str = "cycle") -> int:
-        self.tasks.append({"description": description, "total": total, "unit": unit, "completed": 0,
-                           "shown": 0, "at": time.monotonic()})
+    def add_task(self, description: str, total: int, rate: str = "", unit: str = "cycle", completed: int = 0) -> int:
+        self.tasks.append({"description": description, "total": total, "unit": unit, "completed": completed,
+                           "shown": completed, "at": time.monotonic()})
         return len(self.tasks) - 1
 
     def update(self, task: int, completed: int | None = None, advance: int = 0, rate: str = "", **_) -> None:

@@ -31,6 +31,11 @@ REWARD = ROOT / "rewards" / "safe.toml"
 SEED, CYCLES, WINDOW, EVERY = 3, 3000, 2000, 500
 
 
+
+def other_warnings(output: str) -> list[str]:
+    """Warnings besides the one that short runs end inside the exploration schedule (they do here)."""
+    return [line for line in output.splitlines() if line.startswith("warning") and "exploration" not in line]
+
 def training(density: str, cycles: int, state: dict | None = None, plan=DRIVE, window: int = WINDOW) -> Training:
     reward = load_reward(REWARD, FEATURES)
     return Training(str(plan), None, reward, Freeway().with_density(density), Sharsha(), SEED, cycles, window,
@@ -110,7 +115,7 @@ def test_a_run_killed_with_sigkill_after_a_checkpoint_resumes_to_the_same_model(
     assert 0 < reached < CYCLES and reached % EVERY == 0
     result = icarus(*command, "--resume", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert "warning" not in result.stderr
+    assert not other_warnings(result.stderr)
     expected = reference["high"]
     assert json.loads(out.read_text()) == expected["model"]
     assert json.loads(state_file.read_text()) == expected["state"]
@@ -241,7 +246,7 @@ def test_a_checkpoint_without_its_model_resumes_the_run(small, tmp_path):
     assert result.exit_code == 1 and "model beside it is missing" in result.output and "freeway.density" in result.output
     result = train("--iterations", "300", "--resume", str(model))
     assert result.exit_code == 0, result.output
-    assert "warning" not in result.output
+    assert not other_warnings(result.output)
     whole = tmp_path / "whole.json"
     assert train("--iterations", "300", "--out", str(whole)).exit_code == 0
     assert json.loads(model.read_text()) == json.loads(whole.read_text())

@@ -25,6 +25,11 @@ FEATURES: dict[str, str] = {
     "collision": "1 on a cycle in which the agent's car touched another",
 }
 
+# The features that describe the state the agent is in, which lasts from cycle to cycle; the others
+# are events of the cycle's action. Value functions see the reward's conditions (learning/settings.py,
+# state_features): an event says what the last action was, not what the next cycles will pay.
+CONDITIONS = ("tti-ahead", "tti-behind", "speed-deviation", "nearby-cars", "being-passed", "following-distance")
+
 METRICS: dict[str, str] = {
     "speed_deviation": "mean |speed - target speed| (mph)",
     "following_distance": "mean gap to the car ahead over cycles with one within sensor range (ft)",

@@ -14,6 +14,7 @@ from ..learning import Divergence, Learner, Sharsha
 from ..learning.values import ValueFunction
 from ..models import Model, plan_hash
 from ..rewards import RewardTable
+from .features import CONDITIONS
 from .params import Freeway
 from .run import Drive
 from .world import FreewayWorld
@@ -22,10 +23,10 @@ EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the 
 
 
 def reward_state(world: FreewayWorld, weights: dict[str, float], settings: Sharsha) -> dict:
-    """The state features a learner values frames by: the current values of the reward's own features."""
+    """The state features a learner values frames by: the current values of the reward's own conditions."""
     if not settings.state_features:
         return {}
-    names = tuple(weights)
+    names = tuple(name for name in weights if name in CONDITIONS)
     return {"state": names, "read_state": lambda: [world.features[name] for name in names]}
 
 
