@@ -8,7 +8,7 @@ in how many seeds (paired) the trained policy beats every fixed one.
 
 Run:  python benchmarks/policy_quality.py [--drivers crowd-lover,airport] [--densities low]
           [--seed 100] [--runs 5] [--cycles 32000] [--window 20000] [--policies first,random,prefer-2]
-          [--workers 2] [--out results/policy-quality]
+          [--workers 2] [--out results/policy-quality] [--config learner.toml]
 The runs are saved under --out (a temporary folder by default); rerunning with the same --out reuses them.
 """
 
@@ -57,10 +57,11 @@ def main() -> None:
     parser.add_argument("--policies", default="first,random", help="fixed policies: first, random, prefer-K")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: every core)")
     parser.add_argument("--out", default=None, help="folder for the runs (default: a temporary one)")
+    parser.add_argument("--config", default="", help="TOML file with [learner] (and [freeway]) settings, e.g. a variant")
     args = parser.parse_args()
     protocol = load_protocol(None, drivers=names(args.drivers), densities=names(args.densities), seed=args.seed,
                              runs=args.runs, cycles=args.cycles, window=args.window, road_rage=False,
-                             policies=names(args.policies), fixed_policies=True)
+                             policies=names(args.policies), fixed_policies=True, config=args.config)
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(args.out) if args.out else Path(scratch)
         started = time.perf_counter()
