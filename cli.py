@@ -76,6 +76,8 @@ _world = click.option("--world", type=click.Choice(WORLDS), default="freeway", s
 _vocabulary_file = click.option("--vocabulary", "vocabulary_file", type=click.Path(exists=True, dir_okay=False),
                                 help="Check against sensors and actions declared in a TOML file instead.")
 _top = click.option("--top", metavar="PLAN", help="The plan evaluated each cycle (default: the first in the file).")
+_min_met = click.option("--min-met", default=100, show_default=True, type=click.IntRange(0), metavar="N",
+                        help="Warn about a choice point met fewer than N times in training.")
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -109,20 +111,36 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None) 
 @_vocabulary_file
 @_top
 @click.option("--model", "model_file", type=click.Path(exists=True, dir_okay=False),
-              help="Show a trained model's value function at each option.")
-def show(file: Path, world: str, vocabulary_file: str | None, top: str | None, model_file: str | None) -> None:
+              help="Show a trained model's value function at each option, and its training diagnostics.")
+@_min_met
+def show(file: Path, world: str, vocabulary_file: str | None, top: str | None, model_file: str | None,
+         min_met: int) -> None:
     """Print the plan hierarchy as a tree, choice points and their options marked."""
     program = icarus_lang.load(file, _vocabulary(world, vocabulary_file), top)
     for d in program.warnings:
         errors.print(display.diagnostic(d), soft_wrap=True)
-    functions = None
+    functions = model = None
     if model_file:
         from icarus_lang.models import load_model
 
-        functions = load_model(model_file, file).functions
+        model = load_model(model_file, file)
+        functions = model.functions
     console.print(display.plan_tree(program, functions))
     if functions:
         console.print(display.coefficients_table(program, functions))
+    if model is not None:
+        from icarus_lang.models import diagnostics_paths, load_diagnostics
+
+        report = load_diagnostics(model_file)
+        if report is None:
+            console.print(f"[dim]no training diagnostics beside {escape(model_file)} "
+                          f"(no {escape(diagnostics_paths(model_file)['choices'].name)})[/]", highlight=False)
+        elif report.cycles != model.cycles:
+            errors.print(f"[bold yellow]warning:[/] the diagnostics beside {escape(model_file)} end at cycle "
+                         f"{report.cycles:,}, the model at {model.cycles:,}: they belong to another training, "
+                         "not shown", highlight=False, soft_wrap=True)
+        else:
+            _print_diagnostics_report(report, min_met)
 
 
 @main.command(short_help="Drive the freeway with a plan (or a trained model).")
@@ -210,15 +228,20 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
               help="TOML file with [freeway] and [learner] settings.")
 @click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
               help="Save the model every N cycles (0: only at the end).")
+@_min_met
 def train(file: Path, reward_file: str, iterations: int, density: str, seed: int, window: int,
-          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int) -> None:
-    """Train a driver with SHARSHA from a reward table, save the model, report what it learned."""
+          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
+    """Train a driver with SHARSHA from a reward table, save the model, report what it learned.
+
+    Beside the model go its training diagnostics (docs/learning.md, "Diagnostics"):
+    MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
+    """
     from icarus_lang.freeway import run as freeway_run
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
     from icarus_lang.learning import Divergence
     from icarus_lang.learning.settings import load_learner
-    from icarus_lang.models import load_model, save_model
+    from icarus_lang.models import load_model, save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
 
     reward = load_reward(reward_file, FEATURES)
@@ -236,6 +259,14 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     for d in training.drive.interpreter.program.warnings:
         errors.print(display.diagnostic(d), soft_wrap=True)
     saved = None
+
+    def save(picture: bool = False):
+        save_model(training.model(), out)
+        report = training.report()
+        title = f"{reward.name}, seed {seed}, {settings.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"
+        save_diagnostics(report, out, _diagnostics_picture(report, title) if picture else None)
+        return report
+
     try:
         with _progress() as progress:
             task = progress.add_task(f"training {reward.name}", total=iterations, rate="")
@@ -249,12 +280,12 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
                     recent.clear()
                     progress.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
                 if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
-                    save_model(training.model(), out)
+                    save()
                     saved = cycle
+        report = save(picture=True)
         model = training.model()
-        save_model(model, out)
     except KeyboardInterrupt:
-        save_model(training.model(), out)
+        save(picture=True)
         errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}[/]")
         sys.exit(130)
     except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
@@ -265,7 +296,26 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     console.print(display.coefficients_table(program, model.functions, top=6))
     console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
                                         f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
-    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained)", highlight=False)
+    _print_diagnostics_report(report, min_met)
+    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
+                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
+                  highlight=False)
+
+
+def _diagnostics_picture(report, title: str) -> bytes:
+    from icarus_lang.learning.diagnostics_report import picture
+
+    return picture(report, title)
+
+
+def _print_diagnostics_report(report, min_met: int) -> None:
+    """The diagnostics table and learning curve on stdout; the warnings on stderr."""
+    from icarus_lang.learning.diagnostics_report import warnings
+
+    console.print(display.choices_table(report))
+    console.print(display.learning_curve(report), highlight=False)
+    for warning in warnings(report, min_met):
+        errors.print(f"[bold yellow]warning:[/] {escape(warning)}", highlight=False, soft_wrap=True)
 
 
 @main.command(short_help="Run the paper's experiments and check its claims.")

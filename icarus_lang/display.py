@@ -288,3 +288,50 @@ def claims_table(claims) -> Table:
             Text("holds", style="bold green") if c.holds else Text("does not hold", style="bold red")
         table.add_row(c.section, c.statement, verdict, c.evidence)
     return table
+
+
+def choices_table(report) -> Table:
+    """Per choice point and option, the diagnostics' counts: each cell training / final window."""
+    from .learning.diagnostics_report import flip_rate, rows_by_point
+
+    training, window = rows_by_point(report, "training"), rows_by_point(report, "window")
+    span = ""
+    if window:
+        first = next(iter(window.values()))[0]
+        span = f" / final window (cycles {first.first_cycle:,}-{first.last_cycle:,})"
+    table = Table(title=f"choices: training{span}", title_justify="left")
+    for column in ("choice point", "met", "option", "applicable", "greedy", "exploring"):
+        table.add_column(column, justify="left" if column in ("choice point", "option") else "right")
+    table.add_column("flips in window", justify="right")
+    for point, rows in training.items():
+        late = window.get(point, [None] * len(rows))
+        rate, evaluations = flip_rate(report, point)
+        flips = "-" if rate is None else f"{rate:.0%} of {evaluations} evaluation{'s' * (evaluations != 1)}"
+        for index, (row, w) in enumerate(zip(rows, late)):
+            def cell(name, row=row, w=w):
+                value = f"{getattr(row, name):,}"
+                return value + (f" / {getattr(w, name):,}" if w is not None else "")
+            style = "yellow" if row.greedy + row.exploring == 0 else None
+            first = index == 0
+            option = row.option.removeprefix(f"{point}/")  # the key without its choice point: index:callee
+            table.add_row(point if first else "", cell("met") if first else "", Text(option, style=style or ""),
+                          cell("applicable"), cell("greedy"), cell("exploring"), flips if first else "")
+    return table
+
+
+def learning_curve(report) -> Text:
+    """The learning curve in one line: the first and last bins' mean reward and mean |TD error|."""
+    curve = report.curve
+    if not curve:
+        return Text("learning curve: no cycles recorded", style="dim")
+    first, last = curve[0], curve[-1]
+
+    def span(row):
+        return f"cycles {row.cycle - row.cycles + 1:,}-{row.cycle:,}"
+
+    def number(v, signed=False):
+        return "-" if v is None else f"{v:+.3g}" if signed else f"{v:.3g}"
+
+    return Text(f"learning curve ({len(curve)} points): mean reward {number(first.mean_reward, True)} ({span(first)}) "
+                f"-> {number(last.mean_reward, True)} ({span(last)}); mean |TD error| "
+                f"{number(first.mean_abs_td_error)} -> {number(last.mean_abs_td_error)}")

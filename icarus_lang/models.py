@@ -52,19 +52,65 @@ class Model:
 
 def save_model(model: Model, path: str | Path) -> None:
     """Write atomically: a crash or Ctrl-C mid-write leaves the old file, never a corrupt one."""
-    path = Path(path)
+    _write_atomically(Path(path), json.dumps(model.to_json(), indent=1, allow_nan=False).encode("utf-8"))
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(model.to_json(), indent=1, allow_nan=False)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(handle, "w", encoding="utf-8") as out:
-            out.write(text)
+        with os.fdopen(handle, "wb") as out:
+            out.write(data)
             out.flush()
             os.fsync(out.fileno())
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def diagnostics_paths(model_path: str | Path) -> dict[str, Path]:
+    """The files beside a model that hold its training diagnostics: models/x.json -> models/x.choices.csv,
+    x.curve.csv, x.flips.csv, and the picture x.diagnostics.png."""
+    from .learning.diagnostics_report import TABLES
+
+    path = Path(model_path)
+    paths = {name: path.with_suffix(f".{name}.csv") for name in TABLES}
+    paths["picture"] = path.with_suffix(".diagnostics.png")
+    return paths
+
+
+def save_diagnostics(report, model_path: str | Path, picture: bytes | None = None) -> list[Path]:
+    """Write a training's diagnostics (a ``learning.diagnostics.Report``) beside its model, each file atomically."""
+    paths = diagnostics_paths(model_path)
+    written = []
+    for name, text in report.to_csv().items():
+        _write_atomically(paths[name], text.encode("utf-8"))
+        written.append(paths[name])
+    if picture is not None:
+        _write_atomically(paths["picture"], picture)
+        written.append(paths["picture"])
+    return written
+
+
+def load_diagnostics(model_path: str | Path):
+    """The diagnostics saved beside a model, or None if it has none (models trained before them)."""
+    from .learning.diagnostics_report import TABLES, Report
+
+    paths = diagnostics_paths(model_path)
+    if not all(paths[name].exists() for name in TABLES):
+        return None
+    texts = {}
+    for name in TABLES:
+        try:
+            texts[name] = paths[name].read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise ConfigError(str(paths[name]), "", f"cannot be read: {getattr(error, 'strerror', None) or error}") from None
+    try:
+        return Report.from_csv(texts)
+    except ValueError as error:
+        table, _, message = str(error).partition(": ")
+        raise ConfigError(str(paths[table]), "", f"malformed diagnostics: {message}") from None
 
 
 def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..check import CheckedProgram
 from ..learning import Divergence, Learner, Sharsha
+from ..learning.diagnostics import Diagnostics, DiagnosticsSettings, Report
 from ..models import Model, plan_hash
 from ..rewards import RewardTable
 from .params import Freeway
@@ -21,11 +22,14 @@ EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the 
 
 
 class Training:
-    """One training run: ``cycles`` cycles, metrics over the last ``window`` of them."""
+    """One training run: ``cycles`` cycles, metrics over the last ``window`` of them.
+
+    ``diagnostics`` (None: none) records what the learner met and chose, and its learning curve.
+    """
 
     def __init__(self, plan_file: str | Path, program: CheckedProgram | None, reward: RewardTable,
                  freeway: Freeway, learner: Sharsha, seed: int, cycles: int, window: int | None = None,
-                 resume: Model | None = None):
+                 resume: Model | None = None, diagnostics: DiagnosticsSettings | None = DiagnosticsSettings()):
         self.plan_file, self.reward, self.freeway, self.seed, self.cycles = str(plan_file), reward, freeway, seed, cycles
         self.world = FreewayWorld(freeway, seed)
         if program is None:
@@ -38,13 +42,26 @@ class Training:
         window = cycles if window is None else min(window, cycles)
         self.drive = Drive(program, self.world, learner=self.learner, reward=reward, record_from=cycles - window)
         self.plan_sha256 = plan_hash(plan_file)
+        self.diagnostics = None
+        if diagnostics is not None:
+            interpreter = self.drive.interpreter
+            self.diagnostics = Diagnostics(self.learner, interpreter.choice_points.values(), cycles - window,
+                                           diagnostics)
+            interpreter.chooser = self.diagnostics  # it passes every choice on to the learner
 
     @property
     def cycle(self) -> int:
         return self.drive.cycle
 
     def step(self):
-        return self.drive.step()
+        step = self.drive.step()
+        if self.diagnostics is not None:
+            self.diagnostics.end_cycle(self.drive.reward)
+        return step
+
+    def report(self) -> Report | None:
+        """The diagnostics so far, or None without them."""
+        return self.diagnostics.report() if self.diagnostics is not None else None
 
     def model(self) -> Model:
         """The model reached so far (traces folded into the weights); Divergence if not finite."""

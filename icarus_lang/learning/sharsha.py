@@ -61,6 +61,7 @@ class Learner:
         self._previous: list[Encoding] | None = None
         self.last_values: dict[int, list[tuple]] = {}  # id(choosing frame) -> [(candidate, value)], this cycle
         self.shown_values: dict[int, list[tuple]] = {}  # the same for the cycle last observed, for display
+        self.td_error: float | None = None  # delta_p of the last update, for diagnostics to read
 
     # -- values ----------------------------------------------------------------
 
@@ -182,7 +183,7 @@ class Learner:
         target = reward + s.gamma * self.value(next_primitive)
         # Each frame's own estimate, with the weights as they are now (Sutton & Barto's Sarsa(lambda)).
         own = [self.value(e) for e in previous]
-        delta_p = target - own[-1]
+        delta_p = self.td_error = target - own[-1]
         if not math.isfinite(delta_p):
             raise Divergence(f"cycle {self.cycle}: the value of {previous[-1].vf.key} diverged "
                              f"(TD error {delta_p}); lower alpha or keep normalize on")

@@ -1,0 +1,290 @@
+"""Training diagnostics: what the learner met, what it chose, whether its choices settled (docs/learning.md).
+
+:class:`Diagnostics` stands between the interpreter and a :class:`Learner`
+as the chooser: it hands every choice to the learner unchanged and counts,
+per choice point and option (keyed by ``OptionSite.key``, so any world and
+plan file), the times the point was met, each option applicable, chosen
+greedily and chosen exploring. It keeps a reservoir sample of the
+situations met at each choice point and every ``every`` cycles re-values
+them with the current weights: the share whose greedy option changed since
+the previous evaluation is the *flip rate*. The training loop calls
+:meth:`Diagnostics.end_cycle` once per cycle for the learning curve (mean
+reward and mean |TD error| per ``every`` cycles).
+
+It only reads the learner: training with and without it gives the same
+model to the last bit (tests/test_diagnostics.py checks that).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+from operator import itemgetter
+
+import numpy as np
+
+from .diagnostics_report import ChoiceRow, CurveRow, FlipRow, Report
+from .values import Encoding
+
+_value = itemgetter(1)
+
+
+@dataclass(frozen=True)
+class DiagnosticsSettings:
+    """What the diagnostics record (the defaults are what ``icarus train`` uses)."""
+
+    every: int = 1000  #: cycles per point of the learning curve, and between evaluations of the flip sample
+    sample: int = 200  #: situations kept per choice point (a uniform reservoir sample) for the flip rate
+    seed: int = 0  #: seeds the reservoir sampling (its own stream: the learner's is never touched)
+
+
+class _Reservoir:
+    """A uniform sample of ``size`` items of a stream (Li's Algorithm L): the caller offers the
+    ``due``-th item only, so the items skipped cost one comparison each."""
+
+    __slots__ = ("size", "items", "seen", "due", "_w", "_random")
+
+    def __init__(self, size: int, rng: random.Random):
+        self.size, self.items, self.seen, self.due, self._random = size, [], 0, 1, rng
+
+    def _uniform(self) -> float:  # in (0, 1): the logarithms below need it
+        u = 0.0
+        while u == 0.0:
+            u = self._random.random()
+        return u
+
+    def put(self, item) -> None:
+        """Take the item numbered ``due`` (``seen == due``); set ``due`` to the next one to take."""
+        k = self.size
+        if len(self.items) < k:
+            self.items.append(item)
+            if len(self.items) < k:
+                self.due = self.seen + 1
+                return
+            self._w = math.exp(math.log(self._uniform()) / k)
+        else:
+            self.items[self._random.randrange(k)] = item
+            self._w *= math.exp(math.log(self._uniform()) / k)
+        w = min(self._w, 1.0 - 1e-12)
+        self.due = self.seen + 1 + int(math.log(self._uniform()) / math.log1p(-w))
+
+
+class _Situation:
+    """A situation met at a choice point: each option offered, with the features it was valued by."""
+
+    __slots__ = ("options", "last")
+
+    def __init__(self, options: list[tuple[int, str | None, list[float]]]):
+        self.options = options  # (option index, value function key or None for a constant 0, features)
+        self.last = -1  # the greedy option at the previous evaluation (-1: not evaluated yet)
+
+
+class _Point:
+    __slots__ = ("point", "sites", "met", "reservoir", "evaluated")
+
+    def __init__(self, point, reservoir: _Reservoir):
+        self.point, self.sites, self.met, self.reservoir = point, point.options, 0, reservoir
+        self.evaluated = False  # whether the sample has been evaluated once
+
+
+class Diagnostics:
+    """The chooser to give the interpreter in place of ``learner``; call :meth:`end_cycle` every cycle.
+
+    ``points`` are the program's choice points (``Interpreter.choice_points.values()``);
+    ``window_from``: the cycle of this run (0-based) where the final window starts.
+    """
+
+    def __init__(self, learner, points, window_from: int = 0, settings: DiagnosticsSettings | None = None):
+        self.learner = learner
+        self.settings = settings or DiagnosticsSettings()
+        rng = random.Random(self.settings.seed)
+        self._points = {p: _Point(p, _Reservoir(self.settings.sample, rng)) for p in points if len(p.options) > 1}
+        self._counts = {site: [0, 0, 0] for p in self._points for site in p.options}  # applicable, greedy, exploring
+        self._pending: list[tuple] = []  # commit-mode choices of this cycle, resolved at its end
+        self.start = learner.cycle  # the model's cycles before this run
+        self.cycles = 0  # cycles of this run
+        self.window_from = max(0, window_from)
+        self._window_base: tuple | None = None  # the counts when the window started
+        self._curve: list[CurveRow] = []
+        self._flips: list[FlipRow] = []
+        self._bin = [0.0, 0, 0.0, 0]  # reward sum, rewards, |TD error| sum, errors
+        self._bin_base = (0, 0)  # picks and exploring picks when the bin started
+        if self.window_from == 0:
+            self._window_base = self._snapshot()
+
+    # -- the chooser interface: every choice goes to the learner ---------------------------------
+
+    def choose(self, point, frame, candidates):
+        learner = self.learner
+        pick = learner.choose(point, frame, candidates)
+        scored = learner.last_values[id(frame)]
+        counts = self._counts
+        for candidate in candidates:
+            counts[candidate.site][0] += 1
+        # Greedy: the option the learner's greedy rule takes, the first of the highest value.
+        counts[pick.site][1 if max(scored, key=_value)[0] is pick else 2] += 1
+        state = self._points[point]
+        state.met += 1
+        if state.met == state.reservoir.due:
+            self._sample(state, frame, scored, False)
+        return pick
+
+    def rank(self, point, frame, candidates):
+        learner = self.learner
+        order = learner.rank(point, frame, candidates)
+        scored = learner.last_values[id(frame)]
+        self._pending.append((frame, scored))  # what applied is known once the options have run
+        state = self._points[point]
+        state.met += 1
+        if state.met == state.reservoir.due:
+            self._sample(state, frame, scored, True)
+        return order
+
+    def _resolve(self) -> None:
+        """Commit mode: the first option in the ranking that applied was taken. It was greedy if every
+        option the greedy ranking puts before it was tried and did not apply."""
+        counts = self._counts
+        for frame, scored in self._pending:
+            failed = set()
+            for candidate in frame.candidates:
+                if candidate.value is False:
+                    failed.add(candidate.site)
+                else:
+                    counts[candidate.site][0] += 1
+            if frame.choice is None:
+                continue
+            greedy_order = sorted(range(len(scored)), key=lambda i: -scored[i][1])  # the learner's ranking
+            sites = [scored[i][0].site for i in greedy_order]
+            ahead = sites[:sites.index(frame.choice.site)]
+            counts[frame.choice.site][1 if all(site in failed for site in ahead) else 2] += 1
+        self._pending.clear()
+
+    def _sample(self, state: _Point, frame, scored, commit: bool) -> None:
+        state.reservoir.seen = state.met
+        encoder = self.learner.encoder
+        if commit:  # the learner valued each option by a probe frame made for the ranking
+            probes = {entry[2].site: entry[1] for entry in encoder.cache.values()
+                      if entry[2].parent is frame}
+            encodings = [probes.get(c.site) for c, _ in scored]
+        else:  # a statement option is valued by the action it returned
+            encodings = [encoder.encode(c.frame if c.frame is not None else c.value) for c, _ in scored]
+        index = {site: i for i, site in enumerate(state.sites)}
+        options = [(index[c.site], None, []) if e is None else (index[c.site], e.vf.key, list(e.x))
+                   for (c, _), e in zip(scored, encodings)]
+        state.reservoir.put(_Situation(options))
+
+    # -- once per cycle ---------------------------------------------------------------------------
+
+    def end_cycle(self, reward: float | None) -> None:
+        """After each cycle: ``reward`` is the reward that followed its action."""
+        if self._pending:
+            self._resolve()
+        self.cycles += 1
+        acc = self._bin
+        if reward is not None:
+            acc[0] += reward
+            acc[1] += 1
+        error = self.learner.td_error
+        if error is not None:
+            acc[2] += abs(error)
+            acc[3] += 1
+            self.learner.td_error = None  # counted: a cycle without an update must not count it again
+        if self.cycles == self.window_from:
+            self._window_base = self._snapshot()
+        if self.cycles % self.settings.every == 0:
+            self._curve.append(self._curve_row())
+            self._bin, self._bin_base = [0.0, 0, 0.0, 0], self._picks()
+            self._evaluate()
+
+    def _picks(self) -> tuple[int, int]:
+        return sum(c[1] + c[2] for c in self._counts.values()), sum(c[2] for c in self._counts.values())
+
+    def _curve_row(self) -> CurveRow:
+        total, rewards, errors, count = self._bin
+        picks, exploring = self._picks()
+        cycles = self.cycles % self.settings.every or self.settings.every
+        return CurveRow(self.start + self.cycles, cycles, total / rewards if rewards else None,
+                        errors / count if count else None, picks - self._bin_base[0], exploring - self._bin_base[1])
+
+    def _snapshot(self) -> tuple:
+        return {p: s.met for p, s in self._points.items()}, {site: list(c) for site, c in self._counts.items()}
+
+    # -- the flip rate ----------------------------------------------------------------------------
+
+    def weights(self, key: str) -> np.ndarray:
+        """The weights the learner values ``key``'s features by now (its pending trace terms included),
+        read through Learner.value on unit vectors: values are linear in the features."""
+        vf = self.learner.functions[key]
+        n = len(vf.names)
+        probe = Encoding(vf, [])
+        unit = [0.0] * n
+        weights = np.empty(n)
+        for i in range(n):
+            unit[i] = 1.0
+            probe.x = unit
+            weights[i] = self.learner.value(probe)
+            unit[i] = 0.0
+        return weights
+
+    def greedy_picks(self, situations: list[_Situation], weights) -> np.ndarray:
+        """Each situation's greedy option (its index at the choice point), valued with ``weights(key)``."""
+        width = 1 + max((i for s in situations for i, _, _ in s.options), default=0)
+        values = np.full((len(situations), width), -np.inf)
+        groups: dict[tuple, tuple[list, list]] = {}
+        for row, situation in enumerate(situations):
+            for option, key, x in situation.options:
+                rows, xs = groups.setdefault((option, key), ([], []))
+                rows.append(row)
+                xs.append(x)
+        for (option, key), (rows, xs) in groups.items():
+            values[rows, option] = 0.0 if key is None else np.array(xs) @ weights(key)
+        return values.argmax(axis=1)  # the first of the highest, as the learner picks
+
+    def _evaluate(self) -> None:
+        cache: dict[str, np.ndarray] = {}
+
+        def weights(key):
+            if key not in cache:
+                cache[key] = self.weights(key)
+            return cache[key]
+
+        in_window = self.cycles - self.settings.every >= self.window_from
+        for point, state in self._points.items():
+            situations = state.reservoir.items
+            if not situations:
+                continue
+            picks = self.greedy_picks(situations, weights).tolist()
+            compared = flipped = 0
+            for situation, pick in zip(situations, picks):
+                if situation.last >= 0:
+                    compared += 1
+                    flipped += situation.last != pick
+                situation.last = pick
+            if state.evaluated:
+                self._flips.append(FlipRow(self.start + self.cycles, point.plan, compared, flipped, int(in_window)))
+            state.evaluated = True
+
+    # -- the report -------------------------------------------------------------------------------
+
+    def report(self) -> Report:
+        """The diagnostics so far (training may go on afterwards)."""
+        if self._pending:
+            self._resolve()
+        met_now, counts_now = self._snapshot()
+        periods = [("training", self.start + 1, {p: 0 for p in met_now}, {s: [0, 0, 0] for s in counts_now})]
+        if self._window_base is not None:
+            periods.append(("window", self.start + self.window_from + 1, *self._window_base))
+        rows = []
+        for period, first, met_base, count_base in periods:
+            for point, state in self._points.items():
+                met = met_now[point] - met_base[point]
+                for site in state.sites:
+                    now, base = counts_now[site], count_base[site]
+                    rows.append(ChoiceRow(period, first, self.start + self.cycles, point.plan, site.key, met,
+                                          *(a - b for a, b in zip(now, base))))
+        curve = list(self._curve)
+        if self.cycles % self.settings.every:
+            curve.append(self._curve_row())
+        return Report(rows, curve, list(self._flips))
+
