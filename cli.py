@@ -260,12 +260,17 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
         errors.print(display.diagnostic(d), soft_wrap=True)
     saved = None
 
+    def title() -> str:
+        return f"{reward.name}, seed {seed}, {settings.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"
+
     def save(picture: bool = False):
+        """The model and its diagnostics; the picture (a second or so to draw) last, and not at checkpoints."""
         save_model(training.model(), out)
         report = training.report()
-        title = f"{reward.name}, seed {seed}, {settings.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"
-        save_diagnostics(report, out, _diagnostics_picture(report, title) if picture else None)
-        return report
+        save_diagnostics(report, out)
+        if picture:
+            save_diagnostics(report, out, _diagnostics_picture(report, title()))
+        return report, title()
 
     try:
         with _progress() as progress:
@@ -280,16 +285,17 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
                     recent.clear()
                     progress.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
                 if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
-                    save()
-                    saved = cycle
-        report = save(picture=True)
+                    saved = (cycle, *save())
+        report, _ = save(picture=True)
         model = training.model()
     except KeyboardInterrupt:
         save(picture=True)
         errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}[/]")
         sys.exit(130)
     except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
-        kept = f"the model saved at cycle {saved:,} is kept in {out}" if saved else "no model was saved"
+        kept = f"the model saved at cycle {saved[0]:,} is kept in {out}" if saved else "no model was saved"
+        if saved:  # the checkpoint's diagnostics are beside it already: draw them too
+            save_diagnostics(saved[1], out, _diagnostics_picture(saved[1], saved[2]))
         what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {training.cycle:,}"
         abort(f"{what}: {error}; {kept}")
     program = training.drive.interpreter.program

@@ -365,3 +365,16 @@ def test_check_does_not_import_matplotlib(tmp_path):
             "assert r.exit_code == 0, r.output; print('matplotlib' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=Path(ROOT))
     assert result.stdout.strip() == "False", result.stderr
+
+
+def test_the_example_in_docs_learning_runs_in_a_world_of_its_own():
+    import re
+    import subprocess
+    import sys
+
+    text = (ROOT / "docs" / "learning.md").read_text(encoding="utf-8")
+    code = re.search(r"<!-- diagnostics-example -->\s*```python\n(.*?)```", text, re.S).group(1)
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    rows, found = result.stdout.splitlines()
+    assert "Thermostat/0:heat" in rows and "Thermostat/1:wait" in rows and found == "[]"
