@@ -299,7 +299,8 @@ def choices_table(report) -> Table:
     if window:
         first = next(iter(window.values()))[0]
         span = f" / final window (cycles {first.first_cycle:,}-{first.last_cycle:,})"
-    table = Table(title=f"choices: training{span}", title_justify="left")
+    table = Table(title=f"choices: training{span}", title_justify="left",
+                  caption=None if training else "no choice points: no plan's :means has two options")
     for column in ("choice point", "met", "option", "applicable", "greedy", "exploring"):
         table.add_column(column, justify="left" if column in ("choice point", "option") else "right")
     table.add_column("flips in window", justify="right")
@@ -327,11 +328,11 @@ def learning_curve(report) -> Text:
     first, last = curve[0], curve[-1]
 
     def span(row):
-        return f"cycles {row.cycle - row.cycles + 1:,}-{row.cycle:,}"
+        return f"{row.cycle - row.cycles + 1:,}-{row.cycle:,}"
 
     def number(v, signed=False):
         return "-" if v is None else f"{v:+.3g}" if signed else f"{v:.3g}"
 
-    return Text(f"learning curve ({len(curve)} points): mean reward {number(first.mean_reward, True)} ({span(first)}) "
-                f"-> {number(last.mean_reward, True)} ({span(last)}); mean |TD error| "
-                f"{number(first.mean_abs_td_error)} -> {number(last.mean_abs_td_error)}")
+    return Text(f"learning curve, first and last of {len(curve)} points (cycles {span(first)} -> {span(last)}): "
+                f"mean reward {number(first.mean_reward, True)} -> {number(last.mean_reward, True)}, "
+                f"mean |TD error| {number(first.mean_abs_td_error)} -> {number(last.mean_abs_td_error)}")

@@ -316,7 +316,7 @@ def test_train_prints_the_summary_and_warns_and_saves_the_files(trained):
     report = load_diagnostics(model)
     assert report is not None and report.cycles == 1500
     assert "choices: training / final window (cycles 1,001-1,500)" in result.stdout
-    assert "learning curve (2 points)" in result.stdout
+    assert "learning curve, first and last of 2 points (cycles 1-1,000 -> 1,001-1,500)" in result.stdout
     for row in report.choices:
         if row.period == "training" and row.met:
             assert f"choice point {row.choice_point} was met {row.met:,} times in training, fewer than 100,000" \
