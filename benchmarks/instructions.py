@@ -58,7 +58,7 @@ def child(part: str, cycles: int, reward: str, density: str) -> None:
         execute, advance = world.execute, world.advance
         world.execute = lambda action: counted(execute, action)
         world.advance = lambda: counted(advance)
-    step = drive.step if part != "cycle" else (lambda: counted(drive.step))
+    step = training.step if part != "cycle" else (lambda: counted(training.step))  # with its diagnostics
     for _ in range(cycles):
         step()
 

@@ -81,10 +81,11 @@ class _Situation:
 
 
 class _Point:
-    __slots__ = ("point", "sites", "met", "reservoir", "evaluated")
+    __slots__ = ("point", "sites", "index", "met", "reservoir", "evaluated")
 
     def __init__(self, point, reservoir: _Reservoir):
         self.point, self.sites, self.met, self.reservoir = point, point.options, 0, reservoir
+        self.index = {site: i for i, site in enumerate(point.options)}
         self.evaluated = False  # whether the sample has been evaluated once
 
 
@@ -108,10 +109,12 @@ class Diagnostics:
         self._window_base: tuple | None = None  # the counts when the window started
         self._curve: list[CurveRow] = []
         self._flips: list[FlipRow] = []
-        self._bin = [0.0, 0, 0.0, 0]  # reward sum, rewards, |TD error| sum, errors
+        self._rewards: list = []  # this bin's rewards (None where there was none)
+        self._errors: list[float] = []  # this bin's TD errors
         self._bin_base = (0, 0)  # picks and exploring picks when the bin started
         if self.window_from == 0:
             self._window_base = self._snapshot()
+        self._due = self._next_event()  # the next cycle count at which a window starts or a bin ends
 
     # -- the chooser interface: every choice goes to the learner ---------------------------------
 
@@ -169,7 +172,7 @@ class Diagnostics:
             encodings = [probes.get(c.site) for c, _ in scored]
         else:  # a statement option is valued by the action it returned
             encodings = [encoder.encode(c.frame if c.frame is not None else c.value) for c, _ in scored]
-        index = {site: i for i, site in enumerate(state.sites)}
+        index = state.index
         options = [(index[c.site], None, []) if e is None else (index[c.site], e.vf.key, list(e.x))
                    for (c, _), e in zip(scored, encodings)]
         state.reservoir.put(_Situation(options))
@@ -180,32 +183,38 @@ class Diagnostics:
         """After each cycle: ``reward`` is the reward that followed its action."""
         if self._pending:
             self._resolve()
-        self.cycles += 1
-        acc = self._bin
-        if reward is not None:
-            acc[0] += reward
-            acc[1] += 1
-        error = self.learner.td_error
+        self._rewards.append(reward)  # summed when the bin closes: this runs every cycle
+        learner = self.learner
+        error = learner.td_error
         if error is not None:
-            acc[2] += abs(error)
-            acc[3] += 1
-            self.learner.td_error = None  # counted: a cycle without an update must not count it again
-        if self.cycles == self.window_from:
-            self._window_base = self._snapshot()
-        if self.cycles % self.settings.every == 0:
-            self._curve.append(self._curve_row())
-            self._bin, self._bin_base = [0.0, 0, 0.0, 0], self._picks()
-            self._evaluate()
+            self._errors.append(error)
+            learner.td_error = None  # counted: a cycle without an update must not count it again
+        self.cycles += 1
+        if self.cycles == self._due:
+            if self.cycles == self.window_from:
+                self._window_base = self._snapshot()
+            if self.cycles % self.settings.every == 0:
+                self._curve.append(self._curve_row())
+                self._rewards, self._errors, self._bin_base = [], [], self._picks()
+                self._evaluate()
+            self._due = self._next_event()
+
+    def _next_event(self) -> int:
+        every = self.settings.every
+        due = (self.cycles // every + 1) * every
+        return min(due, self.window_from) if self.window_from > self.cycles else due
 
     def _picks(self) -> tuple[int, int]:
         return sum(c[1] + c[2] for c in self._counts.values()), sum(c[2] for c in self._counts.values())
 
     def _curve_row(self) -> CurveRow:
-        total, rewards, errors, count = self._bin
+        rewards = [r for r in self._rewards if r is not None]
+        errors = self._errors
         picks, exploring = self._picks()
         cycles = self.cycles % self.settings.every or self.settings.every
-        return CurveRow(self.start + self.cycles, cycles, total / rewards if rewards else None,
-                        errors / count if count else None, picks - self._bin_base[0], exploring - self._bin_base[1])
+        return CurveRow(self.start + self.cycles, cycles, sum(rewards) / len(rewards) if rewards else None,
+                        sum(map(abs, errors)) / len(errors) if errors else None, picks - self._bin_base[0],
+                        exploring - self._bin_base[1])
 
     def _snapshot(self) -> tuple:
         return {p: s.met for p, s in self._points.items()}, {site: list(c) for site, c in self._counts.items()}
