@@ -80,6 +80,8 @@ _world = click.option("--world", type=click.Choice(WORLDS), default="freeway", s
 _vocabulary_file = click.option("--vocabulary", "vocabulary_file", type=click.Path(exists=True, dir_okay=False),
                                 help="Check against sensors and actions declared in a TOML file instead.")
 _top = click.option("--top", metavar="PLAN", help="The plan evaluated each cycle (default: the first in the file).")
+_min_met = click.option("--min-met", default=100, show_default=True, type=click.IntRange(0), metavar="N",
+                        help="Warn about a choice point met fewer than N times in training.")
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -115,20 +117,36 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None) 
 @_vocabulary_file
 @_top
 @click.option("--model", "model_file", type=click.Path(exists=True, dir_okay=False),
-              help="Show a trained model's value function at each option.")
-def show(file: Path, world: str, vocabulary_file: str | None, top: str | None, model_file: str | None) -> None:
+              help="Show a trained model's value function at each option, and its training diagnostics.")
+@_min_met
+def show(file: Path, world: str, vocabulary_file: str | None, top: str | None, model_file: str | None,
+         min_met: int) -> None:
     """Print the plan hierarchy as a tree, choice points and their options marked."""
     program = icarus_lang.load(file, _vocabulary(world, vocabulary_file), top)
     for d in program.warnings:
         errors.print(display.diagnostic(d), soft_wrap=True)
-    functions = None
+    functions = model = None
     if model_file:
         from icarus_lang.models import load_model
 
-        functions = load_model(model_file, file).functions
+        model = load_model(model_file, file)
+        functions = model.functions
     console.print(display.plan_tree(program, functions))
     if functions:
         console.print(display.coefficients_table(program, functions))
+    if model is not None:
+        from icarus_lang.models import diagnostics_paths, load_diagnostics
+
+        report = load_diagnostics(model_file)
+        if report is None:
+            console.print(f"[dim]no training diagnostics beside {escape(model_file)} "
+                          f"(no {escape(diagnostics_paths(model_file)['choices'].name)})[/]", highlight=False)
+        elif report.cycles != model.cycles:
+            errors.print(f"[bold yellow]warning:[/] the diagnostics beside {escape(model_file)} end at cycle "
+                         f"{report.cycles:,}, the model at {model.cycles:,}: they belong to another training, "
+                         "not shown", highlight=False, soft_wrap=True)
+        else:
+            _print_diagnostics_report(report, min_met)
 
 
 @main.command(short_help="Drive the freeway with a plan (or a trained model).")
@@ -219,16 +237,21 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
               help="TOML file with [freeway] and [learner] settings.")
 @click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
               help="Save the model and its checkpoint every N cycles (0: only at the end).")
+@_min_met
 def train(file: Path, reward_file: str, iterations: int, density: str, seed: int, window: int,
-          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int) -> None:
-    """Train a driver with SHARSHA from a reward table, save the model, report what it learned."""
+          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
+    """Train a driver with SHARSHA from a reward table, save the model, report what it learned.
+
+    Beside the model go its training diagnostics (docs/learning.md, "Diagnostics"):
+    MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
+    """
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway import run as freeway_run
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
     from icarus_lang.learning import Divergence
     from icarus_lang.learning.settings import load_learner
-    from icarus_lang.models import save_model
+    from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
 
     reward = load_reward(reward_file, FEATURES)
@@ -261,14 +284,24 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     training = Training(file, None, reward, settings, learner, seed, iterations, window, base, state)
     for d in training.drive.interpreter.program.warnings:
         errors.print(display.diagnostic(d), soft_wrap=True)
+    saved = None  # (cycle, diagnostics, title) of the last checkpoint written
+    resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
 
-    def save():  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
+    def title() -> str:
+        return f"{reward.name}, seed {seed}, {settings.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"
+
+    def save(picture: bool = False):
+        """The checkpoint first (if killed between the two, it is the newer, and resuming uses it), the model,
+        its diagnostics; the picture (a second or so to draw) last, and not at checkpoints."""
         model = training.model()
         checkpoints.save_state(training, identity, checkpoints.state_path(out))
         save_model(model, out)
-        return model
+        report = training.report()
+        save_diagnostics(report, out)
+        if picture:
+            save_diagnostics(report, out, _diagnostics_picture(report, title()))
+        return model, report, title()
 
-    saved = start if resume_file and out == Path(resume_file) else None
     try:
         with _progress() as progress, _interrupts_between_cycles() as interrupted:
             task = progress.add_task(f"training {reward.name}", total=iterations, completed=start, rate="")
@@ -283,25 +316,46 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
                     recent.clear()
                     progress.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
                 if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
-                    save()
-                    saved = cycle
+                    saved = (cycle, *save()[1:])
                 if interrupted:
                     raise KeyboardInterrupt
-            model = save()
+            model, report, _ = save(picture=True)
     except KeyboardInterrupt:
-        save()
+        save(picture=True)
         errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}; "
                      f"rerun with --resume {escape(str(out))} to continue the run[/]")
         sys.exit(130)
     except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
-        kept = f"the model saved at cycle {saved:,} is kept in {out}" if saved else "no model was saved"
+        at = saved[0] if saved else resumed_here
+        kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"
+        if saved:  # the checkpoint's diagnostics are beside it already: draw them too
+            save_diagnostics(saved[1], out, _diagnostics_picture(saved[1], saved[2]))
         what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {training.cycle:,}"
         abort(f"{what}: {error}; {kept}")
     program = training.drive.interpreter.program
     console.print(display.coefficients_table(program, model.functions, top=6))
     console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
                                         f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
-    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained)", highlight=False)
+    _print_diagnostics_report(report, min_met)
+    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
+                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
+                  highlight=False)
+
+
+def _diagnostics_picture(report, title: str) -> bytes:
+    from icarus_lang.learning.diagnostics_report import picture
+
+    return picture(report, title)
+
+
+def _print_diagnostics_report(report, min_met: int) -> None:
+    """The diagnostics table and learning curve on stdout; the warnings on stderr."""
+    from icarus_lang.learning.diagnostics_report import warnings
+
+    console.print(display.choices_table(report))
+    console.print(display.learning_curve(report), highlight=False)
+    for warning in warnings(report, min_met):
+        errors.print(f"[bold yellow]warning:[/] {escape(warning)}", highlight=False, soft_wrap=True)
 
 
 @main.command(short_help="Run the paper's experiments and check its claims.")

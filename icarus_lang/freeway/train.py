@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..check import CheckedProgram
 from ..learning import Divergence, Learner, Sharsha
+from ..learning.diagnostics import Diagnostics, DiagnosticsSettings, Report
 from ..learning.values import ValueFunction
 from ..models import Model, plan_hash
 from ..rewards import RewardTable
@@ -45,11 +46,14 @@ class Training:
     interrupted, bit for bit. Without one, ``resume`` continues a saved
     model's values (and its cycle count, which drives the schedules) in a
     new run of the world, whose metrics cover only the cycles it trains.
+
+    ``diagnostics`` (None: none) records what the learner met and chose, and its learning curve.
     """
 
     def __init__(self, plan_file: str | Path, program: CheckedProgram | None, reward: RewardTable,
                  freeway: Freeway, learner: Sharsha, seed: int, cycles: int, window: int | None = None,
-                 resume: Model | None = None, state: dict | None = None):
+                 resume: Model | None = None, state: dict | None = None,
+                 diagnostics: DiagnosticsSettings | None = DiagnosticsSettings()):
         self.plan_file, self.reward, self.freeway, self.seed, self.cycles = str(plan_file), reward, freeway, seed, cycles
         self.world = FreewayWorld(freeway, seed)
         if program is None:
@@ -70,6 +74,12 @@ class Training:
             from ..checkpoint import restore
 
             restore(self, state)
+        self.diagnostics = None
+        if diagnostics is not None:
+            interpreter = self.drive.interpreter
+            self.diagnostics = Diagnostics(self.learner, interpreter.choice_points.values(), cycles - self.window,
+                                           diagnostics)
+            interpreter.chooser = self.diagnostics  # it passes every choice on to the learner
 
     @property
     def cycle(self) -> int:
@@ -77,7 +87,14 @@ class Training:
         return self.drive.cycle
 
     def step(self):
-        return self.drive.step()
+        step = self.drive.step()
+        if self.diagnostics is not None:
+            self.diagnostics.end_cycle(self.drive.reward)
+        return step
+
+    def report(self) -> Report | None:
+        """The diagnostics so far, or None without them."""
+        return self.diagnostics.report() if self.diagnostics is not None else None
 
     def model(self) -> Model:
         """The model reached so far (traces folded into the weights); Divergence if not finite.
