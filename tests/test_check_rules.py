@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 from conftest import make_world
 
+import icarus_lang
 from icarus_lang import IcarusCheckError, loads
 from icarus_lang.world import ActionSpec, SensorSpec
 
@@ -16,6 +17,7 @@ VOCAB.sensors["clear"] = SensorSpec("clear", (0, 2), "boolean")
 VOCAB.sensors["label"] = SensorSpec("label", (0,), "string")
 VOCAB.actions["go"] = ActionSpec("go", (0, 1))
 VOCAB.actions["stop"] = ActionSpec("stop", (0,))
+VOCAB.actions["turn"] = ActionSpec("turn", (0, 2, 3))
 
 
 def errors_of(source: str, top: str | None = None):
@@ -54,6 +56,7 @@ def errors_of(source: str, top: str | None = None):
      "this statement cannot be used inside an expression"),
     # arity of each kind of name
     ("P () :means [ stop(1) ]", 1, 15, "action stop takes 0 arguments, not 1"),
+    ("P () :means [ turn(1) ]", 1, 15, "action turn takes 0, 2 or 3 arguments, not 1"),
     ("P () :requires [ speed(1, 2) > 0 ] :means [ go() ]", 1, 18, "sensor speed takes 0 or 1 arguments, not 2"),
     ("P () :requires [ clear(1) ] :means [ go() ]", 1, 18, "sensor clear takes 0 or 2 arguments, not 1"),
     ("P () :requires [ edge(?x) ] :means [ go() ]", 1, 18, "fact edge takes 2 arguments, not 1"),
@@ -84,18 +87,22 @@ def test_a_named_top_plan_is_checked_as_the_top():
         [(1, 22, "the top plan Main cannot take parameters")]
 
 
-def test_a_clean_program_has_no_errors_and_its_layout_names_its_slots():
-    source = """P () :requires [ bind (?s, speed()) edge(?a, ?b) ] :means [ Q(?s, ?r) go(?s) ]
-    Q (?x, ?out) :requires [ bind (?out, ?x + 1) ] :means [ go(?out) ]"""
-    program = loads(source, VOCAB)
-    assert program.top == "P" and not [d for d in program.warnings if d.severity == "error"]
+def test_a_clean_program_has_no_errors_and_its_layout_places_every_variable():
+    source = """P () :requires [ bind (?s, speed()) edge("a", ?b) Q(?s, ?r) ] :means [ go(?r) ]
+    Q (?x, ?out) :objective [ bind (?out, ?x + 1) ]"""
+    world = make_world({"speed": 30.0}, ("go",), {"edge": [("a", "b"), ("c", "d")]})
+    program = loads(source, world.vocabulary)
+    assert program.top == "P" and program.warnings == ()
     layout = program.layouts["P"]
-    assert [layout.slot_names[s] for s in layout.frame_slots] == ["?s", "?a", "?b"]
-    assert program.layouts["Q"].output_params == (1,)
-    assert program.layouts["P"].output_params == ()
+    assert [layout.slot_names[s] for s in layout.frame_slots] == ["?s", "?b", "?r"]
+    assert program.layouts["Q"].output_params == (1,) and layout.output_params == ()
     assert program.kind_of("Q") == "plan" and program.kind_of("edge") == "fact"
     assert program.kind_of("abs") == "builtin" and program.kind_of("speed") == "sensor"
-    assert program.kind_of("go") == "action"
+    assert program.kind_of("go") == "action" and program.kind_of("nothing") is None
+    # the layout is complete: the program compiles and runs
+    decision = icarus_lang.Interpreter(program, world).decide()
+    assert repr(decision.action) == "go(31.0)"
+    assert decision.stack[0].bindings == {"?s": 30.0, "?b": "b", "?r": 31.0}
 
 
 def test_problems_are_reported_once_in_order_with_hints():
@@ -107,7 +114,9 @@ def test_problems_are_reported_once_in_order_with_hints():
                                                              "False or an action")]
     assert errors[0].hint == "bind it first, e.g. bind (?y, ...) in :requires"
     assert errors[1].hint == "compare it, e.g. ?x > 0"
-    assert errors[0].source_line.startswith("P () :requires")
+    with pytest.raises(IcarusCheckError) as raised:
+        loads("P () :requires [ label() ] :means [ go() ]", VOCAB)
+    assert raised.value.diagnostics[0].hint == ""  # the hint to compare is for numbers
 
 
 def test_an_unknown_name_far_from_any_known_gets_no_hint():

@@ -74,12 +74,18 @@ RULES = [
     ("P () :requires [ bind (?x, 2 * m()) ] :means [ go() ]", {"m": None}, "False"),
     ("P () :means [ go(7 - 2, 7 / 2, 7 * 2) ]", {}, "go(5, 3.5, 14)"),
     ("P () :means [ go(7 + 2, 7 - 2 - 1) ]", {}, "go(9, 4)"),
+    ("P () :means [ Q(1, 2, 3, 2 + 2) ] Q (?a, ?b, ?c, ?d) :means [ go(?a + 10 * ?b + 100 * ?c + 1000 * ?d) ]",
+     {}, "go(4321)"),
+    ("P () :means [ go(max(1, 2, 3 + 1, 0), min(5 - 1, 3 * 1, 8)) ]", {}, "go(4, 3)"),
     ("P () :means [ go(- v()) ]", {"v": 2.5}, "go(-2.5)"),
     # bind: an already bound variable unifies
     ("P () :requires [ bind (?x, v()) bind (?x, v() + 0) ] :means [ go(?x) ]", {"v": 4}, "go(4)"),
     # means: options that return True make the plan True when none acts
     ("P () :means [ Q() R() ] Q () :objective [ true ] R () :requires [ false ]", {}, "True"),
     ("P () :means [ Q() R() ] Q () :requires [ false ] R () :requires [ false ]", {}, "False"),
+    # the same where a sequence in the program makes choice points track sequence positions
+    ("P () :means [ Q() R() ] Q () :objective [ true ] R () :objective [ sequence [ false ] ]", {}, "True"),
+    ("P () :means [ Q() R() ] Q () :requires [ false ] R () :objective [ sequence [ false ] ]", {}, "False"),
     ("P () :means commit [ Q() R() ] Q () :requires [ false ] R () :requires [ false ]", {}, "False"),
     ("P () :means commit [ Q() go() ] Q () :objective [ true ]", {}, "True"),
 ]
@@ -131,6 +137,33 @@ def test_one_applying_option_is_taken_without_asking_the_chooser():
     decision = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, chooser).decide()
     assert chooser.offers == [] and repr(decision.action) == "stop()"
     assert decision.stack[0].choice.site.callee == "B"
+
+
+def test_an_option_site_names_its_callees_parameters():
+    source = "P () :means [ Q(1, 2) go(3, 4) sequence [ stop() ] ] Q (?a, ?b) :means [ left() ]"
+    world = world_with()
+    program = icarus_lang.loads(source, world.vocabulary)
+    top = icarus_lang.Interpreter(program, world, First()).decide().stack[0]
+    sites = [c.site for c in top.candidates]
+    assert [(s.callee, s.kind, s.params) for s in sites] == [
+        ("Q", "plan", ("?a", "?b")), ("go", "action", ("arg1", "arg2")), (None, "statement", ())]
+
+
+def test_a_sensor_with_an_unhashable_argument_is_measured_without_caching():
+    calls = []
+
+    def size(value):
+        calls.append(value)
+        return float(len(value))
+
+    world = icarus_lang.World()
+    world.add_sensor("cars", lambda: [1, 2, 3], returns="object")
+    world.add_sensor("size", size, arity=1)
+    world.add_sensor("size2", lambda a, b: float(len(a) + len(b)), arity=2)
+    world.add_action("go", arity=(0, 1, 2, 3))
+    source = "P () :requires [ bind (?c, cars()) ] :means [ go(size(?c), size(cars()), size2(?c, ?c)) ]"
+    assert repr(run_cycles(source, world)[0]) == "go(3.0, 3.0, 6.0)"
+    assert calls == [[1, 2, 3], [1, 2, 3]]
 
 
 @pytest.mark.parametrize("commit", ["", " commit"])

@@ -9,8 +9,11 @@ Every test sets the settings it relies on, so the defaults may change.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -310,10 +313,11 @@ class Line(icarus_lang.World):
         self.add_action("right", lambda: setattr(self, "state", min(2, self.state + 1)))
 
 
-@pytest.mark.parametrize("traces", ["accumulating", "replacing"])
-def test_commit_mode_on_a_one_level_plan_learns_exactly_what_sarsa_lambda_learns(traces):
+# lam 0.001: gamma lam is under the rescaling threshold, so the traces are rescaled every cycle.
+@pytest.mark.parametrize("traces, lam", [("accumulating", 0.7), ("replacing", 0.7), ("accumulating", 0.001)])
+def test_commit_mode_on_a_one_level_plan_learns_exactly_what_sarsa_lambda_learns(traces, lam):
     source = "Top () :requires [ bind (?a, x1()) bind (?b, x2()) ] :means commit [ left() right() ]"
-    alpha, gamma, lam = 0.3, 0.9, 0.7
+    alpha, gamma = 0.3, 0.9
     settings = Sharsha(alpha=constant(alpha), gamma=gamma, lam=lam, traces=traces, normalize=False,
                        exploration="epsilon-greedy", epsilon=constant(0.3))
     world = Line()
@@ -382,6 +386,28 @@ def test_each_bad_setting_is_named(change, message):
     assert Sharsha(**{**base, "gamma": 0.0, "lam": 1.0, "epsilon": Schedule(0.0, 0.0)}).check() is None
     problem = Sharsha(**{**base, **change}).check()
     assert problem is not None and problem.startswith(message), problem
+
+
+def test_the_documented_defaults_are_the_codes():
+    # docs/learning.md's settings table: "0.1 → 0.01 linear over 32,000 cycles", "0.99", "true", ...
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "learning.md").read_text(encoding="utf-8")
+    rows = dict(re.findall(r"^\| `(\w+)` \| ([^|]+?) \|", doc, re.M))
+    defaults = Sharsha()
+    assert set(rows) == {f.name for f in dataclasses.fields(Sharsha)}
+    for name, text in rows.items():
+        value = getattr(defaults, name)
+        if isinstance(value, Schedule):
+            start, end, shape, cycles = re.fullmatch(r"([\d.]+) → ([\d.]+) (\w+)(?: over ([\d,]+) cycles)?",
+                                                     text).groups()
+            assert (value.start, value.end, value.shape) == (float(start), float(end), shape), name
+            if cycles:
+                assert value.cycles == int(cycles.replace(",", "")), name
+        elif isinstance(value, bool):
+            assert text == str(value).lower(), name
+        elif isinstance(value, str):
+            assert text.split()[0] == value, name
+        else:
+            assert float(text.split()[0]) == value, name
 
 
 def test_learner_settings_from_toml(tmp_path):
