@@ -61,8 +61,36 @@ TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                   "tests/test_metrics_rules.py")),
 }
 
-# (module, function, original, mutated) -> why no test can tell the mutant from the original.
-EQUIVALENT: dict[tuple[str, str, str, str], str] = {}
+# Mutant.key() -> why no test can tell the mutant from the original.
+_V, _C, _K, _F = ("icarus_lang/learning/values.py", "icarus_lang/compiler.py", "icarus_lang/check.py",
+                  "icarus_lang/freeway/features.py")
+EQUIVALENT: dict[tuple, str] = {
+    (_V, "ValueFunction.__init__", "self.mark = 0.0  # the learner's accumulator when the trace was last folded "
+     "into the weights", "0.0", "1.0", 0):
+        "a new function has no trace, and the mark is read only with a trace (the first update sets it)",
+    (_V, "ValueFunction.__init__", "self._mean = [0.0] * n", "0.0", "1.0", 0):
+        "the first merge moves the mean to the batch's mean whatever it started at (no earlier observations)",
+    (_V, "ValueFunction._refresh", "self._centre[0] = 0.0", "self._centre[0] = 0.0", "(deleted)", 0):
+        "_merge keeps the bias's mean at 0 already",
+    (_V, "ValueFunction.observe", "if len(self._pending) >= REFRESH:  # bounded, even for a path that is observed "
+     "but never valued", "if len(self._pending) >= REFRESH:", "if not len(self._pending) >= REFRESH:", 0):
+        "merging every observation instead of batches of them gives the same statistics (the pairwise merge is "
+        "exact), only slower",
+    ("icarus_lang/learning/sharsha.py", "Learner.update", "vf.trace = None", "vf.trace = None", "(deleted)", 0):
+        "with gamma lambda = 0 (this branch) the learner never makes a trace, so there is none to clear",
+    ("icarus_lang/learning/sharsha.py", "Learner._rescale", "vf.trace = None", "vf.trace = None", "(deleted)", 0):
+        "a trace under 1e-12 moves no weight measurably: dropping it only saves work",
+    (_C, "CompiledPlan.__init__", "self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))",
+     "len(layout.slot_names) - len(plan.params)", "len(layout.slot_names) + len(plan.params)", 0):
+        "the extra slots at the end of a frame's variables are never read: every slot comes from the layout",
+    (_K, "_Checker._walk_plan", "layout.var_slots[id(param)] = params[param.name].slot",
+     "layout.var_slots[id(param)] = params[param.name].slot", "(deleted)", 0):
+        "the head's parameter nodes are never looked up: variables in the body are other nodes",
+    (_K, "_Walk.var", "self.bind(var, scope, top=False)", "False", "True", 0):
+        "this runs only after an error has been reported, and a program with errors gets no layout",
+    (_F, "", '_SPEED_ACTIONS = {"accelerate": 1, "decelerate": -1, "hard-brake": -1}', "1", "2", 0):
+        "only whether two cycles' speed actions differ counts, not the value that stands for accelerate",
+}
 
 _COMPARE_SWAPS = {
     ast.Lt: (ast.LtE, ast.GtE), ast.LtE: (ast.Lt, ast.Gt), ast.Gt: (ast.GtE, ast.LtE),
@@ -87,12 +115,19 @@ class Mutant:
     index: int  # which of the node's mutations
     original: str
     mutated: str
+    context: str = ""  # the source line the mutated node starts on
+    occurrence: int = 0  # how many identical (function, context, original, mutated) mutants come before it
 
-    def key(self) -> tuple[str, str, str, str]:
-        return (self.module, self.function, self.original, self.mutated)
+    def key(self) -> tuple:
+        """What names the mutant in EQUIVALENT: stable while its line is unchanged, wherever the line moves."""
+        return (self.module, self.function, self.context, self.original, self.mutated, self.occurrence)
 
     def where(self) -> str:
         return f"{self.module}:{self.line} ({self.function or 'module'})"
+
+    def show(self) -> str:
+        change = f"{self.where()}: {self.original}  ->  {self.mutated}"
+        return change if self.context.startswith(self.original) else f"{change}    in: {self.context[:80]}"
 
 
 def _negate(expr: ast.expr) -> ast.expr:
@@ -190,11 +225,16 @@ def _is_name_list(node: ast.AST) -> bool:
 
 def mutants_of(module: str) -> list[Mutant]:
     source = (ROOT / module).read_text(encoding="utf-8")
-    out = []
+    lines = source.splitlines()
+    out, seen = [], {}
     for node, scope in _Walker(ast.parse(source)).nodes():
+        context = lines[node.lineno - 1].strip()
         for index, new in enumerate(_mutations(node)):
+            original, mutated = _show(node), _show(new)
+            same = (scope, context, original, mutated)
+            seen[same] = seen.get(same, -1) + 1
             out.append(Mutant(module, scope, node.lineno, node.col_offset, (node.end_lineno, node.end_col_offset),
-                              type(node).__name__, index, _show(node), _show(new)))
+                              type(node).__name__, index, original, mutated, context, seen[same]))
     return out
 
 
@@ -262,6 +302,9 @@ def main(argv: list[str] | None = None) -> int:
     samples = {}
     for target in targets:
         pool = [m for module in TARGETS[target][0] for m in mutants_of(module)]
+        stale = {k for k in EQUIVALENT if k[0] in TARGETS[target][0]} - {m.key() for m in pool}
+        for key in sorted(stale):  # its line was edited: look at the mutant again
+            print(f"{target}: EQUIVALENT names no mutant any more: {key}")
         rng = random.Random(f"{args.seed}:{target}")
         chosen = pool if not args.sample or args.sample >= len(pool) else rng.sample(pool, args.sample)
         samples[target] = sorted(chosen, key=lambda m: (m.module, m.line, m.col, m.index))
@@ -270,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.list:
         for target, chosen in samples.items():
             for m in chosen:
-                print(f"  {m.where()}: {m.original}  ->  {m.mutated}")
+                print(f"  {m.show()}")
         return 0
 
     results = []
@@ -304,17 +347,16 @@ def main(argv: list[str] | None = None) -> int:
                 if outcome == "survived":
                     survivors.append(mutant)
                 results.append({**asdict(mutant), "target": target, "outcome": outcome, "seconds": round(seconds, 2)})
-                print(f"  [{i}/{len(chosen)}] {outcome:10} {mutant.where()}: {mutant.original} -> {mutant.mutated}",
-                      flush=True)
+                print(f"  [{i}/{len(chosen)}] {outcome:10} {mutant.show()}", flush=True)
             scored = len(chosen) - counts["equivalent"]
             score = (counts["killed"] + counts["timeout"]) / scored if scored else 1.0
             print(f"{target}: score {score:.0%} ({counts['killed'] + counts['timeout']} killed of {scored}; "
                   f"{counts['timeout']} by timeout; {counts['equivalent']} equivalent excluded)")
             for m in survivors:
-                print(f"  survived {m.where()}: {m.original}  ->  {m.mutated}")
+                print(f"  survived {m.show()}")
             for m in chosen:
                 if m.key() in EQUIVALENT:
-                    print(f"  equivalent {m.where()}: {m.original} -> {m.mutated}: {EQUIVALENT[m.key()]}")
+                    print(f"  equivalent {m.show()}\n      because {EQUIVALENT[m.key()]}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     return 0

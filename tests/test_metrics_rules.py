@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from icarus_lang.freeway.features import FEATURES, Metrics
+from icarus_lang.freeway.features import FEATURES, METRICS, Metrics
 
 BASE = dict.fromkeys(FEATURES, 0.0)
 
@@ -39,3 +39,13 @@ def test_an_empty_window_and_a_window_without_a_car_ahead():
     summary = m.summary()
     assert summary["following_distance"] is None and summary["speed_deviation"] == pytest.approx(2.0)
     assert (summary["passed"], summary["cutoffs"], summary["lane_right"]) == (1, 1, 1.0)
+
+
+def test_the_summary_gives_every_documented_metric_and_the_time_per_lane():
+    m = Metrics()
+    for lane in (0, 1, 1, 2, 2, 2):
+        m.record("cruise", BASE, lane, None)
+    summary = m.summary()
+    assert list(summary) == list(METRICS)
+    assert (summary["lane_left"], summary["lane_center"], summary["lane_right"]) == \
+        pytest.approx((1 / 6, 2 / 6, 3 / 6))
