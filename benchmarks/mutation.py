@@ -28,6 +28,7 @@ import json
 import os
 import random
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -38,27 +39,27 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 # Target -> (modules, the test files that exercise them). Test files that do not exist are skipped,
-# so a target can name tests that are yet to be written.
+# so a target can name tests that are yet to be written. The fast files first: pytest -x stops at the
+# first failure.
 TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "learning": (("icarus_lang/learning/sharsha.py", "icarus_lang/learning/values.py",
                   "icarus_lang/learning/settings.py"),
-                 ("tests/test_learning.py", "tests/test_learning_rules.py")),
+                 ("tests/test_learning_rules.py", "tests/test_learning.py")),
     "compiler": (("icarus_lang/compiler.py",),
-                 ("tests/test_semantics.py", "tests/test_compiler_rules.py")),
+                 ("tests/test_compiler_rules.py", "tests/test_semantics.py")),
     "check": (("icarus_lang/check.py",),
-              ("tests/test_check.py", "tests/test_check_rules.py")),
+              ("tests/test_check_rules.py", "tests/test_check.py")),
     "claims": (("icarus_lang/experiments/claims.py",),
-               ("tests/test_experiments.py::test_every_claim_holds_on_results_made_to_hold",
+               ("tests/test_claims_rules.py",
+                "tests/test_experiments.py::test_every_claim_holds_on_results_made_to_hold",
                 "tests/test_experiments.py::test_each_claim_fails_when_its_result_is_changed",
                 "tests/test_experiments.py::test_orderings_across_densities_and_collisions_and_road_rage",
                 "tests/test_experiments.py::test_a_tie_at_the_extreme_holds_whichever_driver_is_listed_first",
                 "tests/test_experiments.py::test_missing_drivers_are_not_measured",
-                "tests/test_experiments.py::test_statistics",
-                "tests/test_claims_rules.py")),
+                "tests/test_experiments.py::test_statistics")),
     "features": (("icarus_lang/freeway/features.py",),
-                 ("tests/test_freeway.py::test_metrics_summary_from_known_records",
-                  "tests/test_freeway.py::test_features_on_hand_made_scenes",
-                  "tests/test_metrics_rules.py")),
+                 ("tests/test_metrics_rules.py", "tests/test_freeway.py::test_metrics_summary_from_known_records",
+                  "tests/test_freeway.py::test_features_on_hand_made_scenes")),
 }
 
 # Mutant.key() -> why no test can tell the mutant from the original.
@@ -88,6 +89,10 @@ EQUIVALENT: dict[tuple, str] = {
         "the head's parameter nodes are never looked up: variables in the body are other nodes",
     (_K, "_Walk.var", "self.bind(var, scope, top=False)", "False", "True", 0):
         "this runs only after an error has been reported, and a program with errors gets no layout",
+    **{("icarus_lang/experiments/claims.py", "spearman.ranks", "out[order[k]] = (i + j) / 2 + 1", before, after, 0):
+       "a rank correlation is unchanged when every rank is scaled or shifted alike: a * (i + j) + b for any a > 0"
+       for before, after in (("(i + j) / 2 + 1", "(i + j) / 2 - 1"), ("(i + j) / 2", "(i + j) * 2"), ("2", "3"),
+                             ("1", "2"))},
     (_F, "", '_SPEED_ACTIONS = {"accelerate": 1, "decelerate": -1, "hard-brake": -1}', "1", "2", 0):
         "only whether two cycles' speed actions differ counts, not the value that stands for accelerate",
 }
@@ -265,17 +270,31 @@ def _pytest(copy_root: Path, tests: list[str], timeout: float, whole: bool = Fal
     command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header",
                "-W", "ignore::pytest.PytestUnraisableExceptionWarning", *(tests if not whole else ["tests"])]
     start = time.perf_counter()
+    # A session of its own, so that a timeout or an interruption ends pytest and whatever it started.
+    process = subprocess.Popen(command, cwd=copy_root, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True)
     try:
-        done = subprocess.run(command, cwd=copy_root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              timeout=timeout, start_new_session=True)
+        returncode = process.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
+        _end(process)
         return "timeout", time.perf_counter() - start
+    except BaseException:
+        _end(process)
+        raise
     seconds = time.perf_counter() - start
     # 4 (usage: a test file is missing) and 5 (no tests collected) would count every mutant as killed
     # or as surviving; any other non-zero code is a failure (2: a mutant broke collection).
-    if done.returncode in (4, 5):
-        raise SystemExit(f"pytest exited with {done.returncode} on {' '.join(tests)}")
-    return ("survived" if done.returncode == 0 else "killed"), seconds
+    if returncode in (4, 5):
+        raise SystemExit(f"pytest exited with {returncode} on {' '.join(tests)}")
+    return ("survived" if returncode == 0 else "killed"), seconds
+
+
+def _end(process: subprocess.Popen) -> None:
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    process.wait()
 
 
 def _tests(target: str, root: Path = ROOT, exclude=()) -> list[str]:
@@ -295,6 +314,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--list", action="store_true", help="list the sampled mutants and stop")
     parser.add_argument("--json", type=Path, help="write every result to this file")
     args = parser.parse_args(argv)
+    # SIGTERM unwinds like Ctrl-C: the running pytest is ended and the copy of the checkout removed.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     if hasattr(os, "nice"):
         os.nice(10)  # the tests are CPU-bound; let everything else on the machine go first
 

@@ -74,7 +74,9 @@ def test_an_extreme_names_the_drivers_from_the_extreme_with_their_means():
     # a driver second at its extreme fails
     low["goldfish"]["speed_deviation"]["mean"] = 0.5
     assert claim(only(low), "The airport driver has the lowest deviation").holds is False
-    # one driver alone, or the driver missing, is not measured
+    # two drivers are enough to compare; one driver alone, or the driver missing, is not measured
+    two = {"airport": low["airport"], "safe": low["safe"]}
+    assert claim(only(two), "The airport driver makes the most lane changes").holds is True
     assert claim(only({"airport": low["airport"]}), "The airport driver has the lowest").holds is None
     del low["airport"]
     assert claim(only(low), "The airport driver has the lowest").holds is None
