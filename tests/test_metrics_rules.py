@@ -23,10 +23,11 @@ def test_a_speed_change_is_a_speed_action_unlike_the_last_cycles():
     m = Metrics()
     # accelerate starts one; decelerate and then hard-brake are one change (both slow down);
     # a cycle without a speed action ends it, so the next accelerate is a new one.
-    for action in ("accelerate", "accelerate", "decelerate", "hard-brake", "cruise", "accelerate", None,
-                   "accelerate"):
+    actions = ("accelerate", "accelerate", "decelerate", "hard-brake", "cruise", "accelerate", None, "accelerate",
+               "accelerate")
+    for action in actions:
         m.record(action, BASE, 0, None)
-    assert m.summary()["speed_changes"] == 4
+    assert m.summary()["speed_changes"] == 4  # of 9 cycles: counting the other cycles instead would give 5
 
 
 def test_an_empty_window_and_a_window_without_a_car_ahead():
