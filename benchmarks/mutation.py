@@ -63,8 +63,7 @@ TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 
 # Mutant.key() -> why no test can tell the mutant from the original.
-_V, _C, _K, _F = ("icarus_lang/learning/values.py", "icarus_lang/compiler.py", "icarus_lang/check.py",
-                  "icarus_lang/freeway/features.py")
+_V, _C, _F = "icarus_lang/learning/values.py", "icarus_lang/compiler.py", "icarus_lang/freeway/features.py"
 EQUIVALENT: dict[tuple, str] = {
     (_V, "ValueFunction.__init__", "self.mark = 0.0  # the learner's accumulator when the trace was last folded "
      "into the weights", "0.0", "1.0", 0):
@@ -84,11 +83,6 @@ EQUIVALENT: dict[tuple, str] = {
     (_C, "CompiledPlan.__init__", "self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))",
      "len(layout.slot_names) - len(plan.params)", "len(layout.slot_names) + len(plan.params)", 0):
         "the extra slots at the end of a frame's variables are never read: every slot comes from the layout",
-    (_K, "_Checker._walk_plan", "layout.var_slots[id(param)] = params[param.name].slot",
-     "layout.var_slots[id(param)] = params[param.name].slot", "(deleted)", 0):
-        "the head's parameter nodes are never looked up: variables in the body are other nodes",
-    (_K, "_Walk.var", "self.bind(var, scope, top=False)", "False", "True", 0):
-        "this runs only after an error has been reported, and a program with errors gets no layout",
     **{("icarus_lang/experiments/claims.py", "spearman.ranks", "out[order[k]] = (i + j) / 2 + 1", before, after, 0):
        "a rank correlation is unchanged when every rank is scaled or shifted alike: a * (i + j) + b for any a > 0"
        for before, after in (("(i + j) / 2 + 1", "(i + j) / 2 - 1"), ("(i + j) / 2", "(i + j) * 2"), ("2", "3"),
@@ -338,6 +332,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     results = []
+    whole_suite = None  # the whole suite's outcome on the unmutated copy, once a survivor needs it
     with tempfile.TemporaryDirectory(prefix="icarus-mutation-") as tmp:
         root = _copy_checkout(Path(tmp) / "checkout")
         for target, chosen in samples.items():
@@ -355,15 +350,26 @@ def main(argv: list[str] | None = None) -> int:
             for i, mutant in enumerate(chosen, 1):
                 path = root / mutant.module
                 original = path.read_text(encoding="utf-8")
-                path.write_text(mutated_source(mutant), encoding="utf-8")
+                mutated = mutated_source(mutant)
+                path.write_text(mutated, encoding="utf-8")
                 try:
                     outcome, seconds = _pytest(root, tests, limit)
                     if outcome == "survived" and not args.targeted_only:
-                        outcome, seconds = _pytest(root, tests, 900, whole=True)
+                        if whole_suite is None:  # a suite that fails in the copy anyway would kill every survivor
+                            path.write_text(original, encoding="utf-8")
+                            whole_suite = _pytest(root, tests, 1800, whole=True)[0]
+                            path.write_text(mutated, encoding="utf-8")
+                            if whole_suite != "survived":
+                                raise SystemExit("the whole suite fails in the copy without a mutant: use "
+                                                 "--targeted-only, or find the test that needs the checkout")
+                        outcome, seconds = _pytest(root, tests, 1800, whole=True)
                 finally:
                     path.write_text(original, encoding="utf-8")
-                if outcome == "survived" and mutant.key() in EQUIVALENT:
-                    outcome = "equivalent"
+                if mutant.key() in EQUIVALENT:
+                    if outcome == "survived":
+                        outcome = "equivalent"
+                    else:  # the reason given for it is wrong: some test does tell it apart
+                        print(f"  listed as equivalent, but {outcome}: {mutant.show()}")
                 counts[outcome] += 1
                 if outcome == "survived":
                     survivors.append(mutant)
@@ -376,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
             for m in survivors:
                 print(f"  survived {m.show()}")
             for m in chosen:
-                if m.key() in EQUIVALENT:
+                if m.key() in EQUIVALENT and results[-len(chosen) + chosen.index(m)]["outcome"] == "equivalent":
                     print(f"  equivalent {m.show()}\n      because {EQUIVALENT[m.key()]}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
