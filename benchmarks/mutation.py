@@ -85,8 +85,8 @@ EQUIVALENT: dict[tuple, str] = {
         "the extra slots at the end of a frame's variables are never read: every slot comes from the layout",
     **{("icarus_lang/experiments/claims.py", "spearman.ranks", "out[order[k]] = (i + j) / 2 + 1", before, after, 0):
        "a rank correlation is unchanged when every rank is scaled or shifted alike: a * (i + j) + b for any a > 0"
-       for before, after in (("(i + j) / 2 + 1", "(i + j) / 2 - 1"), ("(i + j) / 2", "(i + j) * 2"), ("2", "3"),
-                             ("1", "2"))},
+       # not / 3: thirds are rounded, so a constant's ranks no longer have exactly zero spread
+       for before, after in (("(i + j) / 2 + 1", "(i + j) / 2 - 1"), ("(i + j) / 2", "(i + j) * 2"), ("1", "2"))},
     (_F, "", '_SPEED_ACTIONS = {"accelerate": 1, "decelerate": -1, "hard-brake": -1}', "1", "2", 0):
         "only whether two cycles' speed actions differ counts, not the value that stands for accelerate",
 }
