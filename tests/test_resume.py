@@ -33,8 +33,8 @@ SEED, CYCLES, WINDOW, EVERY = 3, 3000, 2000, 500
 
 
 def other_warnings(output: str) -> list[str]:
-    """Warnings besides the one that short runs end inside the exploration schedule (they do here)."""
-    return [line for line in output.splitlines() if line.startswith("warning") and "exploration" not in line]
+    """Warnings about the resume itself (short runs also get warnings about exploration and choice points)."""
+    return [line for line in output.splitlines() if line.startswith("warning") and "checkpoint" in line]
 
 def training(density: str, cycles: int, state: dict | None = None, plan=DRIVE, window: int = WINDOW) -> Training:
     reward = load_reward(REWARD, FEATURES)

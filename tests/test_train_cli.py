@@ -38,7 +38,11 @@ def test_train_saves_a_readable_model_and_reports(trained):
     data = json.loads(model.read_text())
     assert data["format"] == "icarus-model" and data["cycles"] == 3000 and data["seed"] == 2
     assert data["plan"]["sha256"] and data["reward"]["weights"] == {"speed-deviation": -1.0}
-    assert data["learner"]["gamma"] == 0.99 and data["world"]["freeway"]["density"] == 25.0
+    from icarus_lang.learning import Sharsha
+
+    assert data["learner"]["gamma"] == Sharsha().gamma and data["world"]["freeway"]["density"] == 25.0
+    # Every value function also sees the reward's condition, speed deviation, right after the bias.
+    assert all(vf["features"][:2] == ["bias", "state.speed-deviation"] for vf in data["value_functions"].values())
     options = [k for k in data["value_functions"] if k.split(">")[-1].startswith("move-left@")]
     assert options, list(data["value_functions"])
     vf = data["value_functions"][options[0]]
