@@ -21,6 +21,7 @@ from . import nodes as n
 from .builtins import BUILTINS
 from .errors import Diagnostic, IcarusCheckError, source_line
 from .outcomes import reachability
+from .stack import FRAMES_PER_LEVEL, FRAMES_PER_PLAN, make_room
 from .world import Vocabulary
 
 VALUE_KINDS = {"number", "boolean", "object", "string", "any"}
@@ -54,6 +55,11 @@ class CheckedProgram:
     plans: dict[str, n.Plan]
     layouts: dict[str, Layout]
     warnings: tuple[Diagnostic, ...]
+    nesting: int = 0  # deepest nesting of statements and expressions, in levels
+
+    def frames_per_plan(self) -> int:
+        """Python frames one plan call can take in a recursive pass: its own and its deepest statement's."""
+        return FRAMES_PER_PLAN + FRAMES_PER_LEVEL * self.nesting
 
     def kind_of(self, name: str) -> str:
         """``plan``, ``action``, ``sensor``, ``fact`` or ``builtin``."""
@@ -76,11 +82,16 @@ def _kind_of(name: str, plans: dict, vocabulary: Vocabulary) -> str | None:
 
 def check(program: n.Program, vocabulary: Vocabulary | None = None, top: str | None = None) -> CheckedProgram:
     """Check a parsed program; raise :class:`IcarusCheckError` listing every problem."""
+    nesting = n.nesting(program.plans)
+    # Deciding whether a parameter can return a value walks the plans it is passed on to, so
+    # the walk can go through every plan, each at its deepest statement.
+    make_room((len(program.plans) + 1) * (FRAMES_PER_PLAN + FRAMES_PER_LEVEL * nesting))
     try:
-        return _Checker(program, vocabulary or Vocabulary(), top).run()
-    except RecursionError:
+        return _Checker(program, vocabulary or Vocabulary(), top, nesting).run()
+    except RecursionError:  # only past stack._CEILING: tens of thousands of plans passing one variable down
         span = n.Span(program.file, 1, 1, 1, 2)
-        raise IcarusCheckError((Diagnostic("error", "statements nested too deeply", span),)) from None
+        raise IcarusCheckError((Diagnostic("error", "plans pass variables down a chain too long to check", span),
+                                )) from None
 
 
 @dataclass
@@ -98,8 +109,8 @@ class _Scope(dict):
 
 
 class _Checker:
-    def __init__(self, program: n.Program, vocabulary: Vocabulary, top: str | None):
-        self.program, self.vocabulary, self.top_name = program, vocabulary, top
+    def __init__(self, program: n.Program, vocabulary: Vocabulary, top: str | None, nesting: int):
+        self.program, self.vocabulary, self.top_name, self.nesting = program, vocabulary, top, nesting
         self.diagnostics: list[Diagnostic] = []
         self.plans: dict[str, n.Plan] = {}
         self._capable: dict[tuple[str, int], bool] = {}
@@ -119,7 +130,8 @@ class _Checker:
         self.diagnostics.sort(key=lambda d: (d.span.line, d.span.column))
         if any(d.severity == "error" for d in self.diagnostics):
             raise IcarusCheckError(tuple(self.diagnostics))
-        return CheckedProgram(self.program, self.vocabulary, top, self.plans, layouts, tuple(self.diagnostics))
+        return CheckedProgram(self.program, self.vocabulary, top, self.plans, layouts, tuple(self.diagnostics),
+                              self.nesting)
 
     def _kind(self, name: str) -> str | None:
         return _kind_of(name, self.plans, self.vocabulary)

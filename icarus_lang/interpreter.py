@@ -14,6 +14,7 @@ from .choice import Chooser, FirstChooser
 from .compiler import compile_program
 from .errors import IcarusRuntimeError
 from .runtime import UNBOUND, Action, Decision, Frame, _make, literal
+from .stack import make_room
 
 if TYPE_CHECKING:
     from .check import CheckedProgram
@@ -26,8 +27,9 @@ class Interpreter:
     """Evaluates a checked program in a world, one cycle per :meth:`decide`.
 
     ``chooser`` picks at choice points (default: the first applicable
-    option); ``max_depth`` bounds plan recursion (Python's own stack
-    allows about 150 levels of plans).
+    option); ``max_depth`` bounds plan recursion. Each cycle first makes
+    room on Python's stack for that many plans (plus one call of every plan
+    that is not recursive), so the bound holds whatever the caller's depth.
     """
 
     def __init__(self, program: CheckedProgram, world: World, chooser: Chooser | None = None,
@@ -44,6 +46,9 @@ class Interpreter:
         self.plans = compile_program(program, world, self)
         self._top = self.plans[program.top]
         self.choice_points = {name: plan.point for name, plan in self.plans.items() if plan.point}
+        # Calls that are not on a cycle of the call graph do not count depth, but each plan can
+        # stand at most once on a path between the counted ones.
+        self._frames = (max_depth + len(program.plans) + 1) * program.frames_per_plan()
 
     def decide(self) -> Decision:
         """Evaluate the top plan once against the world's current state."""
@@ -52,9 +57,11 @@ class Interpreter:
         self.depth = 0
         self.pending_sequences.clear()
         top = Frame(self._top, None, (), None)
+        make_room(self._frames)
         try:
             value = self._top.run(top)
         except RecursionError:
+            # Only past stack._CEILING frames: a max_depth of thousands, or a chain of thousands of plans.
             raise self.error("plans nested too deeply for Python's stack; lower max_depth", top, None) from None
         if self.pending_sequences:
             self._commit_sequences()

@@ -141,3 +141,30 @@ class Program:
     file: str
     plans: tuple[Plan, ...]
     source: str = field(compare=False, repr=False)
+
+
+def children(node) -> tuple:
+    """The statements and expressions directly inside ``node``."""
+    if isinstance(node, (Not, Negate)):
+        return (node.operand,)
+    if isinstance(node, (Arith, Compare)):
+        return (node.left, node.right)
+    if isinstance(node, Bind):
+        return (node.var, node.expr)
+    if isinstance(node, Sequence):
+        return node.steps
+    if isinstance(node, Call):
+        return node.args
+    return ()
+
+
+def nesting(plans) -> int:
+    """The deepest nesting of statements and expressions in ``plans``, in levels (a clause is level 1)."""
+    todo = [(s, 1) for p in plans for s in (*(p.objective or ()), *(p.requires or ()),
+                                              *(p.means.options if p.means else ()))]
+    deepest = 0
+    while todo:
+        node, level = todo.pop()
+        deepest = max(deepest, level)
+        todo.extend((child, level + 1) for child in children(node))
+    return deepest

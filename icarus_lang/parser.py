@@ -11,10 +11,15 @@ from importlib import resources
 from pathlib import Path
 
 import lark
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Tree, v_args
+from lark.visitors import Transformer_NonRecursive
 
 from . import nodes as n
 from .errors import Diagnostic, IcarusSyntaxError, source_line
+from .stack import NESTING_LIMIT, make_room
+
+# Lark's deepest stack, when it first builds the parser from the grammar (about 150 measured).
+_PARSER_FRAMES = 400
 
 FIELDS = (":objective", ":requires", ":means")
 
@@ -44,20 +49,46 @@ def _lark() -> Lark:
 
 
 def parse(source: str, file: str = "<string>") -> n.Program:
-    """Parse Icarus source text into a :class:`nodes.Program`."""
+    """Parse Icarus source text into a :class:`nodes.Program`.
+
+    Lark's LALR parser and the tree builder are both iterative; nesting beyond
+    :data:`stack.NESTING_LIMIT` is refused here so that the recursive passes
+    after this one have a known bound.
+    """
+    make_room(_PARSER_FRAMES)
     try:
         tree = _lark().parse(source)
     except lark.exceptions.UnexpectedInput as error:
         raise IcarusSyntaxError(_diagnose(error, source, file)) from None
     try:
+        _refuse_deep_nesting(tree, file, source)
         return _Build(file, source).transform(tree)
     except lark.exceptions.VisitError as error:
         if isinstance(error.orig_exc, IcarusSyntaxError):
             raise error.orig_exc from None
         raise
-    except RecursionError:
-        span = n.Span(file, 1, 1, 1, 2)
-        raise IcarusSyntaxError(Diagnostic("error", "statements nested too deeply", span)) from None
+
+
+# Rules that frame statements rather than nest them: a sequence's steps are one level below it.
+_FRAMING = {"start", "plan", "field", "block"}
+
+
+def _refuse_deep_nesting(tree: Tree, file: str, source: str) -> None:
+    """A syntax error at the first statement or expression nested past the limit."""
+    todo = [(tree, 0)]
+    while todo:
+        node, level = todo.pop()
+        if node.data not in _FRAMING:
+            level += 1
+            if level > NESTING_LIMIT:
+                meta = node.meta
+                span = n.Span(file, meta.line, meta.column, meta.line, meta.column + 1)
+                raise IcarusSyntaxError(Diagnostic(
+                    "error", f"statements and expressions nested more than {NESTING_LIMIT} deep", span,
+                    source_line(source, meta.line),
+                    "each *not*, '-', call and operator nests one level, a chain such as a + b + c one per "
+                    "operator: bind parts to variables first"))
+        todo.extend((child, level) for child in node.children if isinstance(child, Tree))
 
 
 def parse_file(path: str | Path) -> n.Program:
@@ -147,7 +178,7 @@ def _hint(error: lark.exceptions.UnexpectedToken, token: Token) -> str:
     return ""
 
 
-class _Build(Transformer):
+class _Build(Transformer_NonRecursive):
     """Lark tree to nodes; each method is one grammar rule or alias."""
 
     def __init__(self, file: str, source: str):
