@@ -51,10 +51,15 @@ class _Group(click.Group):
 
 
 def _print_diagnostics(items) -> None:
-    for d in items:
+    from icarus_lang.errors import render_all
+
+    shown, more = render_all(items)
+    for d in shown:
         errors.print(display.diagnostic(d), soft_wrap=True)
+    if more:
+        errors.print(more, highlight=False)
     count = {s: sum(d.severity == s for d in items) for s in ("error", "warning")}
-    summary = ", ".join(f"{k} {s}{'s' * (k != 1)}" for s, k in count.items() if k)
+    summary = ", ".join(f"{k:,} {s}{'s' * (k != 1)}" for s, k in count.items() if k)
     errors.print(f"[bold]{summary}[/]")
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 from . import nodes as n
 from .builtins import BUILTINS
-from .errors import Diagnostic, IcarusCheckError, source_line
+from .errors import Diagnostic, IcarusCheckError, SourceLines
 from .outcomes import reachability
 from .stack import FRAMES_PER_LEVEL, FRAMES_PER_PLAN, make_room
 from .world import Vocabulary
@@ -112,12 +112,14 @@ class _Checker:
     def __init__(self, program: n.Program, vocabulary: Vocabulary, top: str | None, nesting: int):
         self.program, self.vocabulary, self.top_name, self.nesting = program, vocabulary, top, nesting
         self.diagnostics: list[Diagnostic] = []
+        self.lines = SourceLines(program.source)
+        self.close_names: dict[str, list[str]] = {}  # unknown name -> its did-you-mean candidates
         self.plans: dict[str, n.Plan] = {}
         self._capable: dict[tuple[str, int], bool] = {}
 
     def report(self, severity: str, message: str, span: n.Span, hint: str = "") -> None:
         self.diagnostics.append(
-            Diagnostic(severity, message, span, source_line(self.program.source, span.line), hint))
+            Diagnostic(severity, message, span, self.lines[span.line], hint))
 
     def run(self) -> CheckedProgram:
         for plan in self.program.plans:
@@ -374,8 +376,11 @@ class _Walk:
                         f"not {len(call.args)}", call.span)
 
     def _unknown(self, call: n.Call) -> None:
-        known = set(self.checker.plans) | self.checker.vocabulary.names() | set(BUILTINS)
-        close = difflib.get_close_matches(call.name, sorted(known), n=1)
+        cache = self.checker.close_names
+        if call.name not in cache:  # a name misspelt many times is looked up once
+            known = set(self.checker.plans) | self.checker.vocabulary.names() | set(BUILTINS)
+            cache[call.name] = difflib.get_close_matches(call.name, sorted(known), n=1)
+        close = cache[call.name]
         if close:
             hint = f"did you mean {close[0]}?"
         elif not self.checker.vocabulary.names():

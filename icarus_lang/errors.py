@@ -14,6 +14,13 @@ from .nodes import Span
 
 Severity = Literal["error", "warning"]
 
+# A quoted source line longer than this shows only a window of it around the caret (characters).
+QUOTE_WIDTH = 100
+# Context kept before the caret when a line is cut to QUOTE_WIDTH (characters).
+QUOTE_BEFORE = 40
+# Diagnostics rendered before "... and N more": the rest only repeat the pattern of the first ones.
+MAX_SHOWN = 10
+
 
 @dataclass(frozen=True, slots=True)
 class Diagnostic:
@@ -26,7 +33,7 @@ class Diagnostic:
     hint: str = ""
 
     def render(self) -> str:
-        """The diagnostic as plain text: location, message, source line, caret."""
+        """The diagnostic as plain text: location, message, source line (a window of a long one), caret."""
         lines = [f"{self.span}: {self.severity}: {self.message}"]
         if self.source_line:
             number = str(self.span.line)
@@ -35,20 +42,52 @@ class Diagnostic:
             if self.span.end_line == self.span.line:
                 width = max(1, self.span.end_column - self.span.column)
             width = min(width, max(1, len(self.source_line) - self.span.column + 1))
-            caret = " " * (self.span.column - 1) + "^" * width
-            lines.append(f" {number} | {self.source_line}")
+            quoted, column = _window(self.source_line, self.span.column)
+            width = min(width, max(1, len(quoted) - column + 1))
+            caret = " " * (column - 1) + "^" * width
+            lines.append(f" {number} | {quoted}")
             lines.append(f" {gutter} | {caret}")
         if self.hint:
             lines.append(f"   = hint: {self.hint}")
         return "\n".join(lines)
 
 
+def _window(text: str, column: int) -> tuple[str, int]:
+    """At most QUOTE_WIDTH characters of ``text`` around 1-based ``column``, and the column in them."""
+    if len(text) <= QUOTE_WIDTH:
+        return text, column
+    start = max(0, min(column - 1 - QUOTE_BEFORE, len(text) - QUOTE_WIDTH))
+    quoted = text[start:start + QUOTE_WIDTH]
+    head, tail = "..." if start else "", "..." if start + QUOTE_WIDTH < len(text) else ""
+    return head + quoted + tail, column - start + len(head)
+
+
 def source_line(source: str, line: int) -> str:
     """The text of 1-based ``line`` of ``source``, tabs expanded to one space."""
-    lines = source.splitlines()
-    if 1 <= line <= len(lines):
-        return lines[line - 1].replace("\t", " ")
-    return ""
+    return SourceLines(source)[line]
+
+
+class SourceLines:
+    """A source's lines for quoting, split once: many diagnostics on one line share its text."""
+
+    def __init__(self, source: str):
+        self._lines = source.splitlines()
+        self._quoted: dict[int, str] = {}
+
+    def __getitem__(self, line: int) -> str:
+        if line not in self._quoted:
+            self._quoted[line] = self._lines[line - 1].replace("\t", " ") if 1 <= line <= len(self._lines) else ""
+        return self._quoted[line]
+
+
+def render_all(diagnostics, limit: int = MAX_SHOWN) -> tuple[list[Diagnostic], str]:
+    """The first ``limit`` diagnostics, and ``... and N more errors`` for the rest ('' if none)."""
+    rest = diagnostics[limit:]
+    if not rest:
+        return list(diagnostics), ""
+    counts = [(sum(d.severity == s for d in rest), s) for s in ("error", "warning")]
+    parts = [f"{k:,} more {s}{'s' * (k != 1)}" for k, s in counts if k]
+    return list(diagnostics[:limit]), "... and " + " and ".join(parts)
 
 
 class IcarusError(Exception):
@@ -68,10 +107,10 @@ class IcarusCheckError(IcarusError):
     """A plan file that parses but fails the load-time checks; holds all problems."""
 
     def __init__(self, diagnostics: tuple[Diagnostic, ...]):
-        errors = [d for d in diagnostics if d.severity == "error"]
-        super().__init__(
-            f"{len(errors)} error(s) in plan file\n" + "\n".join(d.render() for d in diagnostics)
-        )
+        errors = sum(d.severity == "error" for d in diagnostics)
+        shown, more = render_all(diagnostics)
+        lines = [f"{errors:,} error{'s' * (errors != 1)} in plan file", *(d.render() for d in shown)]
+        super().__init__("\n".join(lines + [more] if more else lines))
         self.diagnostics = diagnostics
 
 

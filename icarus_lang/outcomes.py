@@ -103,14 +103,24 @@ def _unreachable(notes, rest, clause, values) -> None:
 
 def reachability(plans: dict[str, n.Plan], top: str, kind_of: Callable) -> list[tuple]:
     """Warnings about what no cycle can reach, and the top plan's possible results."""
+    # A worklist: a plan is evaluated again only when a plan it calls changed. Values only grow
+    # in the lattice of subsets of {T, F, A}, so each plan changes at most three times.
     values = {name: frozenset() for name in plans}
-    changed = True
-    while changed:  # monotone in the lattice of subsets of {T, F, A}: ends within 3 * len(plans) rounds
-        changed = False
-        for name, plan in plans.items():
-            new = plan_outcomes(plan, values, kind_of) | values[name]
-            if new != values[name]:
-                values[name], changed = new, True
+    callers: dict[str, set[str]] = {name: set() for name in plans}
+    for name, plan in plans.items():
+        for call in calls_in(plan):
+            if call.name in plans and kind_of(call.name) == "plan":
+                callers[call.name].add(name)
+    todo, queued = list(plans), set(plans)
+    while todo:
+        name = todo.pop()
+        queued.discard(name)
+        new = plan_outcomes(plans[name], values, kind_of) | values[name]
+        if new != values[name]:
+            values[name] = new
+            for caller in callers[name] - queued:
+                queued.add(caller)
+                todo.append(caller)
     notes: list[tuple] = []
     for plan in plans.values():
         plan_outcomes(plan, values, kind_of, notes)

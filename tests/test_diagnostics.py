@@ -1,0 +1,93 @@
+"""Diagnostics stay small: a window of a long line, a cap on how many are shown, linear time in the input."""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+import pytest
+from click.testing import CliRunner
+
+import cli
+import icarus_lang
+from icarus_lang.errors import MAX_SHOWN, QUOTE_WIDTH, Diagnostic
+from icarus_lang.freeway.vocabulary import freeway_vocabulary
+from icarus_lang.nodes import Span
+
+# The issue's reproducer: 144 KB on one line, 16,000 plans named after the action cruise.
+CRUISE = "cruise() " * 16_000
+
+
+def test_a_long_line_is_quoted_as_a_window_around_the_caret():
+    line = "x" * 5000 + "BAD" + "y" * 5000
+    d = Diagnostic("error", "bad", Span("f", 1, 5001, 1, 5004), line)
+    _, quoted, caret = d.render().splitlines()
+    quoted, caret = quoted.split("| ", 1)[1], caret.split("| ", 1)[1]
+    assert len(quoted) <= QUOTE_WIDTH + 6 and quoted.startswith("...") and quoted.endswith("...")
+    # The caret still points at BAD inside the window.
+    start = caret.index("^")
+    assert quoted[start:start + 3] == "BAD" and caret.count("^") == 3
+
+
+@pytest.mark.parametrize("column", [1, 30, 99, 100])
+def test_a_caret_near_either_end_of_a_long_line_stays_on_its_character(column):
+    line = "".join(chr(ord("a") + i % 26) for i in range(400))
+    for at in (column, len(line) - column + 1):
+        d = Diagnostic("error", "e", Span("f", 1, at, 1, at + 1), line)
+        _, quoted, caret = d.render().splitlines()
+        quoted, caret = quoted.split("| ", 1)[1], caret.split("| ", 1)[1]
+        assert quoted[caret.index("^")] == line[at - 1]
+
+
+def test_a_short_line_is_quoted_whole():
+    d = Diagnostic("error", "e", Span("f", 1, 3, 1, 4), "ab?cd")
+    assert d.render().splitlines()[1:] == [" 1 | ab?cd", "   |   ^"]
+
+
+def test_the_reproducer_checks_in_linear_time_with_a_short_message():
+    started = time.process_time()
+    with pytest.raises(icarus_lang.IcarusCheckError) as raised:
+        icarus_lang.loads(CRUISE, freeway_vocabulary(), file="cruise.icarus")
+    message = str(raised.value)
+    seconds = time.process_time() - started
+    assert len(raised.value.diagnostics) == 16_000  # all found, few shown
+    assert message.splitlines()[0] == "16,000 errors in plan file"
+    assert message.endswith(f"... and {16_000 - MAX_SHOWN:,} more errors")
+    assert len(message) < 4000
+    assert seconds < 5, seconds  # about 0.5 s of CPU; it took 49 s quoting the line 16,000 times
+
+
+def test_diagnostics_on_one_line_share_its_text():
+    # A quarter of the reproducer (quoting the line in each error would take 4,000 x 36 KB = 144 MB).
+    tracemalloc.start()
+    with pytest.raises(icarus_lang.IcarusCheckError) as raised:
+        icarus_lang.loads(CRUISE[:len(CRUISE) // 4], freeway_vocabulary(), file="cruise.icarus")
+    str(raised.value)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert len(raised.value.diagnostics) == 4000
+    assert peak < 40 * 2**20, peak
+
+
+def test_icarus_check_prints_the_first_errors_and_a_count(tmp_path):
+    plan = tmp_path / "cruise.icarus"
+    plan.write_text(CRUISE)
+    result = CliRunner().invoke(cli.main, ["check", str(plan)])
+    assert result.exit_code == 1
+    assert result.output.count(": error: ") == MAX_SHOWN
+    assert f"... and {16_000 - MAX_SHOWN:,} more errors" in result.output
+    assert "16,000 errors" in result.output
+    assert len(result.output) < 5000  # it wrote 3.46 GB
+
+
+def test_a_long_chain_of_plans_checks_in_linear_time():
+    # Reachability used to sweep every plan once per round, a round per plan of the chain.
+    def cpu(plans):
+        source = "\n".join(f"P{i} () :means [ P{i + 1}() ]" for i in range(plans)) + f"\nP{plans} () :means [ cruise() ]"
+        program = icarus_lang.parse(source)
+        started = time.process_time()
+        icarus_lang.check(program, freeway_vocabulary())
+        return time.process_time() - started
+
+    small, large = cpu(500), cpu(4000)
+    assert large < 8 * small * 3, (small, large)  # 8 times the plans: quadratic would be 64 times
