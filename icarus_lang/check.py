@@ -381,7 +381,9 @@ class _Walk:
             known = set(self.checker.plans) | self.checker.vocabulary.names() | set(BUILTINS)
             cache[call.name] = difflib.get_close_matches(call.name, sorted(known), n=1)
         close = cache[call.name]
-        if close:
+        if call.name.lower() in ("true", "false") and not call.args:
+            hint = f"the truth values are written in lower case: {call.name.lower()}, not {call.name}()"
+        elif close:
             hint = f"did you mean {close[0]}?"
         elif not self.checker.vocabulary.names():
             hint = "no world vocabulary was given: check against a world (icarus check --world ...)"

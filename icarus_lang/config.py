@@ -15,12 +15,20 @@ from pathlib import Path
 from .errors import ConfigError
 
 
+# Integer settings must fit the 64-bit integers the simulation computes with.
+_INT_RANGE = 2**63
+
+
 def read_toml(path: str | Path) -> dict:
     path = Path(path)
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(str(path), "", f"not valid TOML: {error}") from None
+    except ValueError as error:  # an integer of more than 4,300 digits: Python refuses to convert it
+        raise ConfigError(str(path), "", f"not valid TOML: {error}".split(";")[0]) from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ConfigError(str(path), "", "not valid TOML: arrays or tables nested too deeply") from None
     except UnicodeDecodeError:
         raise ConfigError(str(path), "", "not a text file (not UTF-8)") from None
     except OSError as error:
@@ -54,21 +62,45 @@ def build(cls, data: dict, file: str, prefix: str = ""):
                           f"missing {', '.join(missing)}" if missing else str(error)) from None
 
 
+def is_finite_number(value) -> bool:
+    """A TOML int or float that is a finite float (an int of 309 digits or more is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
+def shown(value) -> str:
+    """A value for an error message: short, even for an integer of a million digits."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**30:
+        try:
+            digits = len(str(abs(value)))
+        except ValueError:  # past Python's 4,300-digit limit for converting to text
+            digits = int(value.bit_length() * math.log10(2)) + 1
+        return f"an integer of about {digits:,} digits"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _coerce(kind, value, file: str, where: str):
     if kind is bool:
         if not isinstance(value, bool):
-            raise ConfigError(file, where, f"expected true or false, not {value!r}")
+            raise ConfigError(file, where, f"expected true or false, not {shown(value)}")
         return value
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(file, where, f"expected an integer, not {value!r}")
+            raise ConfigError(file, where, f"expected an integer, not {shown(value)}")
+        if not -_INT_RANGE <= value < _INT_RANGE:
+            raise ConfigError(file, where, f"expected an integer between -2**63 and 2**63 - 1, not {shown(value)}")
         return value
     if kind is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(file, where, f"expected a finite number, not {value!r}")
+        if not is_finite_number(value):
+            raise ConfigError(file, where, f"expected a finite number, not {shown(value)}")
         return float(value)
     if kind is str:
         if not isinstance(value, str):
-            raise ConfigError(file, where, f"expected a string, not {value!r}")
+            raise ConfigError(file, where, f"expected a string, not {shown(value)}")
         return value
     return value

@@ -6,6 +6,7 @@ No Lark object leaves this module: callers get :class:`nodes.Program` or an
 
 from __future__ import annotations
 
+import re
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -129,7 +130,7 @@ def _diagnose(error: lark.exceptions.UnexpectedInput, source: str, file: str) ->
             width = max(1, len(str(token)))
             found = repr(str(token))
         message = f"unexpected {found}; expected {_one_of(_expected_names(set(error.expected)))}"
-        hint = _hint(error, token)
+        hint = _truth_hint(source, token) or _hint(error, token)
     else:  # UnexpectedEOF
         lines = source.splitlines() or [""]
         line, column = len(lines), len(lines[-1]) + 1
@@ -159,6 +160,21 @@ def _one_of(names: list[str]) -> str:
     if len(names) <= 1:
         return names[0] if names else "nothing more"
     return ", ".join(names[:-1]) + " or " + names[-1]
+
+
+_TRUTH_SPELLINGS = {"True": "true", "TRUE": "true", "False": "false", "FALSE": "false"}
+_WORD_BEFORE = re.compile(r"([A-Za-z_][A-Za-z0-9_-]*)\s*$")
+
+
+def _truth_hint(source: str, token: Token) -> str:
+    """``True`` is a name (a call without its parentheses); the keyword is ``true``."""
+    word = str(token) if token.type == "NAME" else ""
+    if word not in _TRUTH_SPELLINGS and token.start_pos is not None:
+        before = _WORD_BEFORE.search(source, max(0, token.start_pos - 40), token.start_pos)
+        word = before.group(1) if before else ""
+    if word in _TRUTH_SPELLINGS:
+        return f"the truth values are written in lower case: {_TRUTH_SPELLINGS[word]}, not {word}"
+    return ""
 
 
 def _hint(error: lark.exceptions.UnexpectedToken, token: Token) -> str:

@@ -15,11 +15,11 @@ feature registry when the file is loaded.
 
 from __future__ import annotations
 
-import math
+import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import read_toml
+from .config import is_finite_number, read_toml, shown
 from .errors import ConfigError
 
 
@@ -55,10 +55,14 @@ def load_reward(path: str | Path, features: dict[str, str]) -> RewardTable:
         raise ConfigError(file, "weights", "expected a table of feature = weight")
     checked = {}
     for name, weight in weights.items():
+        bad_value = "" if is_finite_number(weight) else f"expected a finite number, not {shown(weight)}"
         if name not in features:
-            raise ConfigError(file, f"weights.{name}", f"unknown reward feature; the features are {valid}")
-        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not math.isfinite(weight):
-            raise ConfigError(file, f"weights.{name}", f"expected a finite number, not {weight!r}")
+            close = _close_feature(name, features)
+            hint = f"; did you mean {close}?" if close else ""
+            also = f" (and its value: {bad_value})" if bad_value else ""
+            raise ConfigError(file, f"weights.{name}", f"unknown reward feature; the features are {valid}{hint}{also}")
+        if bad_value:
+            raise ConfigError(file, f"weights.{name}", bad_value)
         checked[name] = float(weight)
     if not checked:
         raise ConfigError(file, "weights", f"the table is empty; weight some of the features {valid}")
@@ -66,3 +70,12 @@ def load_reward(path: str | Path, features: dict[str, str]) -> RewardTable:
         if key in data and not isinstance(data[key], str):
             raise ConfigError(file, key, "expected a string")
     return RewardTable(str(data.get("name", path.stem)), str(data.get("description", "")), checked, file)
+
+
+def _close_feature(name: str, features) -> str | None:
+    """The feature a misspelt key probably meant: ``nearby_cars`` is ``nearby-cars``."""
+    spelt = name.replace("_", "-").lower()
+    if spelt in features:
+        return spelt
+    close = difflib.get_close_matches(spelt, sorted(features), n=1)
+    return close[0] if close else None

@@ -142,3 +142,10 @@ def test_vocabulary_errors_name_file_key_and_expectation(tmp_path, text, key, ex
     with pytest.raises(ConfigError) as raised:
         load_vocabulary(path)
     assert raised.value.file == str(path) and raised.value.key == key and expected in raised.value.expected
+
+
+@pytest.mark.parametrize("name", ["True", "FALSE"])
+def test_a_truth_value_written_as_a_call_gets_the_keyword_as_hint(name):
+    with pytest.raises(IcarusCheckError) as raised:
+        loads(f"P () :requires [ {name}() ] :means [ go() ]", VOCAB)
+    assert raised.value.diagnostics[0].hint == f"the truth values are written in lower case: {name.lower()}, not {name}()"

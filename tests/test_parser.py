@@ -144,6 +144,11 @@ def test_an_empty_file_has_no_plans():
     ("P () :objective [ 3 + ]", 1, 23, "unexpected ']'", ""),
     ("P (?a ?b) :means [ a() ]", 1, 7, "unexpected '?b'", ""),
     ("P () :means [ a() ] ]", 1, 21, "unexpected ']'", ""),
+    # True is a name, so the parser wants its '(': the hint names the keyword.
+    ("P () :requires [ True ] :means [ a() ]", 1, 23, "unexpected ']'", "lower case: true, not True"),
+    ("P () :requires [ ?x = False\n] :means [ a() ]", 2, 1, "unexpected ']'", "lower case: false, not False"),
+    ("P () :requires [ a() True ] :means [ a() ]", 1, 27, "unexpected ']'", "lower case: true, not True"),
+    ("P () :requires [ a True ] :means [ a() ]", 1, 20, "unexpected 'True'", "lower case: true, not True"),
 ])
 def test_syntax_errors_have_position_message_and_caret(source, line, column, message, hint):
     with pytest.raises(IcarusSyntaxError) as raised:
@@ -156,3 +161,9 @@ def test_syntax_errors_have_position_message_and_caret(source, line, column, mes
     assert rendered[0].startswith(f"bad.icarus:{line}:{column}: error: ")
     caret = rendered[2].split("|", 1)[1]
     assert caret.index("^") == column  # one space after the bar, then column - 1 spaces
+
+
+def test_true_in_lower_case_gets_no_truth_hint():
+    with pytest.raises(IcarusSyntaxError) as raised:
+        parse("P () :requires [ true x ] :means [ a() ]")
+    assert raised.value.diagnostic.hint == "" and "unexpected ']'" in raised.value.diagnostic.message

@@ -1,0 +1,82 @@
+"""Reward tables and settings files: every bad input is a ConfigError naming the key, with a hint where one helps."""
+
+from __future__ import annotations
+
+import pytest
+
+from icarus_lang import ConfigError
+from icarus_lang.freeway.features import FEATURES
+from icarus_lang.freeway.run import freeway_settings
+from icarus_lang.rewards import load_reward
+
+
+def reward_error(tmp_path, text: str) -> ConfigError:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as raised:
+        load_reward(path, FEATURES)
+    assert raised.value.file == str(path)
+    return raised.value
+
+
+@pytest.mark.parametrize("digits", [309, 400, 4000])
+def test_an_integer_weight_too_large_for_a_float_is_not_a_number(tmp_path, digits):
+    # 309 digits used to raise OverflowError out of math.isfinite.
+    error = reward_error(tmp_path, f"[weights]\ncutoff = {'9' * digits}\n")
+    assert error.key == "weights.cutoff"
+    assert error.expected == f"expected a finite number, not an integer of about {digits:,} digits"
+
+
+def test_an_integer_weight_just_inside_the_float_range_is_accepted(tmp_path):
+    path = tmp_path / "ok.toml"
+    path.write_text(f"[weights]\ncutoff = {10**308}\n")
+    assert load_reward(path, FEATURES).weights == {"cutoff": 1e308}
+
+
+def test_an_integer_past_pythons_digit_limit_is_invalid_toml(tmp_path):
+    error = reward_error(tmp_path, f"[weights]\ncutoff = {'9' * 5000}\n")
+    assert error.expected.startswith("not valid TOML") and len(str(error)) < 200
+
+
+def test_deeply_nested_toml_is_invalid_toml_not_a_recursion_error(tmp_path):
+    error = reward_error(tmp_path, "x = " + "[" * 5000 + "]" * 5000 + "\n")
+    assert error.expected == "not valid TOML: arrays or tables nested too deeply"
+
+
+@pytest.mark.parametrize("key, meant", [("nearby_cars", "nearby-cars"), ("speed_deviation", "speed-deviation"),
+                                        ("Tti-Ahead", "tti-ahead"), ("tti-ahaed", "tti-ahead")])
+def test_a_misspelt_feature_gets_a_did_you_mean(tmp_path, key, meant):
+    assert meant in FEATURES
+    error = reward_error(tmp_path, f"[weights]\n{key} = 1.0\n")
+    assert error.key == f"weights.{key}"
+    assert error.expected.startswith("unknown reward feature; the features are being-passed, ")
+    assert error.expected.endswith(f"; did you mean {meant}?")
+
+
+def test_a_misspelt_feature_with_a_bad_value_reports_both(tmp_path):
+    error = reward_error(tmp_path, '[weights]\nnearby_cars = "lots"\n')
+    assert error.expected.endswith("; did you mean nearby-cars? (and its value: expected a finite number, not 'lots')")
+
+
+def test_a_long_string_value_is_cut_in_the_message(tmp_path):
+    error = reward_error(tmp_path, f'[weights]\ncutoff = "{"x" * 10_000}"\n')
+    assert len(error.expected) < 120 and error.expected.endswith("...")
+
+
+@pytest.mark.parametrize("value, expected", [
+    (str(2**63), "expected an integer between -2**63 and 2**63 - 1, not 9223372036854775808"),
+    ("9" * 400, "expected an integer between -2**63 and 2**63 - 1, not an integer of about 400 digits"),
+])
+def test_an_integer_setting_must_fit_64_bits(tmp_path, value, expected):
+    path = tmp_path / "freeway.toml"
+    path.write_text(f"[freeway]\nlanes = {value}\n")
+    with pytest.raises(ConfigError) as raised:
+        freeway_settings(path)
+    assert raised.value.key == "freeway.lanes" and raised.value.expected == expected
+
+
+def test_a_huge_float_setting_is_not_finite(tmp_path):
+    path = tmp_path / "freeway.toml"
+    path.write_text(f"[freeway]\ndensity = {'9' * 400}\n")
+    with pytest.raises(ConfigError, match="freeway.density: expected a finite number, not an integer of about 400"):
+        freeway_settings(path)
