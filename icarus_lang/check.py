@@ -21,7 +21,7 @@ from . import nodes as n
 from .builtins import BUILTINS
 from .errors import Diagnostic, IcarusCheckError, SourceLines
 from .outcomes import reachability
-from .stack import FRAMES_PER_LEVEL, FRAMES_PER_PLAN, make_room
+from .stack import FRAMES_PER_LEVEL, FRAMES_PER_PLAN, make_room, restore
 from .world import Vocabulary
 
 VALUE_KINDS = {"number", "boolean", "object", "string", "any"}
@@ -85,13 +85,15 @@ def check(program: n.Program, vocabulary: Vocabulary | None = None, top: str | N
     nesting = n.nesting(program.plans)
     # Deciding whether a parameter can return a value walks the plans it is passed on to, so
     # the walk can go through every plan, each at its deepest statement.
-    make_room((len(program.plans) + 1) * (FRAMES_PER_PLAN + FRAMES_PER_LEVEL * nesting))
+    previous = make_room((len(program.plans) + 1) * (FRAMES_PER_PLAN + FRAMES_PER_LEVEL * nesting))
     try:
         return _Checker(program, vocabulary or Vocabulary(), top, nesting).run()
     except RecursionError:  # only past stack._CEILING: tens of thousands of plans passing one variable down
         span = n.Span(program.file, 1, 1, 1, 2)
         raise IcarusCheckError((Diagnostic("error", "plans pass variables down a chain too long to check", span),
                                 )) from None
+    finally:
+        restore(previous)
 
 
 @dataclass

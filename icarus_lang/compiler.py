@@ -24,7 +24,7 @@ from .check import CheckedProgram, Layout
 from .choice import Candidate, ChoicePoint, OptionSite
 from .outcomes import calls_in
 from .runtime import UNBOUND, Action, Frame
-from .stack import make_room
+from .stack import make_room, restore
 
 _MISSING = object()
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
@@ -80,13 +80,16 @@ class CompiledPlan:
 
 def compile_program(checked: CheckedProgram, world, interp) -> dict[str, CompiledPlan]:
     # Compiling recurses once per level of a statement, never from one plan into another.
-    make_room(checked.frames_per_plan())
-    plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
-    has_sequences = any(_has_sequence(p) for p in checked.plans.values())
-    recursive = _recursive_calls(checked)
-    for name, plan in checked.plans.items():
-        _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
-    return plans
+    previous = make_room(checked.frames_per_plan())
+    try:
+        plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
+        has_sequences = any(_has_sequence(p) for p in checked.plans.values())
+        recursive = _recursive_calls(checked)
+        for name, plan in checked.plans.items():
+            _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
+        return plans
+    finally:
+        restore(previous)
 
 
 def _recursive_calls(checked: CheckedProgram) -> set[tuple[str, str]]:

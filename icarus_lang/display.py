@@ -15,6 +15,7 @@ from . import nodes as n
 from .check import CheckedProgram
 from .errors import Diagnostic
 from .runtime import UNBOUND, Action, Decision, Frame
+from .stack import FRAMES_PER_PLAN, make_room, restore
 
 _SEVERITY_STYLE = {"error": "bold red", "warning": "bold yellow"}
 
@@ -61,17 +62,21 @@ def plan_tree(checked: CheckedProgram, functions: dict | None = None) -> Tree:
     Each plan is expanded once; a later call to it says where it was shown.
     With learned value ``functions``, each option shows its value function.
     """
-    shown: set[str] = set()
-    notes = {}
-    for point, option, vf in choice_functions(checked, functions or {}):
-        notes.setdefault((point, option), []).append(vf)
-    root = Tree(_plan_label(checked.plans[checked.top]))
-    _expand(root, checked.plans[checked.top], checked, shown, notes)
-    unreached = [p for name, p in checked.plans.items() if name not in shown]
-    for plan in unreached:
-        branch = root.add(Text.assemble(_plan_label(plan), ("  (never called)", "dim")))
-        _expand(branch, plan, checked, shown, notes)
-    return root
+    previous = make_room((len(checked.plans) + 1) * FRAMES_PER_PLAN)  # one level per plan of a chain
+    try:
+        shown: set[str] = set()
+        notes = {}
+        for point, option, vf in choice_functions(checked, functions or {}):
+            notes.setdefault((point, option), []).append(vf)
+        root = Tree(_plan_label(checked.plans[checked.top]))
+        _expand(root, checked.plans[checked.top], checked, shown, notes)
+        unreached = [p for name, p in checked.plans.items() if name not in shown]
+        for plan in unreached:
+            branch = root.add(Text.assemble(_plan_label(plan), ("  (never called)", "dim")))
+            _expand(branch, plan, checked, shown, notes)
+        return root
+    finally:
+        restore(previous)
 
 
 def value_formula(vf, terms: int = 4) -> str:

@@ -14,7 +14,7 @@ from .choice import Chooser, FirstChooser
 from .compiler import compile_program
 from .errors import IcarusRuntimeError
 from .runtime import UNBOUND, Action, Decision, Frame, _make, literal
-from .stack import make_room
+from .stack import make_room, restore
 
 if TYPE_CHECKING:
     from .check import CheckedProgram
@@ -57,12 +57,14 @@ class Interpreter:
         self.depth = 0
         self.pending_sequences.clear()
         top = Frame(self._top, None, (), None)
-        make_room(self._frames)
+        previous = make_room(self._frames)
         try:
             value = self._top.run(top)
         except RecursionError:
             # Only past stack._CEILING frames: a max_depth of thousands, or a chain of thousands of plans.
             raise self.error("plans nested too deeply for Python's stack; lower max_depth", top, None) from None
+        finally:
+            restore(previous)
         if self.pending_sequences:
             self._commit_sequences()
         return _make(Decision, (value, self.cycle))

@@ -6,6 +6,7 @@ No Lark object leaves this module: callers get :class:`nodes.Program` or an
 
 from __future__ import annotations
 
+import math
 import re
 from functools import lru_cache
 from importlib import resources
@@ -17,7 +18,15 @@ from lark.visitors import Transformer_NonRecursive
 
 from . import nodes as n
 from .errors import Diagnostic, IcarusSyntaxError, source_line
-from .stack import NESTING_LIMIT, make_room
+from .stack import NESTING_LIMIT, make_room, restore
+
+# The longest plan file, in tokens (names, numbers, brackets, ...) and in characters. Lark parses
+# about 60,000 tokens a second, so a file at the limit loads in about a second; the issue's
+# 144 KB reproducer has 48,000.
+MAX_TOKENS = 65_536
+MAX_SOURCE = 2**20
+# Counts tokens the way the grammar splits them, closely enough for a limit, at the speed of re.
+_ROUGH_TOKEN = re.compile(r';[^\n]*|"[^"\n]*"|\*not\*|[?:]?[\w.-]+|\S')
 
 # Lark's deepest stack, when it first builds the parser from the grammar (about 150 measured).
 _PARSER_FRAMES = 400
@@ -56,11 +65,22 @@ def parse(source: str, file: str = "<string>") -> n.Program:
     :data:`stack.NESTING_LIMIT` is refused here so that the recursive passes
     after this one have a known bound.
     """
-    make_room(_PARSER_FRAMES)
+    too_long = (f"{len(source):,} characters, and plan files are at most {MAX_SOURCE:,}" if len(source) > MAX_SOURCE
+                else "")
+    if not too_long:
+        tokens = _ROUGH_TOKEN.subn("", source)[1]
+        if tokens > MAX_TOKENS:
+            too_long = f"about {tokens:,} tokens, and plan files are at most {MAX_TOKENS:,}"
+    if too_long:
+        raise IcarusSyntaxError(Diagnostic("error", f"the file is too long: {too_long}", n.Span(file, 1, 1, 1, 1),
+                                           "", "split it, or generate fewer plans"))
+    previous = make_room(_PARSER_FRAMES)
     try:
         tree = _lark().parse(source)
     except lark.exceptions.UnexpectedInput as error:
         raise IcarusSyntaxError(_diagnose(error, source, file)) from None
+    finally:
+        restore(previous)
     try:
         _refuse_deep_nesting(tree, file, source)
         return _Build(file, source).transform(tree)
@@ -95,6 +115,11 @@ def _refuse_deep_nesting(tree: Tree, file: str, source: str) -> None:
 def parse_file(path: str | Path) -> n.Program:
     """Read and parse a ``.icarus`` file; the file name goes into every span."""
     path = Path(path)
+    size = path.stat().st_size
+    if size > 4 * MAX_SOURCE:  # not read at all: even at 4 bytes a character it is too long
+        span = n.Span(str(path), 1, 1, 1, 1)
+        raise IcarusSyntaxError(Diagnostic(
+            "error", f"the file is too long: {size:,} bytes, and plan files are at most {MAX_SOURCE:,} characters", span))
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as error:
@@ -267,7 +292,11 @@ class _Build(Transformer_NonRecursive):
     @v_args(meta=True)
     def number(self, meta, children):
         text = str(children[0])
-        value = int(text) if text.isdigit() else float(text)
+        # Integers beyond 15 digits are floats: exact ints that large would only overflow
+        # later, when arithmetic mixes them with the sensors' floats.
+        value = int(text) if text.isdigit() and len(text) <= 15 else float(text)
+        if not math.isfinite(value):
+            self._fail("number too large: numbers are at most about 1.8e308", _span(self.file, meta))
         return n.Number(value, _span(self.file, meta))
 
     @v_args(meta=True)

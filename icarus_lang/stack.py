@@ -34,12 +34,22 @@ def depth() -> int:
     return count
 
 
-def make_room(frames: int) -> None:
+def make_room(frames: int) -> int | None:
     """Raise the recursion limit so that ``frames`` more frames fit below the caller.
 
-    The limit is only ever raised, never lowered again: another thread may be
-    running deep under the raised limit, and lowering it would break it.
+    Returns the limit it replaced (None if it was high enough already), for
+    :func:`restore` once the pass is over: code outside the passes (tomllib,
+    for one) relies on the usual limit to fail fast on deep input.
     """
     wanted = min(depth() + frames + _MARGIN, _CEILING)
-    if wanted > sys.getrecursionlimit():
-        sys.setrecursionlimit(wanted)
+    previous = sys.getrecursionlimit()
+    if wanted <= previous:
+        return None
+    sys.setrecursionlimit(wanted)
+    return previous
+
+
+def restore(previous: int | None) -> None:
+    """Put back the limit :func:`make_room` replaced."""
+    if previous is not None:
+        sys.setrecursionlimit(previous)

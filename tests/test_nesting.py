@@ -8,7 +8,7 @@ import pytest
 from conftest import make_world
 
 import icarus_lang
-from icarus_lang import stack
+from icarus_lang import display, stack
 from icarus_lang.freeway.vocabulary import freeway_vocabulary
 
 LIMIT = stack.NESTING_LIMIT
@@ -26,7 +26,7 @@ SHAPES = {
 
 @pytest.fixture(autouse=True)
 def _restore_recursion_limit():
-    # Loading raises the limit for good (stack.make_room); each test starts from the same one.
+    # Each test starts from the same limit, whatever a failing one left.
     old = sys.getrecursionlimit()
     yield
     sys.setrecursionlimit(old)
@@ -152,3 +152,11 @@ def test_runaway_recursion_is_a_runtime_error_at_max_depth_at_any_caller_depth()
     for frames in (0, headroom):
         with pytest.raises(icarus_lang.IcarusRuntimeError, match="recursion deeper than 100 plans"):
             at_depth(frames, icarus_lang.Interpreter(program, WORLD).decide)
+
+
+def test_the_recursion_limit_is_put_back_after_each_pass():
+    # Code outside the passes (tomllib on a deeply nested table) relies on the usual limit to fail fast.
+    before = sys.getrecursionlimit()
+    program, _ = load_and_run(SHAPES["not"](LIMIT))
+    display.plan_tree(program)
+    assert sys.getrecursionlimit() == before
