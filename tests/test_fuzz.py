@@ -1,7 +1,14 @@
-"""Random text and random token soups: the parser and checker raise only the project's own errors."""
+"""Random and mutated inputs: the loaders raise only the project's own errors, each case in bounded time.
+
+benchmarks/fuzz_campaign.py runs the same generators (tests/fuzz_inputs.py) for 100,000 cases.
+"""
 
 from __future__ import annotations
 
+import time
+
+import pytest
+from fuzz_inputs import WRAPS, make_case, plan_seeds, run_case, table_seeds
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -17,6 +24,8 @@ TOKENS = [
     "car-ahead-center", "#", "{", "?", "1e", "-x",
 ]
 SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+PLANS, TABLES = plan_seeds(), table_seeds()
+CASE_SECONDS = 2.0  # CPU seconds any one case may take (the campaign's bound)
 
 
 def load(source: str) -> None:
@@ -48,6 +57,55 @@ def test_token_soup_inside_a_plan(tokens):
     load("Drive () :requires [ " + " ".join(tokens) + " ] :means [ cruise() ]")
 
 
-def test_deep_nesting_is_a_syntax_error_not_a_crash():
-    load("P () :requires [ " + "(" * 3000 + "true" + ")" * 3000 + " ] :means [ cruise() ]")
-    load("P () :requires [ " + "*not* " * 3000 + "true ] :means [ cruise() ]")
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory):
+    return tmp_path_factory.mktemp("fuzz")
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(rng=st.randoms(use_true_random=False))
+def test_mutated_plans_and_tables_raise_only_documented_errors_in_bounded_time(scratch, rng):
+    # Token and byte mutations, truncation, deep nesting, huge lines, huge numbers and random bytes
+    # of the shipped plans, reward tables and settings; a plan that loads also runs three cycles.
+    target, mutation, data = make_case(rng, PLANS, TABLES)
+    started = time.process_time()
+    outcome = run_case(target, data, scratch)
+    seconds = time.process_time() - started
+    assert not outcome.startswith("escape:"), (target, mutation, outcome, data[:300])
+    assert seconds < CASE_SECONDS, (target, mutation, len(data), seconds)
+
+
+@pytest.mark.parametrize("opening, closing", WRAPS)
+def test_nesting_far_past_the_limit_is_a_syntax_error(scratch, opening, closing):
+    source = "P () :requires [ " + opening * 20_000 + "true" + closing * 20_000 + " ] :means [ cruise() ]"
+    # Parentheses group without nesting anything.
+    assert run_case("plan", source, scratch) == ("ok" if opening == "(" else "IcarusSyntaxError")
+
+
+@pytest.mark.parametrize("target, text", [
+    ("reward", "[weights]\ncutoff = " + "[" * 50_000 + "]" * 50_000),
+    ("config", "[freeway]\ndensity = " + "{ a = " * 5_000 + "1" + " }" * 5_000),
+    ("reward", "[weights]\ncutoff = " + "9" * 400),
+    ("config", "[freeway]\nlanes = " + "9" * 4000),
+])
+def test_deep_or_huge_tables_are_config_errors(scratch, target, text):
+    started = time.process_time()
+    assert run_case(target, text, scratch) == "ConfigError"
+    assert time.process_time() - started < CASE_SECONDS
+
+
+@pytest.mark.parametrize("source, message", [
+    ("P () :requires [ " + "9" * 400 + " > 1 ] :means [ cruise() ]", "number too large"),
+    ("P () :requires [ " + "9" * 5000 + " > 1 ] :means [ cruise() ]", "number too large"),
+    ("P () :requires [ 1e999 > 1 ] :means [ cruise() ]", "number too large"),
+    ("P () :means [ " + "cruise() " * 30_000 + "]", "the file is too long: about 90,0"),
+])
+def test_huge_numbers_and_files_are_syntax_errors(source, message):
+    with pytest.raises(IcarusSyntaxError, match=message):
+        icarus_lang.loads(source, VOCABULARY)
+
+
+def test_a_long_integer_literal_is_a_float():
+    program = icarus_lang.loads("P () :requires [ 1234567890123456789 > 1 ] :means [ cruise() ]", VOCABULARY)
+    assert program.plans["P"].requires[0].left.value == 1234567890123456789.0
+    assert isinstance(program.plans["P"].requires[0].left.value, float)
