@@ -104,7 +104,8 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None) 
         _print_diagnostics(program.warnings)
         sys.exit(1)
     points = sum(1 for p in program.plans.values() if p.means and len(p.means.options) > 1)
-    console.print(f"[green]ok[/] {file}: {len(program.plans)} plans, {points} choice points, "
+    plans = len(program.plans)
+    console.print(f"[green]ok[/] {file}: {plans} plan{'s' * (plans != 1)}, {points} choice point{'s' * (points != 1)}, "
                   f"top plan {program.top}", highlight=False)
 
 
@@ -176,6 +177,7 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
         if watch:
             _watch(drive, cycles, speed)
         elif trace:
+            console.print(display.TRACE_LEGEND, style="dim", highlight=False)
             for _ in range(cycles):
                 step = drive.step()
                 values = learner.shown_values if learner else None
@@ -340,14 +342,16 @@ def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage
 @main.command(short_help="Search reward weights for a target behaviour.")
 @click.argument("space_file", metavar="SPACE", type=click.Path(exists=True, dir_okay=False))
 @click.option("--trials", default=30, show_default=True, type=click.IntRange(1), help="Reward tables to try.")
-@click.option("--runs", default=2, show_default=True, type=click.IntRange(1), help="Training runs per trial.")
+@click.option("--runs", default=8, show_default=True, type=click.IntRange(1),
+              help="Training runs per trial (fewer make the scores noisy).")
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles per run.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1), help="Metrics window.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Seeds the sampler and the runs.")
 @click.option("--out", "out_dir", default="results/search", show_default=True, type=click.Path(file_okay=False),
               help="Results folder; rerunning resumes the study stored there.")
 @click.option("--workers", type=click.IntRange(1), help="Trials evaluated at once (default: every core).")
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True)
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="Where trials run: local processes, or a Ray cluster (pip install 'icarus-lang[ray]').")
 @click.option("--address", help="With --backend ray: the cluster to join.")
 def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, backend, address) -> None:
     """Search reward weights for a target behaviour (paper 3.5), with Optuna; write the best table as TOML.

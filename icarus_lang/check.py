@@ -149,7 +149,8 @@ class _Checker:
         taken = ("action" if plan.name in self.vocabulary.actions else "sensor" if plan.name in self.vocabulary.sensors
                  else "fact" if plan.name in self.vocabulary.facts else "built-in" if plan.name in BUILTINS else None)
         if taken:
-            self.report("error", f"plan {plan.name} has the name of a {taken}", plan.name_span,
+            article = "an" if taken[0] in "aeiou" else "a"
+            self.report("error", f"plan {plan.name} has the name of {article} {taken}", plan.name_span,
                         "rename the plan: calls to the name would be ambiguous")
         seen = set()
         for param in plan.params:

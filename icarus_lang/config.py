@@ -14,7 +14,6 @@ from pathlib import Path
 
 from .errors import ConfigError
 
-
 # Integer settings must fit the 64-bit integers the simulation computes with.
 _INT_RANGE = 2**63
 

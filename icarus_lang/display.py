@@ -153,25 +153,40 @@ def value(v) -> str:
     return type(v).__name__
 
 
-def stack_line(decision: Decision, values: dict | None = None) -> Text:
-    """One cycle's calling stack on one line: Drive › Avoid-trouble-ahead[2/4] › ... › cruise().
+def action(a: Action) -> str:
+    """``heat-low(13.75, 10)``: arguments to four significant digits, without float noise."""
+    return f"{a.name}({', '.join(value(v) for v in a.args)})"
 
-    ``values`` (id of choosing frame -> [(candidate, value)]) adds each option's value.
+
+TRACE_LEGEND = ("each line: the cycle, then the calling stack from the top plan down to the action; "
+                "Plan(?x=1)[k/n] took option k of the n at Plan's choice point; "
+                "{a b} lists the options that applied, {a=0.52 b=0.31} their learned values")
+
+
+def stack_line(decision: Decision, values: dict | None = None) -> Text:
+    """One cycle's calling stack on one line: Drive › Avoid-trouble-ahead[2/4]{...} › ... › cruise().
+
+    ``values`` (id of choosing frame -> [(candidate, value)]) gives each option's value;
+    without them the options that applied are listed.
     """
     text = Text(f"{decision.cycle:>6} ", style="dim")
     if decision.action is None:
         return text.append(f"no action ({decision.value})", style="italic")
     for entry in decision.stack:
         if isinstance(entry, Action):
-            text.append(repr(entry), style="bold green")
+            text.append(action(entry), style="bold green")
         else:
             text.append(entry.name, style="cyan")
             if entry.args:
-                text.append("(" + ", ".join(value(a) for a in entry.args) + ")")
+                named = zip(entry.plan.params, entry.args)
+                text.append("(" + ", ".join(f"{name}={value(a)}" for name, a in named) + ")")
             if entry.choice is not None:
                 text.append(f"[{entry.choice.site.index + 1}/{len(entry.plan.point.options)}]", style="yellow")
                 if values and id(entry) in values:
                     shown = " ".join(f"{c.site.callee}={v:.3g}" for c, v in values[id(entry)])
+                else:
+                    shown = " ".join(c.site.callee or "statement" for c in entry.candidates)
+                if shown:
                     text.append(f"{{{shown}}}", style="dim yellow")
             text.append(" › ", style="dim")
     return text
@@ -183,7 +198,7 @@ def stack_tree(decision: Decision, values: dict | None = None) -> Tree:
     node = tree
     for entry in decision.stack:
         if isinstance(entry, Action):
-            node.add(Text(repr(entry), style="bold green"))
+            node.add(Text(action(entry), style="bold green"))
             break
         node = node.add(_frame_label(entry, (values or {}).get(id(entry))))
     return tree
@@ -236,25 +251,22 @@ def coefficients_table(checked: CheckedProgram, functions: dict, top: int = 0) -
     """Learned coefficients per choice point and option, with the normalisation statistics.
 
     Coefficients multiply normalised features ((x - mean) / std); ``top`` > 0
-    keeps each option's largest ones by magnitude.
+    keeps each option's largest ones by magnitude. Each option heads its own
+    rows, so that the feature names get the width (and wrap rather than being cut).
     """
     table = Table(title="learned values: coefficient of each normalised feature", title_justify="left")
-    for column in ("choice point", "option", "feature"):
-        table.add_column(column)
+    table.add_column("choice point › option: feature", overflow="fold", ratio=1)
     for column in ("coefficient", "mean", "std"):
-        table.add_column(column, justify="right")
-    previous = None
+        table.add_column(column, justify="right", no_wrap=True)
     for point, option, vf in choice_functions(checked, functions):
         std = vf.std()
-        rows = [(i, w) for i, w in enumerate(vf.weights)]
+        rows = list(enumerate(vf.weights))
         if top:
             rows = [rows[0]] + sorted(rows[1:], key=lambda r: -abs(r[1]))[:top - 1]
+        table.add_row(Text.assemble((point, "bold cyan"), " › ", (option, "yellow")), end_section=False)
         for i, w in rows:
-            shown_point = point if point != previous else ""
-            previous = point
             stats = ("", "") if i == 0 else (f"{vf.mean[i]:.3g}", f"{std[i]:.3g}")
-            table.add_row(shown_point, option, vf.names[i], f"{w:+.4f}", *stats)
-            option = ""
+            table.add_row(Text("  " + vf.names[i]), f"{w:+.4f}", *stats)
     return table
 
 

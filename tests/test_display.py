@@ -1,0 +1,108 @@
+"""What the CLI shows: readable at 80 columns, numbers without float noise, plurals, a trace that explains itself."""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+
+from click.testing import CliRunner
+from conftest import make_world
+from rich.console import Console
+
+import cli
+import icarus_lang
+from icarus_lang import display
+from icarus_lang.freeway.vocabulary import freeway_vocabulary
+from icarus_lang.runtime import Action
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def rendered(renderable, width: int = 80) -> str:
+    console = Console(file=io.StringIO(), width=width, color_system=None)
+    console.print(renderable)
+    return console.file.getvalue()
+
+
+def test_action_arguments_show_without_float_noise():
+    assert display.action(Action("heat-low", (13.752500000000001, 10.0), None, None)) == "heat-low(13.75, 10)"
+    assert display.action(Action("go", (), None, None)) == "go()"
+    assert display.action(Action("say", ("hi", 3), None, None)) == "say('hi', 3)"
+
+
+class _Values:
+    """A learned value function as the table reads it."""
+
+    def __init__(self, names, weights, mean, std):
+        self.names, self.weights, self.mean, self._std, self.count = names, weights, mean, std, 10
+
+    def std(self):
+        return self._std
+
+
+def test_the_coefficient_table_keeps_whole_names_at_80_columns():
+    world = make_world({"s": 1.0}, actions=("go",))
+    source = ("Top () :means [ Avoid-trouble-ahead-of-the-car() ]\n"
+              "Avoid-trouble-ahead-of-the-car () :requires [ bind (?time-to-impact-ahead, s()) ]\n"
+              "  :means [ Move-into-the-left-lane(?time-to-impact-ahead) go() ]\n"
+              "Move-into-the-left-lane (?t) :means [ go() ]\n")
+    program = icarus_lang.loads(source, world.vocabulary)
+    option = program.plans["Avoid-trouble-ahead-of-the-car"].means.options[0]
+    key = f"Top>Avoid-trouble-ahead-of-the-car@2:1>Move-into-the-left-lane@{option.span.line}:{option.span.column}"
+    feature = "Avoid-trouble-ahead-of-the-car.?time-to-impact-ahead"
+    functions = {key: _Values(["bias", feature], [0.5, -1.25], [0.0, 4.5], [0.0, 2.0])}
+    text = rendered(display.coefficients_table(program, functions))
+    assert max(len(line) for line in text.splitlines()) <= 80
+    assert "…" not in text
+    # The first column, its wrapped lines joined: every name is there whole.
+    first = "".join(line.split("│")[1].strip() for line in text.splitlines() if line.count("│") == 5)
+    assert feature in first
+    assert "Avoid-trouble-ahead-of-the-car › Move-into-the-left-lane".replace(" ", "") in first.replace(" ", "")
+    assert "-1.2500" in text and "4.5" in text
+
+
+def test_check_says_1_plan_and_1_choice_point(tmp_path):
+    plan = tmp_path / "one.icarus"
+    plan.write_text("P () :means [ cruise() hard-brake() ]\n")
+    result = CliRunner().invoke(cli.main, ["check", str(plan)])
+    assert result.exit_code == 0 and ": 1 plan, 1 choice point, top plan P" in " ".join(result.output.split())
+    plan.write_text("P () :means [ Q() R() ]\nQ () :means [ cruise() ]\nR () :means [ cruise() hard-brake() ]\n")
+    result = CliRunner().invoke(cli.main, ["check", str(plan)])
+    assert ": 3 plans, 2 choice points, top plan P" in " ".join(result.output.split())
+
+
+def test_a_plan_named_after_an_action_says_an_action():
+    world = make_world(actions=("go",))
+    try:
+        icarus_lang.loads("go () :means [ go() ]", world.vocabulary)
+    except icarus_lang.IcarusCheckError as error:
+        assert "plan go has the name of an action" in str(error)
+    else:
+        raise AssertionError("a plan named go loaded")
+
+
+def test_the_trace_has_a_legend_named_arguments_and_the_options_that_applied():
+    result = CliRunner().invoke(cli.main, ["run", str(ROOT / "plans" / "drive.icarus"), "--trace", "--cycles", "3"])
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    assert lines[0].startswith("each line: the cycle, then the calling stack")
+    cycles = [line for line in lines if re.match(r"\s+\d+ Drive", line)]
+    assert len(cycles) == 3
+    program = icarus_lang.load(ROOT / "plans" / "drive.icarus", freeway_vocabulary())
+    for line in cycles:
+        for call in re.findall(r"([A-Za-z-]+)\(([^)]*)\)", line):
+            name, args = call
+            if name in program.plans and args:  # a plan's arguments carry its parameters' names
+                params = [p.name for p in program.plans[name].params]
+                assert [a.split("=")[0] for a in args.split(", ")] == params
+        for point, applied in re.findall(r"([A-Za-z-]+)\[\d+/\d+\]\{([^}]*)\}", line):
+            options = {o.name for o in program.plans[point].means.options if hasattr(o, "name")}
+            assert applied and set(applied.split()) <= options
+
+
+def test_search_defaults_to_8_runs_and_documents_its_backend():
+    result = CliRunner().invoke(cli.main, ["search", "--help"], terminal_width=200)
+    text = " ".join(result.output.split())
+    assert "Training runs per trial (fewer make the scores noisy). [default: 8; x>=1]" in text
+    assert "--backend [local|ray] Where trials run" in text
