@@ -24,12 +24,12 @@ def read_toml(path: str | Path) -> dict:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(str(path), "", f"not valid TOML: {error}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(str(path), "", "not a text file (not UTF-8)") from None
     except ValueError as error:  # an integer of more than 4,300 digits: Python refuses to convert it
         raise ConfigError(str(path), "", f"not valid TOML: {error}".split(";")[0]) from None
     except RecursionError:  # tomllib recurses once per nested array or inline table
         raise ConfigError(str(path), "", "not valid TOML: arrays or tables nested too deeply") from None
-    except UnicodeDecodeError:
-        raise ConfigError(str(path), "", "not a text file (not UTF-8)") from None
     except OSError as error:
         raise ConfigError(str(path), "", f"cannot be read: {error.strerror or error}") from None
 

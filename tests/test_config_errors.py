@@ -80,3 +80,12 @@ def test_a_huge_float_setting_is_not_finite(tmp_path):
     path.write_text(f"[freeway]\ndensity = {'9' * 400}\n")
     with pytest.raises(ConfigError, match="freeway.density: expected a finite number, not an integer of about 400"):
         freeway_settings(path)
+
+
+def test_a_table_that_is_not_utf8_says_so(tmp_path):
+    # UnicodeDecodeError is a ValueError: it must not be reported as an over-long integer.
+    path = tmp_path / "bin.toml"
+    path.write_bytes(b"[weights]\ncutoff = 1 # \xff\n")
+    with pytest.raises(ConfigError) as raised:
+        load_reward(path, FEATURES)
+    assert raised.value.expected == "not a text file (not UTF-8)"
