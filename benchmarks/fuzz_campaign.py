@@ -7,7 +7,8 @@ largest per-case peak of Python memory (tracemalloc: every input of 64 KB or
 more and one smaller case in 20, run a second time: tracemalloc slows a
 case several times), and saves every escaping input under ``--out``.
 Case ``i`` depends only on ``--seed`` and ``i``, so a campaign can run in chunks
-(``--start``) and any case can be replayed alone (``--replay``)::
+(``--start``) and any case can be replayed alone (``--replay``); SIGTERM stops
+a run after the case in progress and prints the summary so far::
 
     nice python benchmarks/fuzz_campaign.py --cases 25000 --start 0
     nice python benchmarks/fuzz_campaign.py --cases 25000 --start 25000   # ... and so on
@@ -19,6 +20,7 @@ import argparse
 import collections
 import random
 import resource
+import signal
 import sys
 import time
 import tracemalloc
@@ -32,6 +34,14 @@ TIME_LIMIT = 2.0  # seconds a case may take (the issue's bound)
 MEMORY_LIMIT = 200 * 2**20  # bytes of peak memory a case under 1 MB may take
 TRACED_SIZE = 64 * 1024  # inputs this large (bytes) always have their memory traced
 TRACED_EVERY = 20  # and one smaller case in this many
+
+
+_stopping = False
+
+
+def _stop(signum, frame) -> None:
+    global _stopping
+    _stopping = True
 
 
 def case(seed: int, index: int, plans, tables):
@@ -58,9 +68,14 @@ def main() -> None:
     largest_input = 0
     fuzz_inputs._freeway_world()  # built once, outside the timed cases
     started = time.perf_counter()
+    signal.signal(signal.SIGTERM, _stop)
+    stopped = False
     with fuzz_inputs.scratch() as scratch:
         directory = Path(scratch)
         for done, index in enumerate(indices, 1):
+            if _stopping:  # SIGTERM: report what was done (a background job ignores Ctrl-C)
+                stopped = True
+                break
             target, mutation, data = case(args.seed, index, plans, tables)
             size = len(data.encode("utf-8", "surrogatepass") if isinstance(data, str) else data)
             largest_input = max(largest_input, size)
@@ -101,7 +116,7 @@ def main() -> None:
 
     total = sum(outcomes.values())
     print(f"cases {args.start:,}..{args.start + total - 1:,} (seed {args.seed}): {total:,} in "
-          f"{time.perf_counter() - started:,.1f} s")
+          f"{time.perf_counter() - started:,.1f} s" + (" (stopped by SIGTERM before the end)" if stopped else ""))
     for outcome, count in outcomes.most_common():
         print(f"  {outcome:<22} {count:>8,}")
     print("by target/mutation:")
