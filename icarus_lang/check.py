@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 
 from . import nodes as n
 from .builtins import BUILTINS
-from .errors import Diagnostic, IcarusCheckError, source_line
+from .errors import Diagnostic, IcarusCheckError, SourceLines
 from .outcomes import reachability
+from .stack import FRAMES_PER_LEVEL, FRAMES_PER_PLAN, make_room, restore
 from .world import Vocabulary
 
 VALUE_KINDS = {"number", "boolean", "object", "string", "any"}
@@ -54,6 +55,11 @@ class CheckedProgram:
     plans: dict[str, n.Plan]
     layouts: dict[str, Layout]
     warnings: tuple[Diagnostic, ...]
+    nesting: int = 0  # deepest nesting of statements and expressions, in levels
+
+    def frames_per_plan(self) -> int:
+        """Python frames one plan call can take in a recursive pass: its own and its deepest statement's."""
+        return FRAMES_PER_PLAN + FRAMES_PER_LEVEL * self.nesting
 
     def kind_of(self, name: str) -> str:
         """``plan``, ``action``, ``sensor``, ``fact`` or ``builtin``."""
@@ -76,11 +82,18 @@ def _kind_of(name: str, plans: dict, vocabulary: Vocabulary) -> str | None:
 
 def check(program: n.Program, vocabulary: Vocabulary | None = None, top: str | None = None) -> CheckedProgram:
     """Check a parsed program; raise :class:`IcarusCheckError` listing every problem."""
+    nesting = n.nesting(program.plans)
+    # Deciding whether a parameter can return a value walks the plans it is passed on to, so
+    # the walk can go through every plan, each at its deepest statement.
+    previous = make_room((len(program.plans) + 1) * (FRAMES_PER_PLAN + FRAMES_PER_LEVEL * nesting))
     try:
-        return _Checker(program, vocabulary or Vocabulary(), top).run()
-    except RecursionError:
+        return _Checker(program, vocabulary or Vocabulary(), top, nesting).run()
+    except RecursionError:  # only past stack._CEILING: tens of thousands of plans passing one variable down
         span = n.Span(program.file, 1, 1, 1, 2)
-        raise IcarusCheckError((Diagnostic("error", "statements nested too deeply", span),)) from None
+        raise IcarusCheckError((Diagnostic("error", "plans pass variables down a chain too long to check", span),
+                                )) from None
+    finally:
+        restore(previous)
 
 
 @dataclass
@@ -98,15 +111,17 @@ class _Scope(dict):
 
 
 class _Checker:
-    def __init__(self, program: n.Program, vocabulary: Vocabulary, top: str | None):
-        self.program, self.vocabulary, self.top_name = program, vocabulary, top
+    def __init__(self, program: n.Program, vocabulary: Vocabulary, top: str | None, nesting: int):
+        self.program, self.vocabulary, self.top_name, self.nesting = program, vocabulary, top, nesting
         self.diagnostics: list[Diagnostic] = []
+        self.lines = SourceLines(program.source)
+        self.close_names: dict[str, list[str]] = {}  # unknown name -> its did-you-mean candidates
         self.plans: dict[str, n.Plan] = {}
         self._capable: dict[tuple[str, int], bool] = {}
 
     def report(self, severity: str, message: str, span: n.Span, hint: str = "") -> None:
         self.diagnostics.append(
-            Diagnostic(severity, message, span, source_line(self.program.source, span.line), hint))
+            Diagnostic(severity, message, span, self.lines[span.line], hint))
 
     def run(self) -> CheckedProgram:
         for plan in self.program.plans:
@@ -119,7 +134,8 @@ class _Checker:
         self.diagnostics.sort(key=lambda d: (d.span.line, d.span.column))
         if any(d.severity == "error" for d in self.diagnostics):
             raise IcarusCheckError(tuple(self.diagnostics))
-        return CheckedProgram(self.program, self.vocabulary, top, self.plans, layouts, tuple(self.diagnostics))
+        return CheckedProgram(self.program, self.vocabulary, top, self.plans, layouts, tuple(self.diagnostics),
+                              self.nesting)
 
     def _kind(self, name: str) -> str | None:
         return _kind_of(name, self.plans, self.vocabulary)
@@ -133,7 +149,8 @@ class _Checker:
         taken = ("action" if plan.name in self.vocabulary.actions else "sensor" if plan.name in self.vocabulary.sensors
                  else "fact" if plan.name in self.vocabulary.facts else "built-in" if plan.name in BUILTINS else None)
         if taken:
-            self.report("error", f"plan {plan.name} has the name of a {taken}", plan.name_span,
+            article = "an" if taken[0] in "aeiou" else "a"
+            self.report("error", f"plan {plan.name} has the name of {article} {taken}", plan.name_span,
                         "rename the plan: calls to the name would be ambiguous")
         seen = set()
         for param in plan.params:
@@ -362,9 +379,14 @@ class _Walk:
                         f"not {len(call.args)}", call.span)
 
     def _unknown(self, call: n.Call) -> None:
-        known = set(self.checker.plans) | self.checker.vocabulary.names() | set(BUILTINS)
-        close = difflib.get_close_matches(call.name, sorted(known), n=1)
-        if close:
+        cache = self.checker.close_names
+        if call.name not in cache:  # a name misspelt many times is looked up once
+            known = set(self.checker.plans) | self.checker.vocabulary.names() | set(BUILTINS)
+            cache[call.name] = difflib.get_close_matches(call.name, sorted(known), n=1)
+        close = cache[call.name]
+        if call.name.lower() in ("true", "false") and not call.args:
+            hint = f"the truth values are written in lower case: {call.name.lower()}, not {call.name}()"
+        elif close:
             hint = f"did you mean {close[0]}?"
         elif not self.checker.vocabulary.names():
             hint = "no world vocabulary was given: check against a world (icarus check --world ...)"

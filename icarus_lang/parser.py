@@ -6,15 +6,30 @@ No Lark object leaves this module: callers get :class:`nodes.Program` or an
 
 from __future__ import annotations
 
+import math
+import re
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
 import lark
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Tree, v_args
+from lark.visitors import Transformer_NonRecursive
 
 from . import nodes as n
 from .errors import Diagnostic, IcarusSyntaxError, source_line
+from .stack import NESTING_LIMIT, make_room, restore
+
+# The longest plan file, in tokens (names, numbers, brackets, ...) and in characters. Lark parses
+# about 60,000 tokens a second, so a file at the limit loads in about a second; the issue's
+# 144 KB reproducer has 48,000.
+MAX_TOKENS = 65_536
+MAX_SOURCE = 2**20
+# Counts tokens the way the grammar splits them, closely enough for a limit, at the speed of re.
+_ROUGH_TOKEN = re.compile(r';[^\n]*|"[^"\n]*"|\*not\*|[?:]?[\w.-]+|\S')
+
+# Lark's deepest stack, when it first builds the parser from the grammar (about 150 measured).
+_PARSER_FRAMES = 400
 
 FIELDS = (":objective", ":requires", ":means")
 
@@ -44,25 +59,67 @@ def _lark() -> Lark:
 
 
 def parse(source: str, file: str = "<string>") -> n.Program:
-    """Parse Icarus source text into a :class:`nodes.Program`."""
+    """Parse Icarus source text into a :class:`nodes.Program`.
+
+    Lark's LALR parser and the tree builder are both iterative; nesting beyond
+    :data:`stack.NESTING_LIMIT` is refused here so that the recursive passes
+    after this one have a known bound.
+    """
+    too_long = (f"{len(source):,} characters, and plan files are at most {MAX_SOURCE:,}" if len(source) > MAX_SOURCE
+                else "")
+    if not too_long:
+        tokens = _ROUGH_TOKEN.subn("", source)[1]
+        if tokens > MAX_TOKENS:
+            too_long = f"about {tokens:,} tokens, and plan files are at most {MAX_TOKENS:,}"
+    if too_long:
+        raise IcarusSyntaxError(Diagnostic("error", f"the file is too long: {too_long}", n.Span(file, 1, 1, 1, 1),
+                                           "", "split it, or generate fewer plans"))
+    previous = make_room(_PARSER_FRAMES)
     try:
         tree = _lark().parse(source)
     except lark.exceptions.UnexpectedInput as error:
         raise IcarusSyntaxError(_diagnose(error, source, file)) from None
+    finally:
+        restore(previous)
     try:
+        _refuse_deep_nesting(tree, file, source)
         return _Build(file, source).transform(tree)
     except lark.exceptions.VisitError as error:
         if isinstance(error.orig_exc, IcarusSyntaxError):
             raise error.orig_exc from None
         raise
-    except RecursionError:
-        span = n.Span(file, 1, 1, 1, 2)
-        raise IcarusSyntaxError(Diagnostic("error", "statements nested too deeply", span)) from None
+
+
+# Rules that frame statements rather than nest them: a sequence's steps are one level below it.
+_FRAMING = {"start", "plan", "field", "block"}
+
+
+def _refuse_deep_nesting(tree: Tree, file: str, source: str) -> None:
+    """A syntax error at the first statement or expression nested past the limit."""
+    todo = [(tree, 0)]
+    while todo:
+        node, level = todo.pop()
+        if node.data not in _FRAMING:
+            level += 1
+            if level > NESTING_LIMIT:
+                meta = node.meta
+                span = n.Span(file, meta.line, meta.column, meta.line, meta.column + 1)
+                raise IcarusSyntaxError(Diagnostic(
+                    "error", f"statements and expressions nested more than {NESTING_LIMIT} deep", span,
+                    source_line(source, meta.line),
+                    "each *not*, '-', call and operator nests one level, a chain such as a + b + c one per "
+                    "operator: bind parts to variables first"))
+        todo.extend((child, level) for child in node.children if isinstance(child, Tree))
 
 
 def parse_file(path: str | Path) -> n.Program:
     """Read and parse a ``.icarus`` file; the file name goes into every span."""
     path = Path(path)
+    size = path.stat().st_size
+    if size > 4 * MAX_SOURCE:  # not read at all: even at 4 bytes a character it is too long
+        span = n.Span(str(path), 1, 1, 1, 1)
+        raise IcarusSyntaxError(Diagnostic(
+            "error", f"the file is too long: {size:,} bytes, and plan files are at most {MAX_SOURCE:,} characters", span))
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as error:
@@ -98,7 +155,7 @@ def _diagnose(error: lark.exceptions.UnexpectedInput, source: str, file: str) ->
             width = max(1, len(str(token)))
             found = repr(str(token))
         message = f"unexpected {found}; expected {_one_of(_expected_names(set(error.expected)))}"
-        hint = _hint(error, token)
+        hint = _truth_hint(source, token) or _hint(error, token)
     else:  # UnexpectedEOF
         lines = source.splitlines() or [""]
         line, column = len(lines), len(lines[-1]) + 1
@@ -130,6 +187,21 @@ def _one_of(names: list[str]) -> str:
     return ", ".join(names[:-1]) + " or " + names[-1]
 
 
+_TRUTH_SPELLINGS = {"True": "true", "TRUE": "true", "False": "false", "FALSE": "false"}
+_WORD_BEFORE = re.compile(r"([A-Za-z_][A-Za-z0-9_-]*)\s*$")
+
+
+def _truth_hint(source: str, token: Token) -> str:
+    """``True`` is a name (a call without its parentheses); the keyword is ``true``."""
+    word = str(token) if token.type == "NAME" else ""
+    if word not in _TRUTH_SPELLINGS and token.start_pos is not None:
+        before = _WORD_BEFORE.search(source, max(0, token.start_pos - 40), token.start_pos)
+        word = before.group(1) if before else ""
+    if word in _TRUTH_SPELLINGS:
+        return f"the truth values are written in lower case: {_TRUTH_SPELLINGS[word]}, not {word}"
+    return ""
+
+
 def _hint(error: lark.exceptions.UnexpectedToken, token: Token) -> str:
     expected = set(error.expected)
     if token.type == "COMMA" and "RSQB" in expected:
@@ -147,7 +219,7 @@ def _hint(error: lark.exceptions.UnexpectedToken, token: Token) -> str:
     return ""
 
 
-class _Build(Transformer):
+class _Build(Transformer_NonRecursive):
     """Lark tree to nodes; each method is one grammar rule or alias."""
 
     def __init__(self, file: str, source: str):
@@ -220,7 +292,11 @@ class _Build(Transformer):
     @v_args(meta=True)
     def number(self, meta, children):
         text = str(children[0])
-        value = int(text) if text.isdigit() else float(text)
+        # Integers beyond 15 digits are floats: exact ints that large would only overflow
+        # later, when arithmetic mixes them with the sensors' floats.
+        value = int(text) if text.isdigit() and len(text) <= 15 else float(text)
+        if not math.isfinite(value):
+            self._fail("number too large: numbers are at most about 1.8e308", _span(self.file, meta))
         return n.Number(value, _span(self.file, meta))
 
     @v_args(meta=True)
