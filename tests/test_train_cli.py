@@ -41,8 +41,7 @@ def test_train_saves_a_readable_model_and_reports(trained):
     from icarus_lang.learning import Sharsha
 
     assert data["learner"]["gamma"] == Sharsha().gamma and data["world"]["freeway"]["density"] == 25.0
-    # Every value function also sees the reward's condition, speed deviation, right after the bias.
-    assert all(vf["features"][:2] == ["bias", "state.speed-deviation"] for vf in data["value_functions"].values())
+    assert not any(name.startswith("state.") for vf in data["value_functions"].values() for name in vf["features"])
     options = [k for k in data["value_functions"] if k.split(">")[-1].startswith("move-left@")]
     assert options, list(data["value_functions"])
     vf = data["value_functions"][options[0]]

@@ -37,10 +37,10 @@ class Sharsha:
     # high density +0.59 -> +0.77, and a road-rage table's cutoffs 1.9x -> 6.3x the reckless
     # teenager's (one experiment of ten runs each; README, "What comes out").
     alpha: Schedule = field(default_factory=lambda: Schedule(0.1, 0.01, cycles=32_000))  #: learning rate, divided by the squared length of each frame's features (at least 1)
-    # At 0.99 (20 s) the values offered at choices were still about 30% short of the returns that
-    # followed them at the end of a run (crowd lover, a design seed); at 0.95 about 6%: the choice
-    # compared how far each option's estimate had converged (docs/learning.md, "The horizon").
-    gamma: float = 0.95  #: discount per cycle (0.2 s): a horizon of about 20 cycles, 4 s
+    # 0.95 with state features won more seeds at design seeds 500-504 (42 of 60 against 35) but not at
+    # the fresh seeds 9000-9009 (63 of 120 against 60, and single runs identified their driver less
+    # often): docs/learning.md, "Why the reward did not decide the behaviour".
+    gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda
     traces: str = "accumulating"  #: accumulating (e <- gl e + x) or replacing (e <- x)
     exploration: str = "epsilon-greedy"  #: epsilon-greedy, softmax or greedy
@@ -49,13 +49,12 @@ class Sharsha:
     # as many lane changes as the drivers' preferences did, and hid the differences between them.
     epsilon: Schedule = field(default_factory=lambda: Schedule(0.2, 0.0, cycles=12_000))  #: epsilon-greedy: chance of a random option
     temperature: Schedule = field(default_factory=lambda: Schedule(1.0, 0.05))  #: softmax: temperature, in units of value
-    # Without them a frame is valued by plan bindings alone, and a lane change's value could not see
-    # that the lane it led to is emptier: the values the targets bootstrap on ignored the state the
-    # reward is paid for (docs/learning.md, "State features", gives the measurements).
     # Additive values let a rarely taken option start from its callers' estimate instead of zero;
-    # measured at five design seeds they did not beat separate ones (docs/learning.md, "Additive values").
+    # measured at five design seeds they did not beat separate ones (docs/learning.md).
     values: str = "separate"  #: separate: each frame its own estimate (the paper's reading); additive: its callers' terms plus its own
-    state_features: bool = True  #: every value function also sees the current values of the reward table's conditions
+    # With them a lane change's value can see that the lane it led to is emptier; they helped the crowd
+    # lover and hater and hurt the airport driver and the goldfish at fresh seeds (docs/learning.md).
+    state_features: bool = False  #: every value function also sees the current values of the reward table's conditions
     normalize: bool = True  #: normalise features by running mean and standard deviation
     clip: float = 5.0  #: normalised features are clipped to [-clip, clip]
     learn: bool = True  #: update values and normalisation statistics (False: evaluate a trained model)
