@@ -6,6 +6,8 @@ prints them on its one console.
 
 from __future__ import annotations
 
+import functools
+
 from rich.console import Group
 from rich.table import Table
 from rich.text import Text
@@ -45,9 +47,16 @@ def diagnostics(items) -> Group:
     return Group(*(diagnostic(d) for d in items))
 
 
+@functools.lru_cache(maxsize=4)
+def _lines(source: str) -> list[str]:
+    # One split per source, not per statement: a plan tree quotes every statement, and splitting a
+    # 300 KB one-line file 60,000 times took 11 s (benchmarks/fuzz_campaign.py, case 57904).
+    return source.splitlines()
+
+
 def source_of(program: n.Program, span: n.Span) -> str:
     """The source text a span covers, whitespace runs folded to one space."""
-    lines = program.source.splitlines()
+    lines = _lines(program.source)
     if span.line == span.end_line:
         text = lines[span.line - 1][span.column - 1:span.end_column - 1]
     else:
