@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 from .config import build
 from .errors import ConfigError
-from .models import Model, load_model, plan_hash, write_atomically
+from .models import Model, load_model, plan_hash, read_versioned_json, write_atomically
 
 if TYPE_CHECKING:
     from .freeway.params import Freeway
@@ -98,16 +98,7 @@ def load_state(path: str | Path) -> dict | None:
     file, path = str(path), Path(path)
     if not path.exists():
         return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError(file, "", f"not a training checkpoint (invalid JSON: {error})") from None
-    except OSError as error:
-        raise ConfigError(file, "", f"cannot be read: {error.strerror or error}") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise ConfigError(file, "format", f"expected \"{FORMAT}\": not an icarus training checkpoint")
-    if data.get("version") != VERSION:
-        raise ConfigError(file, "version", f"expected {VERSION}, found {data.get('version')!r}")
+    data = read_versioned_json(path, "training checkpoint", FORMAT, VERSION)
     for key, kind in (("identity", dict), ("cycles", int), ("world", dict), ("interpreter", dict),
                       ("learner", dict), ("drive", dict)):
         if not isinstance(data.get(key), kind):

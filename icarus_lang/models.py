@@ -118,19 +118,27 @@ def load_diagnostics(model_path: str | Path):
         raise ConfigError(str(paths[table]), "", f"malformed diagnostics: {message}") from None
 
 
-def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
-    """Read a model; with ``plan_file``, refuse it unless it was trained on that exact file."""
+def read_versioned_json(path: str | Path, what: str, format: str, version: int) -> dict:
+    """A JSON file of ours: its ``format`` and ``version`` checked; any other content is a ConfigError."""
     file = str(path)
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError(file, "", f"not a model file (invalid JSON: {error})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
+        detail = "nested too deeply" if isinstance(error, RecursionError) else f"invalid JSON: {error}"
+        raise ConfigError(file, "", f"not an icarus {what} ({detail})") from None
     except OSError as error:
         raise ConfigError(file, "", f"cannot be read: {error.strerror or error}") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise ConfigError(file, "format", f"expected \"{FORMAT}\": not an icarus model")
-    if data.get("version") != VERSION:
-        raise ConfigError(file, "version", f"expected {VERSION}, found {data.get('version')!r}")
+    if not isinstance(data, dict) or data.get("format") != format:
+        raise ConfigError(file, "format", f"expected \"{format}\": not an icarus {what}")
+    if data.get("version") != version:
+        raise ConfigError(file, "version", f"expected {version}, found {data.get('version')!r}")
+    return data
+
+
+def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
+    """Read a model; with ``plan_file``, refuse it unless it was trained on that exact file."""
+    file = str(path)
+    data = read_versioned_json(path, "model", FORMAT, VERSION)
     try:
         plan = data["plan"]
         # Models saved before state features existed were trained without them.

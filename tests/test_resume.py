@@ -221,7 +221,7 @@ def test_resume_refuses_what_cannot_be_resumed_exactly(small):
     state = checkpoint.state_path(model)
     state.write_text("{broken")
     result = train("--iterations", "300", "--resume", str(model))
-    assert result.exit_code == 1 and "not a training checkpoint" in result.output and "Traceback" not in result.output
+    assert result.exit_code == 1 and "not an icarus training checkpoint" in result.output and "Traceback" not in result.output
 
 
 def test_resume_without_a_matching_checkpoint_trains_the_values_on_in_a_new_world(small, tmp_path):

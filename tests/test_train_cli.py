@@ -91,7 +91,7 @@ def test_a_corrupt_model_is_a_clean_error(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     result = icarus("run", str(DRIVE), "--model", str(bad), "--cycles", "5", cwd=tmp_path)
-    assert result.returncode == 1 and "not a model file" in result.stderr and "Traceback" not in result.stderr
+    assert result.returncode == 1 and "not an icarus model" in result.stderr and "Traceback" not in result.stderr
     bad.write_text(json.dumps({"format": "something else"}))
     result = icarus("run", str(DRIVE), "--model", str(bad), "--cycles", "5", cwd=tmp_path)
     assert result.returncode == 1 and "not an icarus model" in result.stderr
@@ -206,3 +206,13 @@ def test_an_unwritable_out_is_refused_before_training(tmp_path):
     result = icarus("train", str(DRIVE), "--reward", str(REWARDS / "safe.toml"), "--iterations", "100000",
                     "--out", str(tmp_path / "afile" / "m.json"), cwd=tmp_path)
     assert result.returncode == 1 and "cannot create" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_model_nested_too_deeply_is_a_clean_error(tmp_path):
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.models import load_model
+
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ConfigError, match="nested too deeply"):
+        load_model(deep)
