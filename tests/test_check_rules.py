@@ -63,7 +63,7 @@ def errors_of(source: str, top: str | None = None):
     ("P () :requires [ max(1) > 0 ] :means [ go() ]", 1, 18, "builtin max takes"),
     ("P () :means [ Q() ] Q (?a, ?b) :means [ go() ]", 1, 15, "plan Q takes 2 arguments, not 0"),
     # names taken by the vocabulary
-    ("P () :means [ go() ] go () :means [ stop() ]", 1, 22, "plan go has the name of a action"),
+    ("P () :means [ go() ] go () :means [ stop() ]", 1, 22, "plan go has the name of an action"),
     ("P () :means [ go() ] edge () :means [ stop() ]", 1, 22, "plan edge has the name of a fact"),
     ("P () :means [ go() ] abs () :means [ stop() ]", 1, 22, "plan abs has the name of a built-in"),
     # a plan that reads its parameter cannot return a value through it

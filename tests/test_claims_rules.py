@@ -108,20 +108,21 @@ def densities(low_values: dict, high_values: dict):
 LOW = {"a": (1, 100, 10, 5, 1), "b": (2, 200, 20, 6, 2), "c": (3, 300, 30, 7, 3)}
 
 
-def test_orderings_across_densities_by_mean_spearman():
+def test_orderings_across_densities_metric_by_metric():
     same = densities(LOW, {d: (v[0] + 1, v[1] - 50, v[2] - 5, v[3] + 1, v[4]) for d, v in LOW.items()})
     shape = claim(same, "The behaviour profiles keep their shape")
-    assert shape.holds is True and shape.evidence.endswith("; mean +1.00 (holds if at least +0.70)")
+    assert shape.holds is True and "(holds if every one is at least +0.80)" in shape.evidence
+    assert shape.evidence.endswith("the extreme driver changes 0 times (the paper: 2)")
     for start in ("At high density it is harder", "At high density following distances shrink",
                   "At high density there are fewer lane changes", "At high density there are more speed changes"):
         assert claim(same, start).holds is True, start
-    # one metric's order reversed: mean rho (1 + 1 + 1 + 1 - 1) / 5 = 0.6, under 0.7
+    # one metric's order reversed: its rho is -1, under 0.8
     flipped = {d: (v[0], v[1], v[2], v[3], 4 - v[4]) for d, v in LOW.items()}
     assert claim(densities(LOW, flipped), "The behaviour profiles keep").holds is False
-    # a tie in one metric at high density: its rho is 0.866, the mean (4 + 0.866) / 5 = 0.97
+    # a tie in one metric at high density: its rho is 0.866, still at least 0.8
     tied = {d: (*v[:4], 1 if d != "c" else 2) for d, v in LOW.items()}
     shape = claim(densities(LOW, tied), "The behaviour profiles keep")
-    assert shape.holds is True and "cutoffs +0.87; mean +0.97" in shape.evidence
+    assert shape.holds is True and "cutoffs +0.87 " in shape.evidence
     # no change at all across densities: not harder, not shorter, not fewer, not more
     still = densities(LOW, LOW)
     for start in ("At high density it is harder", "At high density following distances shrink",

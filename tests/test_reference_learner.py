@@ -58,7 +58,7 @@ def test_fast_learner_equals_eager_reference_on_the_driving_skill(driver, densit
     for key, w in reference.w.items():
         fast = np.array(functions[key].weights)
         assert np.allclose(fast, w, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(w).max())), key
-    assert any(np.abs(w[1:]).max() > 0.1 for w in reference.w.values())  # features learned, not just biases
+    assert any(len(w) > 1 and np.abs(w[1:]).max() > 0.1 for w in reference.w.values())  # features learned, not just biases
 
 
 def test_the_comparison_notices_a_reference_with_another_trace_decay():
