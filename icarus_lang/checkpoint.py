@@ -47,12 +47,14 @@ def state_path(model_path: str | Path) -> Path:
 
 
 def remove_leftovers(model_path: str | Path) -> None:
-    """Delete the temporary files a run killed mid-write left beside its model and checkpoint.
+    """Delete the temporary files a run killed mid-write left beside its model, checkpoint and diagnostics.
 
     Only one run trains into a model at a time, so any there are belong to a writer that is gone.
     """
+    from .models import diagnostics_paths
+
     path = Path(model_path)
-    for target in (path, state_path(path)):
+    for target in (path, state_path(path), *diagnostics_paths(path).values()):
         for leftover in path.parent.glob(f".{glob.escape(target.name)}.*.tmp"):
             leftover.unlink(missing_ok=True)
 

@@ -252,3 +252,13 @@ def test_a_checkpoint_without_its_model_resumes_the_run(small, tmp_path):
     assert json.loads(model.read_text()) == json.loads(whole.read_text())
     result = train("--iterations", "400", "--resume", str(model.with_name("missing.json")))
     assert result.exit_code == 1 and "no such model, nor a checkpoint" in result.output
+
+
+def test_leftovers_of_every_file_beside_a_model_are_removed(tmp_path):
+    from icarus_lang.checkpoint import remove_leftovers
+
+    names = [".m.json.abc.tmp", ".m.state.json.def.tmp", ".m.flips.csv.ghi.tmp", ".m.diagnostics.png.jkl.tmp"]
+    for name in [*names, ".other.json.x.tmp", "m.json"]:
+        (tmp_path / name).write_text("x")
+    remove_leftovers(tmp_path / "m.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.json.x.tmp", "m.json"]
