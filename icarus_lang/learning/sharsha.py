@@ -13,7 +13,13 @@ r + gamma Q(next primitive action):
 
 For a one-level plan (the top plan choosing primitive actions) the action
 values follow exactly SARSA(lambda) with linear function approximation.
-docs/learning.md derives it; ``Learner.update`` is the code.
+docs/learning.md derives it; ``Learner.update`` is the code, and
+``reference.py`` the same update written plainly with eager traces.
+
+With ``values = "additive"`` a frame's estimate is its own term plus its
+callers': every frame of a stack moves by the primitive's one error and one
+step normalised over all the stack's features, i.e. linear Sarsa(lambda)
+over the frames' features side by side.
 
 Traces decay lazily: a trace is stored divided by the global decay factor,
 and the primitive errors are summed into one accumulator, so a cycle costs
