@@ -64,6 +64,9 @@ def write_atomically(path: str | Path, data: str | bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.fchmod(handle, 0o666 & ~mask)  # the mode an ordinary write gives, not mkstemp's private 0600
         with os.fdopen(handle, "wb") as out:
             out.write(data)
             out.flush()

@@ -216,3 +216,21 @@ def test_a_model_nested_too_deeply_is_a_clean_error(tmp_path):
     deep.write_text("[" * 100_000 + "]" * 100_000)
     with pytest.raises(ConfigError, match="nested too deeply"):
         load_model(deep)
+
+
+def test_files_written_atomically_get_the_mode_an_ordinary_write_gives(tmp_path):
+    from icarus_lang.experiments.runner import write_json
+    from icarus_lang.models import write_atomically
+
+    mask = os.umask(0o027)
+    try:
+        write_atomically(tmp_path / "model.json", "{}")
+        write_json(tmp_path / "runs" / "run.json", {"a": 1})
+        (tmp_path / "plain.txt").write_text("x")
+    finally:
+        os.umask(mask)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in (tmp_path / "model.json", tmp_path / "runs" / "run.json",
+                                                        tmp_path / "plain.txt")}
+    assert modes == {"model.json": 0o640, "run.json": 0o640, "plain.txt": 0o640}
+    assert json.loads((tmp_path / "runs" / "run.json").read_text()) == {"a": 1}
+    assert not list(tmp_path.rglob("*.tmp"))

@@ -29,6 +29,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from ..errors import IcarusError
+from ..models import write_atomically
 from .protocol import job_name
 
 BACKENDS = ("local", "ray")
@@ -143,17 +144,11 @@ def result_path(out: Path, job: dict) -> Path:
 
 def write_json(path: Path, data) -> None:
     """Atomically: a crash mid-write never leaves a half-written result."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(json.dumps(data, indent=1, allow_nan=False), encoding="utf-8")
-    os.replace(temporary, path)
+    write_atomically(path, json.dumps(data, indent=1, allow_nan=False))
 
 
 def write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(text, encoding="utf-8")
-    os.replace(temporary, path)
+    write_atomically(path, text)
 
 
 def run_jobs(jobs: list[dict], out: Path, root: str = ".", workers: int | None = None, backend: str = "local",
