@@ -113,17 +113,28 @@ def test_converges_to_the_analytic_values_of_the_policy_it_follows():
     assert len(distinct) == 3 and min(b - a for a, b in zip(distinct, distinct[1:])) > 0.3
 
 
+ALPHA = 0.3
+
+
+def one_level_run(traces: str, lam: float, values: str):
+    """The CONTINUOUS plan trained 3,000 cycles at a constant step, random 30% of the time: (learner, record)."""
+    settings = Sharsha(alpha=Schedule(ALPHA, ALPHA, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
+                       normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values=values)
+    record: list = []
+    _, learner, _ = train(CONTINUOUS, settings, 3000, seed=4, record=record)
+    return learner, record
+
+
+def state_features(state: int) -> np.ndarray:
+    """Bias, x1 and x2 of a state: what the CONTINUOUS plan binds."""
+    return np.array([1.0, (0.3, -1.2, 2.0)[state], (1.5, 0.4, -0.7)[state]])
+
+
 @pytest.mark.parametrize("traces, lam", [("accumulating", 0.7), ("accumulating", 0.0), ("replacing", 0.7)])
 def test_a_one_level_plan_learns_exactly_what_plain_sarsa_lambda_learns(traces, lam):
-    alpha, cycles = 0.3, 3000
-    settings = Sharsha(alpha=Schedule(alpha, alpha, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
-                       normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values="separate")
-    record: list = []
-    _, learner, _ = train(CONTINUOUS, settings, cycles, seed=4, record=record)
-
+    learner, record = one_level_run(traces, lam, "separate")
     # Independent linear Sarsa(lambda) on the same features: bias, x1, x2 of the state.
-    def features(state):
-        return np.array([1.0, (0.3, -1.2, 2.0)[state], (1.5, 0.4, -0.7)[state]])
+    features = state_features
 
     w = {a: np.zeros(3) for a in ("left", "right")}
     z = {a: np.zeros(3) for a in ("left", "right")}
@@ -132,7 +143,7 @@ def test_a_one_level_plan_learns_exactly_what_plain_sarsa_lambda_learns(traces, 
         next_state, next_action, reward = record[t + 1]
         x, x_next = features(state), features(next_state)
         delta = reward + GAMMA * w[next_action] @ x_next - w[action] @ x
-        step = alpha / max(1.0, x @ x) * x  # SHARSHA's step is normalised by the features' squared length
+        step = ALPHA / max(1.0, x @ x) * x  # SHARSHA's step is normalised by the features' squared length
         for a in z:
             z[a] *= GAMMA * lam
         z[action] = step if traces == "replacing" else z[action] + step
@@ -148,14 +159,10 @@ def test_a_one_level_plan_learns_exactly_what_plain_sarsa_lambda_learns(traces, 
 @pytest.mark.parametrize("traces, lam", [("accumulating", 0.7), ("replacing", 0.7)])
 def test_additive_values_are_plain_sarsa_lambda_over_the_frames_features_side_by_side(traces, lam):
     # Q(s, a) = w_top . x + w_a . x: one linear function of [x, x if a is left, x if a is right].
-    alpha, cycles = 0.3, 3000
-    settings = Sharsha(alpha=Schedule(alpha, alpha, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
-                       normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values="additive")
-    record: list = []
-    _, learner, _ = train(CONTINUOUS, settings, cycles, seed=4, record=record)
+    learner, record = one_level_run(traces, lam, "additive")
 
     def features(state, action):
-        x = np.array([1.0, (0.3, -1.2, 2.0)[state], (1.5, 0.4, -0.7)[state]])
+        x = state_features(state)
         return np.concatenate([x, x * (action == "left"), x * (action == "right")])
 
     w, z = np.zeros(9), np.zeros(9)
@@ -163,7 +170,7 @@ def test_additive_values_are_plain_sarsa_lambda_over_the_frames_features_side_by
         (state, action, _), (next_state, next_action, reward) = record[t], record[t + 1]
         x = features(state, action)
         delta = reward + GAMMA * w @ features(next_state, next_action) - w @ x
-        step = alpha / max(1.0, x @ x) * x
+        step = ALPHA / max(1.0, x @ x) * x
         if traces == "replacing":  # the two frames' traces are replaced: the stack's blocks of z
             z *= GAMMA * lam
             for block in (slice(0, 3), slice(3, 6) if action == "left" else slice(6, 9)):
