@@ -27,6 +27,13 @@ def run_cycles(source: str, world: icarus_lang.World, cycles: int = 1, chooser=N
     return [interpreter.decide().value for _ in range(cycles)]
 
 
+def check_errors(source: str, vocabulary, top: str | None = None) -> list[tuple[int, int, str]]:
+    """The (line, column, message) of each error the checker reports for ``source`` (it must report some)."""
+    with pytest.raises(icarus_lang.IcarusCheckError) as raised:
+        icarus_lang.loads(source, vocabulary, file="c.icarus", top=top)
+    return [(d.span.line, d.span.column, d.message) for d in raised.value.diagnostics if d.severity == "error"]
+
+
 @pytest.fixture
 def world_of():
     return make_world

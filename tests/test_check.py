@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import make_world
+from conftest import check_errors, make_world
 
 import icarus_lang
 from icarus_lang import ConfigError, IcarusCheckError, loads
@@ -21,9 +21,7 @@ VOCAB.actions["go"] = icarus_lang.world.ActionSpec("go", (0, 1))
 
 
 def errors_of(source: str, vocabulary=VOCAB):
-    with pytest.raises(IcarusCheckError) as raised:
-        loads(source, vocabulary, file="c.icarus")
-    return [(d.span.line, d.span.column, d.message) for d in raised.value.diagnostics if d.severity == "error"]
+    return check_errors(source, vocabulary)
 
 
 @pytest.mark.parametrize("source, line, column, message", [

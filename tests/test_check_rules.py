@@ -4,7 +4,7 @@ outputs, the top plan, arities and kinds; each problem with its position and mes
 from __future__ import annotations
 
 import pytest
-from conftest import make_world
+from conftest import check_errors, make_world
 
 import icarus_lang
 from icarus_lang import IcarusCheckError, loads
@@ -21,9 +21,7 @@ VOCAB.actions["turn"] = ActionSpec("turn", (0, 2, 3))
 
 
 def errors_of(source: str, top: str | None = None):
-    with pytest.raises(IcarusCheckError) as raised:
-        loads(source, VOCAB, file="c.icarus", top=top)
-    return [(d.span.line, d.span.column, d.message) for d in raised.value.diagnostics if d.severity == "error"]
+    return check_errors(source, VOCAB, top)
 
 
 @pytest.mark.parametrize("source, line, column, message", [
