@@ -39,11 +39,30 @@ def test_help_everywhere(tmp_path, command):
     assert result.returncode == 0 and "Usage:" in result.stdout
 
 
+def installed_python() -> str:
+    python = Path(icarus_command()).parent / "python"
+    return str(python if python.exists() else sys.executable)
+
+
+def test_the_command_lives_in_the_package_and_installs_no_top_level_cli_module(tmp_path):
+    code = ("import importlib.metadata as m, importlib.util as u; "
+            "print([e.value for e in m.entry_points(group='console_scripts', name='icarus')]); "
+            "print(u.find_spec('cli'))")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    result = subprocess.run([installed_python(), "-c", code], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert result.stdout.split("\n")[:2] == ["['icarus_lang.cli:main']", "None"], result.stderr
+    module = subprocess.run([installed_python(), "-m", "icarus_lang", "--version"], cwd=tmp_path,
+                            capture_output=True, text=True, env=env)
+    assert module.returncode == 0 and module.stdout.startswith("icarus, version "), module.stderr
+    checkout = subprocess.run([installed_python(), str(ROOT / "cli.py"), "check", str(DRIVE)], cwd=tmp_path,
+                              capture_output=True, text=True, env=env)
+    assert checkout.returncode == 0 and "top plan Drive" in checkout.stdout, checkout.stderr
+
+
 def test_the_installed_package_ships_its_grammar(tmp_path):
     code = ("import icarus_lang, importlib.resources as r; "
             "print(icarus_lang.__file__); print(r.files('icarus_lang').joinpath('grammar/icarus.lark').is_file())")
-    python = Path(icarus_command()).parent / "python"
-    result = subprocess.run([str(python if python.exists() else sys.executable), "-c", code], cwd=tmp_path,
+    result = subprocess.run([installed_python(), "-c", code], cwd=tmp_path,
                             capture_output=True, text=True, env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
     location, shipped = result.stdout.split()
     if (Path(location).parent.parent / "grammar").is_dir():

@@ -328,7 +328,7 @@ def show(model: Path):
     """``icarus show DRIVE --model MODEL`` in this process (a new one per call would cost seconds)."""
     from click.testing import CliRunner
 
-    import cli
+    from icarus_lang import cli
 
     return CliRunner().invoke(cli.main, ["show", str(DRIVE), "--model", str(model)], env={"COLUMNS": "200"})
 
@@ -360,7 +360,7 @@ def test_check_does_not_import_matplotlib(tmp_path):
     import subprocess
     import sys
 
-    code = ("import sys, cli; from click.testing import CliRunner; "
+    code = ("import sys; from icarus_lang import cli; from click.testing import CliRunner; "
             f"r = CliRunner().invoke(cli.main, ['check', {str(DRIVE)!r}]); "
             "assert r.exit_code == 0, r.output; print('matplotlib' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=Path(ROOT))

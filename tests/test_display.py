@@ -10,9 +10,8 @@ from click.testing import CliRunner
 from conftest import make_world
 from rich.console import Console
 
-import cli
 import icarus_lang
-from icarus_lang import display
+from icarus_lang import cli, display
 from icarus_lang.freeway.vocabulary import freeway_vocabulary
 from icarus_lang.runtime import Action
 

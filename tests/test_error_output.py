@@ -8,8 +8,8 @@ import tracemalloc
 import pytest
 from click.testing import CliRunner
 
-import cli
 import icarus_lang
+from icarus_lang import cli
 from icarus_lang.errors import MAX_SHOWN, QUOTE_WIDTH, Diagnostic
 from icarus_lang.freeway.vocabulary import freeway_vocabulary
 from icarus_lang.nodes import Span

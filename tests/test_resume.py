@@ -17,8 +17,7 @@ import pytest
 from click.testing import CliRunner
 from test_cli import DRIVE, ROOT, icarus, icarus_command
 
-import cli
-from icarus_lang import checkpoint
+from icarus_lang import checkpoint, cli
 from icarus_lang.freeway.features import FEATURES, Metrics
 from icarus_lang.freeway.params import Freeway
 from icarus_lang.freeway.run import RECORDED_FEATURES

@@ -1,0 +1,103 @@
+"""``icarus run``: a plan (or a trained model) drives the freeway; its behaviour, a trace, or a live view."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+
+import icarus_lang
+from icarus_lang import display
+
+from .app import abort, console, errors, main, plan_file, print_warnings
+from .progress import progress
+
+
+@main.command(short_help="Drive the freeway with a plan (or a trained model).")
+@plan_file
+@click.option("--density", default="low", show_default=True, metavar="low|high|N",
+              help="Traffic density: a named scenario or cars per mile per lane.")
+@click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles to run (0.2 s each).")
+@click.option("--seed", default=0, show_default=True, type=int, help="Fixes traffic and the agent's start: same seed, same run.")
+@click.option("--window", type=click.IntRange(1), metavar="N",
+              help="Report metrics over the last N cycles (default: all).")
+@click.option("--config", type=click.Path(exists=True, dir_okay=False), help="TOML file with [freeway] settings.")
+@click.option("--trace", is_flag=True, help="Print each cycle's action and calling stack.")
+@click.option("--watch", is_flag=True, help="Draw the road and the calling stack live.")
+@click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(0.01, 1000),
+              help="With --watch: simulated seconds per second.")
+@click.option("--model", "model_file", type=click.Path(exists=True, dir_okay=False),
+              help="Drive with a trained model: greedy choices by learned value, learning off.")
+def run(file: Path, density: str, cycles: int, seed: int, window: int | None, config: str | None,
+        trace: bool, watch: bool, speed: float, model_file: str | None) -> None:
+    """Drive the freeway with a plan file and report behaviour.
+
+    Without --model the first applicable option is taken at every choice
+    point; with one, the option of highest learned value.
+    """
+    from icarus_lang.freeway import run as freeway_run
+    from icarus_lang.freeway.features import METRICS
+    from icarus_lang.freeway.world import FreewayWorld
+
+    if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
+        abort("--watch draws a live view and needs a terminal, but the output is not one; "
+              "use --trace for a plain log of every cycle, or leave --watch out for the metrics", 2)
+    settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density))
+    world = FreewayWorld(settings, seed)
+    program = icarus_lang.load(file, world.vocabulary)
+    print_warnings(program)
+    learner = None
+    if model_file:
+        from icarus_lang.freeway.train import evaluation_learner
+        from icarus_lang.models import load_model
+
+        learner = evaluation_learner(load_model(model_file, file), world, seed)
+    drive = freeway_run.Drive(program, world, record_from=cycles - window if window else 0, learner=learner)
+    try:
+        if watch:
+            _watch(drive, cycles, speed)
+        elif trace:
+            console.print(display.TRACE_LEGEND, style="dim", highlight=False)
+            for _ in range(cycles):
+                step = drive.step()
+                values = learner.shown_values if learner else None
+                console.print(display.stack_line(step.decision, values), soft_wrap=True, highlight=False)
+        else:
+            with progress() as shown:
+                task = shown.add_task("driving", total=cycles, rate="")
+                started = time.perf_counter()
+                for cycle in range(cycles):
+                    drive.step()
+                    if cycle % 500 == 499:
+                        rate = (cycle + 1) / (time.perf_counter() - started)
+                        shown.update(task, completed=cycle + 1, rate=f"{rate:,.0f} cycles/s")
+    except KeyboardInterrupt:
+        errors.print(f"[yellow]interrupted after {drive.cycle} cycles[/]")
+        console.print(display.metrics_table(drive.metrics.summary(), METRICS, f"behaviour over {drive.metrics.cycles:,} cycles"))
+        sys.exit(130)
+    title = (f"{file.name}, density {settings.density:g} cars/mile/lane ({settings.traffic_cars} cars), seed {seed}: "
+             f"behaviour over {drive.metrics.cycles:,} cycles")
+    console.print(display.metrics_table(drive.metrics.summary(), METRICS, title))
+
+
+def _watch(drive, cycles: int, speed: float) -> None:
+    from rich.live import Live
+
+    from icarus_lang.freeway.view import dashboard
+
+    width = max(40, min(console.width - 12, 120))
+    delay = drive.world.settings.dt / speed
+
+    def values():
+        return drive.learner.shown_values if drive.learner else None
+
+    step = drive.step()
+    with Live(dashboard(drive.world, step, drive.metrics, width, values()), console=console,
+              refresh_per_second=20, screen=False) as live:
+        for _ in range(cycles - 1):
+            started = time.perf_counter()
+            step = drive.step()
+            live.update(dashboard(drive.world, step, drive.metrics, width, values()))
+            time.sleep(max(0.0, delay - (time.perf_counter() - started)))

@@ -1,0 +1,147 @@
+"""``icarus experiment`` and ``icarus search``: many training runs in parallel, summarised, claims checked."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+from rich.markup import escape
+
+from icarus_lang import display
+
+from .app import abort, console, errors, main, warn_exploration
+from .progress import progress
+
+
+@main.command(short_help="Run the paper's experiments and check its claims.")
+@click.option("--config", type=click.Path(exists=True, dir_okay=False),
+              help="TOML file: an [experiment] table (drivers, runs, cycles, window, densities, plan, ...), "
+                   "and [freeway] and [learner] settings for every run.")
+@click.option("--drivers", help="Comma-separated reward table names (default: the paper's six).")
+@click.option("--runs", type=click.IntRange(1), help="Runs per driver and density (default 10).")
+@click.option("--cycles", type=click.IntRange(1), help="Cycles per run (default 32,000).")
+@click.option("--window", type=click.IntRange(1), help="Metrics over the last N cycles (default 20,000).")
+@click.option("--densities", help="Comma-separated densities (default: low,high).")
+@click.option("--seed", type=int, help="Seed of the first run (default 0).")
+@click.option("--road-rage/--no-road-rage", default=None, help="Also run section 3.5 (default: yes).")
+@click.option("--fixed-policies/--no-fixed-policies", default=None,
+              help="Also drive fixed policies on the same seeds, to check the learned policies against "
+                   "(default: yes).")
+@click.option("--policies", help="Comma-separated fixed policies: first, random, prefer-K (default: first,random).")
+@click.option("--out", "out_dir", default="results", show_default=True, type=click.Path(file_okay=False),
+              help="Results folder; rerunning resumes, skipping the runs saved there.")
+@click.option("--workers", type=click.IntRange(1), help="Local processes (default: every core).")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="Run on a local process pool, or on a Ray cluster (pip install 'icarus-lang[ray]').")
+@click.option("--address", help="With --backend ray: the cluster to join (default: start one here).")
+def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage, fixed_policies, policies, out_dir,
+               workers, backend, address) -> None:
+    """Reproduce the paper's experiments: train every driver many times, summarise, check the claims."""
+    from icarus_lang.experiments import tables
+    from icarus_lang.experiments.protocol import job_name, load_protocol
+    from icarus_lang.experiments.report import write_report
+    from icarus_lang.experiments.runner import run_jobs
+
+    split = lambda text: tuple(t.strip() for t in text.split(",") if t.strip()) if text else None  # noqa: E731
+    protocol = load_protocol(config, drivers=split(drivers), runs=runs, cycles=cycles, window=window,
+                             densities=split(densities), seed=seed, road_rage=road_rage,
+                             fixed_policies=fixed_policies, policies=split(policies), config=config or None)
+    jobs = protocol.jobs()
+    from icarus_lang.learning.settings import load_learner
+
+    warn_exploration(load_learner(protocol.config or None), protocol.cycles, protocol.window)
+    for job in jobs:  # fail early on a bad plan or reward file, before any process starts
+        for key in ("plan", "reward"):
+            if job[key] and not Path(job[key]).is_file():
+                abort(f"{job[key]}: no such file (needed by {job_name(job)})")
+    out = Path(out_dir)
+    with progress() as shown:
+        task = shown.add_task("experiment", total=len(jobs), rate="", unit="run")
+        started = time.perf_counter()
+        done = {"n": 0, "cycles": 0}
+
+        def on_done(job, result, failure):
+            done["n"] += 1
+            if failure:
+                errors.print(f"[red]run {escape(job_name(job))} failed:[/] {escape(failure.error)}")
+            else:
+                done["cycles"] += job["cycles"]
+            rate = done["cycles"] / max(time.perf_counter() - started, 1e-9)
+            shown.update(task, advance=1, rate=f"{rate:,.0f} cycles/s")
+
+        from icarus_lang.experiments.runner import result_path
+
+        already = sum(1 for job in jobs if result_path(out, job).exists())
+        shown.update(task, completed=already)
+        outcome = run_jobs(jobs, out, ".", workers, backend, address, on_done)
+    elapsed = time.perf_counter() - started
+    report = write_report(outcome, protocol, out)
+    console.print(display.summary_table(report.summary))
+    console.print(tables.claims_table(report))
+    if report.quality:
+        console.print(tables.quality_table(report))
+    for table in tables.reliability_tables(report):
+        console.print(table)
+    console.print(f"{outcome.ran} runs made in {elapsed:,.1f} s, {outcome.reused} reused; results, "
+                  f"figures ({len(report.figures)}) and claims in [bold]{escape(str(out))}/[/]", highlight=False)
+    if outcome.failures:
+        abort(f"{len(outcome.failures)} runs failed (listed in {out / 'failures.json'}); "
+              "rerun the same command to retry them")
+
+
+@main.command(short_help="Search reward weights for a target behaviour.")
+@click.argument("space_file", metavar="SPACE", type=click.Path(exists=True, dir_okay=False))
+@click.option("--trials", default=30, show_default=True, type=click.IntRange(1), help="Reward tables to try.")
+@click.option("--runs", default=8, show_default=True, type=click.IntRange(1),
+              help="Training runs per trial (fewer make the scores noisy).")
+@click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles per run.")
+@click.option("--window", default=20_000, show_default=True, type=click.IntRange(1), help="Metrics window.")
+@click.option("--seed", default=0, show_default=True, type=int, help="Seeds the sampler and the runs.")
+@click.option("--out", "out_dir", default="results/search", show_default=True, type=click.Path(file_okay=False),
+              help="Results folder; rerunning resumes the study stored there.")
+@click.option("--workers", type=click.IntRange(1), help="Trials evaluated at once (default: every core).")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="Where trials run: local processes, or a Ray cluster (pip install 'icarus-lang[ray]').")
+@click.option("--address", help="With --backend ray: the cluster to join.")
+def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, backend, address) -> None:
+    """Search reward weights for a target behaviour (paper 3.5), with Optuna; write the best table as TOML.
+
+    SPACE is a TOML file with a [search] table: the plan, a weight range per
+    reward feature, and the objective as coefficients on behaviour metrics
+    (see rewards/search/road-rage.toml).
+    """
+    from icarus_lang.experiments.search import load_space, run_search
+
+    space = load_space(space_file)
+    from icarus_lang.learning.settings import load_learner
+
+    warn_exploration(load_learner(None), cycles, min(window, cycles))
+    for path in (space.plan, space.baseline):
+        if path and not Path(path).is_file():
+            abort(f"{space_file}: {path}: no such file")
+    with progress() as shown:
+        task = shown.add_task(f"searching {space.name}", total=trials, rate="", unit="trial")
+        best = {"score": None}
+
+        def on_trial(number, weights, score):
+            if best["score"] is None or score > best["score"]:
+                best["score"] = score
+            shown.update(task, advance=1, rate=f"best score {best['score']:.4g}")
+
+        result = run_search(space, Path(out_dir), trials, runs, cycles, min(window, cycles),
+                            seed, workers, backend, address, on_trial)
+    from rich.table import Table
+
+    table = Table(title=f"reward search: {space.name}", title_justify="left")
+    for column in ("table", "score", *space.objective, "weights"):
+        table.add_column(column)
+    rows = [("best", result["best"])] + ([("baseline", result["baseline"])] if result["baseline"] else [])
+    for label, row in rows:
+        metrics = row["metrics"]
+        table.add_row(f"{label} (trial {row['trial']})", f"{row['score']:.4g}",
+                      *[f"{metrics.get(m):.3g}" if metrics.get(m) is not None else "-" for m in space.objective],
+                      ", ".join(f"{k} {v:+.3g}" for k, v in row["weights"].items()))
+    console.print(table)
+    console.print(f"best reward table written to [bold]{escape(str(Path(out_dir) / 'best.toml'))}[/] "
+                  f"({result['trials']} trials)", highlight=False)

@@ -1,0 +1,62 @@
+"""Progress of long commands on stderr, and Ctrl-C held to the end of a cycle."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import time
+
+from .app import errors
+
+
+@contextlib.contextmanager
+def interrupts_between_cycles():
+    """Ctrl-C takes effect at the end of the cycle under way, so what is saved is a whole cycle's state."""
+    interrupted: list[bool] = []
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
+    try:
+        yield interrupted
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def progress():
+    """Progress on stderr, tasks carrying a ``rate`` text field (and a ``unit``, "cycle" by default).
+
+    On a terminal, a bar that disappears when done; elsewhere (a CI log, a
+    file) plain lines, since a bar would print nothing there until the end.
+    """
+    if not errors.is_terminal:
+        return PlainProgress()
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), console=errors, transient=True)
+
+
+class PlainProgress:
+    """Progress as plain lines: one per tenth of the work, and one at least every ``SECONDS`` of wall time."""
+
+    SECONDS = 30.0
+
+    def __enter__(self):
+        self.tasks = []
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def add_task(self, description: str, total: int, rate: str = "", unit: str = "cycle", completed: int = 0) -> int:
+        self.tasks.append({"description": description, "total": total, "unit": unit, "completed": completed,
+                           "shown": completed, "at": time.monotonic()})
+        return len(self.tasks) - 1
+
+    def update(self, task: int, completed: int | None = None, advance: int = 0, rate: str = "", **_) -> None:
+        t = self.tasks[task]
+        t["completed"] = completed if completed is not None else t["completed"] + advance
+        due = t["completed"] - t["shown"] >= t["total"] / 10 or time.monotonic() - t["at"] >= self.SECONDS
+        if t["completed"] > t["shown"] and (due or t["completed"] >= t["total"]):
+            t["shown"], t["at"] = t["completed"], time.monotonic()
+            percent = 100 * t["completed"] / max(t["total"], 1)
+            errors.print(f"{t['description']}: {t['unit']} {t['completed']:,}/{t['total']:,} ({percent:.0f}%)"
+                         f"{'  ' + rate if rate else ''}", markup=False, highlight=False, soft_wrap=True)

@@ -1,0 +1,163 @@
+"""``icarus train``: SHARSHA trains a driver from a reward table; the model, its checkpoint and diagnostics saved.
+
+The library runs the training (``icarus_lang/freeway/train.py``) and writes
+the files; this command adds the progress, the checkpoints every N cycles,
+Ctrl-C at the end of a cycle, and what is printed.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+from rich.markup import escape
+
+from icarus_lang import display
+from icarus_lang.errors import IcarusError
+
+from .app import (
+    abort,
+    console,
+    errors,
+    main,
+    min_met,
+    plan_file,
+    print_diagnostics_report,
+    print_warnings,
+    warn,
+    warn_exploration,
+)
+from .progress import interrupts_between_cycles, progress
+
+
+@main.command(short_help="Train a driver from a reward table.")
+@plan_file
+@click.option("--reward", "reward_file", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="The agent: a reward weight table (rewards/*.toml).")
+@click.option("--iterations", default=32_000, show_default=True, type=click.IntRange(1),
+              help="Training cycles in all (with --resume, the model's included).")
+@click.option("--density", default="low", show_default=True, metavar="low|high|N", help="Traffic density.")
+@click.option("--seed", default=0, show_default=True, type=int, help="Fixes traffic, start and exploration.")
+@click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
+              help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), metavar="MODEL",
+              help="Where to save the model (default: the --resume model, else models/<reward>-seed<seed>.json); "
+                   "its checkpoint goes beside it as MODEL.state.json.")
+@click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="MODEL",
+              help="Continue training a saved model (same plan file) to --iterations cycles in all: exactly as "
+                   "one uninterrupted run, from its checkpoint, if the settings are the same; otherwise its "
+                   "values in a new run of the world.")
+@click.option("--config", type=click.Path(exists=True, dir_okay=False),
+              help="TOML file with [freeway] and [learner] settings.")
+@click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
+              help="Save the model and its checkpoint every N cycles (0: only at the end).")
+@min_met
+def train(file: Path, reward_file: str, iterations: int, density: str, seed: int, window: int,
+          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
+    """Train a driver with SHARSHA from a reward table, save the model, report what it learned.
+
+    Beside the model go its training diagnostics (docs/learning.md, "Diagnostics"):
+    MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
+    """
+    from icarus_lang import checkpoint as checkpoints
+    from icarus_lang.freeway import run as freeway_run
+    from icarus_lang.freeway.features import FEATURES, METRICS
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.learning import Divergence
+    from icarus_lang.learning.settings import load_learner
+    from icarus_lang.models import save_diagnostics, save_model
+    from icarus_lang.rewards import load_reward
+
+    reward = load_reward(reward_file, FEATURES)
+    settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density), ("freeway", "learner"))
+    resume = checkpoints.read_resume(resume_file, file) if resume_file else None
+    learner = load_learner(config, checkpoints.resumed_learner(resume) if resume else None)
+    warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
+    out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
+    try:  # find out now, not after the training, that the model cannot be written there
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
+    if out.is_dir():
+        abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
+    checkpoints.remove_leftovers(out)
+    identity = checkpoints.identity(file, reward, settings, learner, seed)
+    base, state = None, None  # the model resumed, and the checkpoint it continues exactly
+    if resume:
+        resume = checkpoints.match(resume, identity)
+        if resume.warning:
+            warn(resume.warning)
+        base, state = resume.model, resume.state
+    if state is not None:
+        given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
+        window = checkpoints.resumed_window(state, iterations, window if given else None)
+    start = state["cycles"] if state else base.cycles if base else 0
+    if start >= iterations:
+        abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
+              "--iterations is the number of cycles to train to, theirs included")
+    training = Training(file, None, reward, settings, learner, seed, iterations, window, base, state)
+    print_warnings(training.drive.interpreter.program)
+    saved = None  # (cycle, diagnostics, title) of the last checkpoint written
+    resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
+
+    def title() -> str:
+        return f"{reward.name}, seed {seed}, {settings.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"
+
+    def save(picture: bool = False):
+        """The checkpoint first (if killed between the two, it is the newer, and resuming uses it), the model,
+        its diagnostics; the picture (a second or so to draw) last, and not at checkpoints."""
+        model = training.model()
+        checkpoints.save_state(training, identity, checkpoints.state_path(out))
+        save_model(model, out)
+        report = training.report()
+        save_diagnostics(report, out)
+        if picture:
+            save_diagnostics(report, out, _diagnostics_picture(report, title()))
+        return model, report, title()
+
+    try:
+        with progress() as shown, interrupts_between_cycles() as interrupted:
+            task = shown.add_task(f"training {reward.name}", total=iterations, completed=start, rate="")
+            started, recent = time.perf_counter(), []
+            while training.cycle < iterations:
+                training.step()
+                cycle = training.cycle
+                recent.append(training.drive.reward)
+                if cycle % 500 == 0:
+                    rate = (cycle - start) / (time.perf_counter() - started)
+                    mean = sum(recent) / len(recent)
+                    recent.clear()
+                    shown.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
+                if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
+                    saved = (cycle, *save()[1:])
+                if interrupted:
+                    raise KeyboardInterrupt
+            model, report, _ = save(picture=True)
+    except KeyboardInterrupt:
+        save(picture=True)
+        errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}; "
+                     f"rerun with --resume {escape(str(out))} to continue the run[/]")
+        sys.exit(130)
+    except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
+        at = saved[0] if saved else resumed_here
+        kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"
+        if saved:  # the checkpoint's diagnostics are beside it already: draw them too
+            save_diagnostics(saved[1], out, _diagnostics_picture(saved[1], saved[2]))
+        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {training.cycle:,}"
+        abort(f"{what}: {error}; {kept}")
+    program = training.drive.interpreter.program
+    console.print(display.coefficients_table(program, model.functions, top=6))
+    console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
+                                        f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
+    print_diagnostics_report(report, min_met)
+    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
+                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
+                  highlight=False)
+
+
+def _diagnostics_picture(report, title: str) -> bytes:
+    from icarus_lang.learning.diagnostics_report import picture
+
+    return picture(report, title)
