@@ -36,12 +36,11 @@ def child(part: str, cycles: int, reward: str, density: str) -> None:
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.freeway.params import Freeway
     from icarus_lang.freeway.train import Training
-    from icarus_lang.learning import Sharsha
     from icarus_lang.rewards import load_reward
 
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", None, table, Freeway().with_density(density), Sharsha(),
-                        1, WARM + cycles)
+    training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=Freeway().with_density(density),
+                        seed=1, cycles=WARM + cycles)
     for _ in range(WARM):
         training.step()
     drive = training.drive

@@ -16,7 +16,6 @@ from pathlib import Path
 from icarus_lang.freeway.features import FEATURES
 from icarus_lang.freeway.params import Freeway
 from icarus_lang.freeway.train import Training
-from icarus_lang.learning import Sharsha
 from icarus_lang.rewards import load_reward
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,8 +23,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def rate(density: str, reward: str, seed: int, cycles: int) -> float:
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", None, table, Freeway().with_density(density), Sharsha(),
-                        seed, cycles)
+    training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=Freeway().with_density(density),
+                        seed=seed, cycles=cycles)
     start = time.perf_counter()
     for _ in range(cycles):
         training.step()

@@ -32,7 +32,6 @@ from .models import Model, load_model, plan_hash, read_versioned_json, write_ato
 
 if TYPE_CHECKING:
     from .freeway.params import Freeway
-    from .freeway.train import Training
     from .learning.settings import Sharsha
     from .rewards import RewardTable
 
@@ -82,15 +81,12 @@ def differences(state: dict, current: dict) -> list[str]:
             for name in sorted(set(saved) | set(now)) if saved.get(name) != now.get(name)]
 
 
-def capture(training: Training, current: dict) -> dict:
-    """The whole state of ``training`` between two cycles; ``current`` is its :func:`identity`."""
-    return {"format": FORMAT, "version": VERSION, "identity": current, "cycles": training.cycle,
-            "planned": training.cycles, "window": training.requested_window, "world": training.world.state(),
-            "interpreter": training.drive.interpreter.state(), "learner": training.learner.state(),
-            "drive": training.drive.state()}
+def capture(training, current: dict) -> dict:
+    """The checkpoint of a ``freeway.train.Training`` between two cycles; ``current`` is its :func:`identity`."""
+    return {"format": FORMAT, "version": VERSION, "identity": current, **training.state()}
 
 
-def save_state(training: Training, current: dict, path: str | Path) -> None:
+def save_state(training, current: dict, path: str | Path) -> None:
     """Write the checkpoint atomically: a kill mid-write leaves the previous one."""
     write_atomically(path, json.dumps(capture(training, current), allow_nan=False, separators=(",", ":")))
 
@@ -175,14 +171,3 @@ def resumed_window(state: dict, cycles: int, window: int | None) -> int:
                           f"the behaviour of the cycles from {first:,} on is all it kept, so a window ending at "
                           f"cycle {cycles:,} can hold at most {cycles - first:,} cycles, not --window {window:,}")
     return window
-
-
-def restore(training: Training, state: dict) -> None:
-    """Put a freshly built ``training`` (same identity) into the state of the checkpoint."""
-    file = state.get("file", "checkpoint")
-    for part, holder in (("world", training.world), ("interpreter", training.drive.interpreter),
-                         ("learner", training.learner), ("drive", training.drive)):
-        try:
-            holder.restore(state[part])
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
-            raise ConfigError(file, part, f"malformed training checkpoint: {error}") from None

@@ -91,8 +91,8 @@ def by_option(report: Report, period: str) -> dict[str, tuple[int, int, int, int
 
 def test_freeway_counts_match_an_independent_count_made_around_the_learner():
     cycles, window = 1500, 600
-    training = Training(DRIVE, None, AIRPORT, Freeway().with_density("high"), Sharsha(), 4, cycles, window,
-                        diagnostics=DiagnosticsSettings(every=250))
+    training = Training(DRIVE, reward=AIRPORT, freeway=Freeway().with_density("high"), seed=4, cycles=cycles,
+                        window=window, diagnostics=DiagnosticsSettings(every=250))
     learner = training.learner
     counts: dict[tuple[str, str], list[int]] = {}
     met: dict[tuple[str, str], int] = {}
@@ -199,8 +199,8 @@ def test_flips_on_a_hand_made_case():
 
 def test_diagnostics_leave_training_unchanged_and_value_situations_as_the_learner_does():
     def train(diagnostics):
-        training = Training(DRIVE, None, AIRPORT, Freeway().with_density("high"), Sharsha(), 5, 1200, 400,
-                            diagnostics=diagnostics)
+        training = Training(DRIVE, reward=AIRPORT, freeway=Freeway().with_density("high"), seed=5, cycles=1200,
+                            window=400, diagnostics=diagnostics)
         for _ in range(1200):
             training.step()
         return training
@@ -241,8 +241,8 @@ def test_the_reservoir_is_a_uniform_sample():
 
 @pytest.fixture(scope="module")
 def small_report():
-    training = Training(DRIVE, None, AIRPORT, Freeway().with_density("high"), Sharsha(), 2, 900, 300,
-                        diagnostics=DiagnosticsSettings(every=200, sample=40))
+    training = Training(DRIVE, reward=AIRPORT, freeway=Freeway().with_density("high"), seed=2, cycles=900,
+                        window=300, diagnostics=DiagnosticsSettings(every=200, sample=40))
     for _ in range(900):
         training.step()
     return training.model(), training.report()

@@ -147,9 +147,9 @@ def test_train_off_a_terminal_prints_plain_progress_lines_with_the_mean_reward(t
     assert [line.split(":")[1].split("(")[0].strip() for line in lines] == ["cycle 500/1,000", "cycle 1,000/1,000"]
     assert all(" cycles/s" in line for line in lines)
     # The mean reward printed is the mean over the cycles since the previous line, as trained here.
-    training = Training(ROOT / "plans/drive.icarus", None, load_reward(ROOT / "rewards/safe.toml", FEATURES),
-                        freeway_settings(None, parse_density("low"), ("freeway", "learner")), load_learner(None),
-                        0, 1000, 500)
+    training = Training(ROOT / "plans/drive.icarus", reward=load_reward(ROOT / "rewards/safe.toml", FEATURES),
+                        freeway=freeway_settings(None, parse_density("low"), ("freeway", "learner")),
+                        learner=load_learner(None), seed=0, cycles=1000, window=500)
     rewards = []
     for _ in range(1000):
         training.step()

@@ -326,7 +326,7 @@ def test_training_on_the_freeway_keeps_every_estimate_within_the_discounted_rewa
 
     root = Path(__file__).resolve().parent.parent
     reward = load_reward(root / "rewards" / "safe.toml", FEATURES)
-    training = Training(root / "plans" / "drive.icarus", None, reward, Freeway().with_density("high"), Sharsha(),
+    training = Training(root / "plans" / "drive.icarus", reward=reward, freeway=Freeway().with_density("high"),
                         seed=3, cycles=3000)
     largest_reward, largest_value = 0.0, 0.0
     for _ in range(3000):

@@ -28,8 +28,8 @@ def test_the_window_reward_from_feature_means_is_the_reward_the_table_sums_over_
 
     result = run_job(job(), str(ROOT))
     reward = load_reward(ROOT / "rewards" / "reckless.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", None, reward, freeway_settings(None, "high"),
-                        load_learner(None), 3, 500, 180)
+    training = Training(ROOT / "plans" / "drive.icarus", reward=reward, freeway=freeway_settings(None, "high"),
+                        learner=load_learner(None), seed=3, cycles=500, window=180)
     rewards = []
     for _ in range(500):
         training.step()

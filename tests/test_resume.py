@@ -37,8 +37,8 @@ def other_warnings(output: str) -> list[str]:
 
 def training(density: str, cycles: int, state: dict | None = None, plan=DRIVE, window: int = WINDOW) -> Training:
     reward = load_reward(REWARD, FEATURES)
-    return Training(str(plan), None, reward, Freeway().with_density(density), Sharsha(), SEED, cycles, window,
-                    state=state)
+    return Training(str(plan), reward=reward, freeway=Freeway().with_density(density), seed=SEED, cycles=cycles,
+                    window=window, state=state)
 
 
 def identity(density: str, plan=DRIVE) -> dict:

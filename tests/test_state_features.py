@@ -16,8 +16,8 @@ ON = dataclasses.replace(Sharsha(), state_features=True)
 
 def trained(driver: str, cycles: int = 600) -> Training:
     reward = load_reward(f"rewards/{driver}.toml", FEATURES)
-    training = Training("plans/drive.icarus", None, reward, freeway_settings(None, "high"), ON, 5, cycles,
-                        diagnostics=None)
+    training = Training("plans/drive.icarus", reward=reward, freeway=freeway_settings(None, "high"), learner=ON,
+                        seed=5, cycles=cycles, diagnostics=None)
     seen = []
     encode_stack = training.learner.encoder.encode_stack
 

@@ -97,7 +97,8 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
-    training = Training(file, None, reward, settings, learner, seed, iterations, window, base, state)
+    training = Training(file, reward=reward, freeway=settings, learner=learner, seed=seed, cycles=iterations,
+                        window=window, resume=base, state=state)
     print_warnings(training.drive.interpreter.program)
     saved = None  # (cycle, diagnostics, title) of the last checkpoint written
     resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out

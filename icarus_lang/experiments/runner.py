@@ -56,8 +56,8 @@ def run_job(job: dict, root: str = ".") -> dict:
         from ..freeway.train import Training
 
         reward = load_reward(base / job["reward"], FEATURES)
-        drive = Training(base / job["plan"], None, reward, settings, learner, int(job["seed"]), cycles, window,
-                         diagnostics=None).drive  # an experiment keeps metrics, not diagnostics
+        drive = Training(base / job["plan"], reward=reward, freeway=settings, learner=learner, seed=int(job["seed"]),
+                         cycles=cycles, window=window, diagnostics=None).drive  # an experiment keeps metrics, not diagnostics
     sums = dict.fromkeys(FEATURES, 0.0)
     for cycle in range(cycles):
         features = drive.step().features

@@ -9,7 +9,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from ..check import CheckedProgram
+from .. import load
+from ..errors import ConfigError
 from ..learning import Divergence, Learner, Sharsha
 from ..learning.diagnostics import Diagnostics, DiagnosticsSettings, Report
 from ..learning.values import ValueFunction
@@ -50,16 +51,16 @@ class Training:
     ``diagnostics`` (None: none) records what the learner met and chose, and its learning curve.
     """
 
-    def __init__(self, plan_file: str | Path, program: CheckedProgram | None, reward: RewardTable,
-                 freeway: Freeway, learner: Sharsha, seed: int, cycles: int, window: int | None = None,
+    def __init__(self, plan_file: str | Path, *, reward: RewardTable, cycles: int, seed: int = 0,
+                 freeway: Freeway | None = None, learner: Sharsha | None = None, window: int | None = None,
                  resume: Model | None = None, state: dict | None = None,
                  diagnostics: DiagnosticsSettings | None = DiagnosticsSettings()):
+        """``freeway`` and ``learner`` settings default to the code's; ``window`` to the whole run."""
+        freeway = freeway if freeway is not None else Freeway()
+        learner = learner if learner is not None else Sharsha()
         self.plan_file, self.reward, self.freeway, self.seed, self.cycles = str(plan_file), reward, freeway, seed, cycles
         self.world = FreewayWorld(freeway, seed)
-        if program is None:
-            from .. import load
-
-            program = load(plan_file, self.world.vocabulary)
+        program = load(plan_file, self.world.vocabulary)
         functions = resume.functions if resume is not None and state is None else {}
         start = resume.cycles if resume is not None and state is None else 0
         self.learner = Learner(learner, seed=seed + EXPLORATION_SEED, functions=functions, cycle=start,
@@ -71,9 +72,7 @@ class Training:
         self.drive.cycle = start
         self.plan_sha256 = plan_hash(plan_file)
         if state is not None:
-            from ..checkpoint import restore
-
-            restore(self, state)
+            self.restore(state)
         self.diagnostics = None
         if diagnostics is not None:
             interpreter = self.drive.interpreter
@@ -91,6 +90,23 @@ class Training:
         if self.diagnostics is not None:
             self.diagnostics.end_cycle(self.drive.reward)
         return step
+
+    def state(self) -> dict:
+        """The whole state of the run between two cycles, as JSON values: what a checkpoint holds
+        (``icarus_lang/checkpoint.py``) besides the identity of the run."""
+        return {"cycles": self.cycle, "planned": self.cycles, "window": self.requested_window,
+                "world": self.world.state(), "interpreter": self.drive.interpreter.state(),
+                "learner": self.learner.state(), "drive": self.drive.state()}
+
+    def restore(self, state: dict) -> None:
+        """Put this freshly built run into the state of a checkpoint of a run of the same identity."""
+        file = state.get("file", "checkpoint")
+        for part, holder in (("world", self.world), ("interpreter", self.drive.interpreter),
+                             ("learner", self.learner), ("drive", self.drive)):
+            try:
+                holder.restore(state[part])
+            except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+                raise ConfigError(file, part, f"malformed training checkpoint: {error}") from None
 
     def report(self) -> Report | None:
         """The diagnostics so far, or None without them."""
