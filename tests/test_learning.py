@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import random
 
 import numpy as np
@@ -75,8 +74,7 @@ def learned_values(source: str, learner: Learner) -> dict[tuple[int, str], float
     values = {}
     for state in range(3):
         world = Line(state)
-        probe = dataclasses.replace(learner.settings, learn=False, exploration="greedy")
-        frozen = Learner(probe, functions=learner.functions)
+        frozen = Learner(learner.settings.frozen(), functions=learner.functions)
         icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, frozen).decide()
         (offered,) = frozen.last_values.values()
         for candidate, value in offered:
@@ -201,7 +199,7 @@ def test_a_clearly_better_option_is_learned():
     # Moving right always gets closer to the reward; greedy choice must now take it everywhere.
     for state in range(3):
         world = Line(state)
-        greedy = Learner(dataclasses.replace(settings, learn=False, exploration="greedy"), functions=learner.functions)
+        greedy = Learner(settings.frozen(), functions=learner.functions)
         decision = icarus_lang.Interpreter(icarus_lang.loads(TWO_CHOICES, world.vocabulary), world, greedy).decide()
         assert repr(decision.action) == "right()", state
         assert [f.name for f in decision.stack] == ["Top", "Go-right", "right"]
@@ -252,7 +250,7 @@ def test_normalisation_statistics_are_the_running_mean_and_std():
     top = learner.functions["Top"]
     assert top.count == 300
     assert top.mean[1] == pytest.approx(np.mean(seen)) and top.std()[1] == pytest.approx(np.std(seen))
-    frozen = Learner(dataclasses.replace(learner.settings, learn=False), functions=learner.functions)
+    frozen = Learner(learner.settings.frozen(), functions=learner.functions)
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(CONTINUOUS, world.vocabulary), world, frozen)
     frozen.observe(interpreter.decide().stack, 1.0)
     assert top.count == 300  # evaluation leaves the statistics alone
@@ -291,8 +289,7 @@ def test_a_frozen_learner_sharing_the_weights_leaves_them_alone():
     _, learner, _ = train(CONTINUOUS, Sharsha(normalize=False), 600, seed=5)
     learner.finite()
     before = {k: list(v.weights) for k, v in learner.functions.items()}
-    frozen = Learner(dataclasses.replace(learner.settings, learn=False, exploration="greedy"),
-                     functions=learner.functions)
+    frozen = Learner(learner.settings.frozen(), functions=learner.functions)
     world = Line(2)
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(CONTINUOUS, world.vocabulary), world, frozen)
     for _ in range(20):

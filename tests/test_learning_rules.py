@@ -422,3 +422,12 @@ def test_learner_settings_from_toml(tmp_path):
     path.write_text('[learner]\nexploration = "boltzmann"\n')
     with pytest.raises(ConfigError, match="learner: exploration must be one of"):
         load_learner(path, base)
+
+
+def test_frozen_settings_learn_nothing_choose_greedily_and_keep_the_rest():
+    settings = Sharsha(gamma=0.9, lam=0.5, exploration="softmax", epsilon=Schedule(0.3, 0.1, cycles=100),
+                       state_features=True)
+    frozen = settings.frozen()
+    assert (frozen.learn, frozen.exploration) == (False, "greedy")
+    assert dataclasses.replace(frozen, learn=True, exploration="softmax") == settings
+    assert settings.learn and settings.exploration == "softmax"  # a copy: the settings trained with are unchanged

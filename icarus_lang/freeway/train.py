@@ -34,7 +34,7 @@ def reward_state(world: FreewayWorld, weights: dict[str, float], settings: Shars
 
 def evaluation_learner(model: Model, world: FreewayWorld, seed: int = 0) -> Learner:
     """A trained model's greedy policy, learning off: what ``icarus run --model`` drives with."""
-    frozen = dataclasses.replace(model.learner, learn=False, exploration="greedy")
+    frozen = model.learner.frozen()
     return Learner(frozen, seed=seed, functions=model.functions, cycle=model.cycles,
                    **reward_state(world, model.reward["weights"], frozen))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -81,6 +82,11 @@ class Sharsha:
             return "clip must be positive"
         return None
 
+    def frozen(self) -> Sharsha:
+        """These settings for evaluating trained values: nothing learned (values and statistics left alone),
+        the greedy choice at every choice point."""
+        return dataclasses.replace(self, learn=False, exploration="greedy")
+
 
 def load_learner(config=None, base: Sharsha | None = None) -> Sharsha:
     """Learner settings: ``base`` (default: the defaults) overridden by a TOML file's [learner] table."""
@@ -91,8 +97,6 @@ def load_learner(config=None, base: Sharsha | None = None) -> Sharsha:
     if config is not None:
         data = read_toml(config).get("learner")
         if data is not None:
-            import dataclasses
-
             merged = {**dataclasses.asdict(settings), **data}
             settings = build(Sharsha, merged, str(config), "learner.")
         problem = settings.check()
