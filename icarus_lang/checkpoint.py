@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 from .config import build
 from .errors import ConfigError
-from .models import Model, load_model, plan_hash, read_versioned_json, write_atomically
+from .models import Model, file_sha256, load_model, read_versioned_json, write_atomically
 
 if TYPE_CHECKING:
     from .freeway.params import Freeway
@@ -60,7 +60,7 @@ def remove_leftovers(model_path: str | Path) -> None:
 
 def identity(plan_file: str | Path, reward: RewardTable, freeway: Freeway, learner: Sharsha, seed: int) -> dict:
     """What makes two training runs the same run: a checkpoint continues only the run it came from."""
-    settings = {"plan_sha256": plan_hash(plan_file), "reward": dict(reward.weights), "seed": seed,
+    settings = {"plan_sha256": file_sha256(plan_file), "reward": dict(reward.weights), "seed": seed,
                 "freeway": dataclasses.asdict(freeway), "learner": dataclasses.asdict(learner)}
     return json.loads(json.dumps(settings))  # as read back from a file: tuples become lists
 

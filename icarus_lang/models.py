@@ -24,7 +24,9 @@ from .learning.values import ValueFunction
 FORMAT, VERSION = "icarus-model", 1
 
 
-def plan_hash(path: str | Path) -> str:
+def file_sha256(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes (hex): of a plan file for its models and checkpoints; experiments also
+    take it of the reward and config files a run reads."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
@@ -153,7 +155,7 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
     except (KeyError, TypeError, ValueError) as error:
         raise ConfigError(file, "", f"malformed model: {error}") from None
     if plan_file is not None:
-        actual = plan_hash(plan_file)
+        actual = file_sha256(plan_file)
         if actual != model.plan_sha256:
             raise ConfigError(file, "plan.sha256",
                               f"the model was trained on a different plan file ({model.plan_file}, "

@@ -110,11 +110,11 @@ def inputs(job: dict, root: str = ".") -> dict[str, str]:
 
 def _fingerprint(job: dict, root: str, settings, learner) -> dict[str, str]:
     from .. import __version__
-    from ..models import plan_hash
+    from ..models import file_sha256
 
     base = Path(root)
     files = {"plan": job["plan"], "reward": job["reward"], "config": job.get("config")}
-    found = {name: plan_hash(base / path) for name, path in files.items() if path}
+    found = {name: file_sha256(base / path) for name, path in files.items() if path}
     text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__

@@ -21,7 +21,7 @@ from ..config import read_toml
 from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
 from ..learning.settings import load_learner
-from ..models import plan_hash
+from ..models import file_sha256
 from .runner import ray_session, run_jobs, write_json, write_text
 from .summary import mean_ci
 
@@ -106,7 +106,7 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
                           "use another --out, or delete that folder to start again")
     study = optuna.create_study(study_name=space.name, storage=storage, load_if_exists=True, direction="maximize")
     setup = {"weights": {f: list(b) for f, b in space.weights.items()}, "objective": space.objective,
-             "plan": space.plan, "plan_sha256": plan_hash(space.plan), "density": space.density,
+             "plan": space.plan, "plan_sha256": file_sha256(space.plan), "density": space.density,
              "runs": runs, "cycles": cycles, "window": window, "seed": seed,
              "learner": asdict(load_learner(None)), "version": __version__}
     if not study.trials:

@@ -14,7 +14,7 @@ from ..errors import ConfigError
 from ..learning import Divergence, Learner, Sharsha
 from ..learning.diagnostics import Diagnostics, DiagnosticsSettings, Report
 from ..learning.values import ValueFunction
-from ..models import Model, plan_hash
+from ..models import Model, file_sha256
 from ..rewards import RewardTable
 from .features import CONDITIONS
 from .params import Freeway
@@ -70,7 +70,7 @@ class Training:
         self.drive = Drive(program, self.world, learner=self.learner, reward=reward, record_from=cycles - self.window,
                            history=self.window)
         self.drive.cycle = start
-        self.plan_sha256 = plan_hash(plan_file)
+        self.plan_sha256 = file_sha256(plan_file)
         if state is not None:
             self.restore(state)
         self.diagnostics = None
