@@ -218,8 +218,8 @@ def run_case(target: str, data: str | bytes, directory: Path, cycles: int = 3) -
     """Load ``data`` as the CLI would (from a file) and, for a plan that loads, run a few cycles."""
     from icarus_lang import display
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.run import freeway_settings
     from icarus_lang.rewards import load_reward
+    from icarus_lang.settings import load_settings
 
     path = directory / {"plan": "case.icarus", "reward": "case.toml", "config": "case.toml"}[target]
     path.write_bytes(data if isinstance(data, bytes) else data.encode("utf-8", "surrogatepass"))
@@ -227,7 +227,7 @@ def run_case(target: str, data: str | bytes, directory: Path, cycles: int = 3) -
         if target == "reward":
             load_reward(path, FEATURES)
         elif target == "config":
-            freeway_settings(path)
+            load_settings(path, ("freeway",)).freeway_at()
         else:
             world = _freeway_world()
             program = icarus_lang.load(path, world.vocabulary)

@@ -6,17 +6,26 @@ import pytest
 
 from icarus_lang import ConfigError
 from icarus_lang.freeway.features import FEATURES
-from icarus_lang.freeway.run import freeway_settings
 from icarus_lang.rewards import load_reward
+from icarus_lang.settings import load_settings
 
 
-def reward_error(tmp_path, text: str) -> ConfigError:
+def freeway_settings(path):
+    return load_settings(path, ("freeway",)).freeway_at()
+
+
+def error_of(load, tmp_path, text: str) -> ConfigError:
+    """The error of ``load(path)`` for a file holding ``text``; it must name the file."""
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(ConfigError) as raised:
-        load_reward(path, FEATURES)
+        load(path)
     assert raised.value.file == str(path)
     return raised.value
+
+
+def reward_error(tmp_path, text: str) -> ConfigError:
+    return error_of(lambda path: load_reward(path, FEATURES), tmp_path, text)
 
 
 @pytest.mark.parametrize("digits", [309, 400, 4000])
@@ -89,3 +98,36 @@ def test_a_table_that_is_not_utf8_says_so(tmp_path):
     with pytest.raises(ConfigError) as raised:
         load_reward(path, FEATURES)
     assert raised.value.expected == "not a text file (not UTF-8)"
+
+
+def settings_error(tmp_path, text: str, tables=("freeway", "learner", "experiment")) -> ConfigError:
+    return error_of(lambda path: load_settings(path, tables), tmp_path, text)
+
+
+def test_one_file_is_read_once_for_the_world_the_learner_and_the_experiment(tmp_path):
+    path = tmp_path / "study.toml"
+    path.write_text("[freeway]\ndensity = 12\n[freeway.idm]\ntime_headway = 1.2\n[learner]\ngamma = 0.5\n"
+                    '[experiment]\nruns = 3\ndrivers = ["safe"]\n')
+    settings = load_settings(path)
+    assert (settings.freeway.density, settings.freeway.idm.time_headway) == (12.0, 1.2)
+    assert settings.freeway_at("high").density == 25.0 and settings.freeway_at("high").idm.time_headway == 1.2
+    assert settings.learner.gamma == 0.5 and settings.learner_keys == ("gamma",)
+    assert (settings.experiment.runs, settings.experiment.drivers, settings.experiment.config) == (3, ("safe",), str(path))
+    assert {job.config for job in settings.experiment.jobs()} == {str(path)}  # every run reads the same file
+
+
+@pytest.mark.parametrize("text, tables, key, expected", [
+    ("[learner]\ngamma = 0.5\n", ("freeway",), "learner", "unknown table; expected [freeway]"),
+    ("[experiment]\nruns = 3\n", ("freeway", "learner"), "experiment", "unknown table; expected [freeway] and [learner]"),
+    ("density = 12\n", ("freeway",), "density", "unknown table; expected [freeway]"),
+    ("[freeway]\nlanes = 4\n", ("freeway",), "freeway.lanes", "the freeway world has 3 lanes"),
+    ("[learner]\ngama = 0.5\n", ("freeway", "learner"), "learner.gama", "unknown setting; expected one of alpha, "),
+    ("learner = 3\n", ("freeway", "learner"), "learner", "expected a table"),
+    ("experiment = 3\n", ("experiment",), "experiment", "expected a table"),
+    ('[experiment]\nconfig = "other.toml"\n', ("experiment",), "experiment.config",
+     "the runs read this file's own [freeway] and [learner] tables: put them here instead"),
+    ('[experiment]\npolicies = ["best"]\n', ("experiment",), "experiment.policies", "unknown fixed policy 'best'"),
+])
+def test_a_settings_file_names_the_file_the_key_and_what_was_expected(tmp_path, text, tables, key, expected):
+    error = settings_error(tmp_path, text, tables)
+    assert error.key == key and error.expected.startswith(expected), error

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import subprocess
@@ -14,9 +15,10 @@ import pytest
 from test_cli import ROOT, icarus
 
 from icarus_lang.experiments.claims import evaluate, spearman
-from icarus_lang.experiments.protocol import Protocol, load_protocol
+from icarus_lang.experiments.protocol import Protocol
 from icarus_lang.experiments.runner import run_jobs
 from icarus_lang.experiments.summary import mean_ci
+from icarus_lang.settings import load_settings
 
 OUTSIDE = Path("/work/shared/tools")
 METRICS = ("speed_deviation", "following_distance", "lane_changes", "speed_changes", "cutoffs",
@@ -183,11 +185,11 @@ def test_a_failing_run_is_reported_and_the_others_are_saved(tmp_path):
     protocol = Protocol(drivers=("airport",), runs=2, cycles=200, window=100, densities=("low",), road_rage=False,
                         fixed_policies=False)
     jobs = protocol.jobs()
-    jobs.append({**jobs[0], "seed": 99, "reward": "rewards/no-such-driver.toml"})
+    jobs.append(dataclasses.replace(jobs[0], seed=99, reward="rewards/no-such-driver.toml"))
     outcome = run_jobs(jobs, tmp_path, str(ROOT), workers=1)
     assert len(outcome.results) == 2 and len(outcome.failures) == 1
     failure = outcome.failures[0]
-    assert failure.job["seed"] == 99 and "no-such-driver" in failure.error
+    assert failure.job.seed == 99 and "no-such-driver" in failure.error
 
 
 def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
@@ -211,14 +213,13 @@ def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
 
 
 def test_a_new_default_setting_in_the_code_also_makes_saved_runs_stale(monkeypatch):
-    import dataclasses
-
+    from icarus_lang import settings
     from icarus_lang.experiments.runner import inputs
-    from icarus_lang.learning import Sharsha, settings
+    from icarus_lang.learning import Sharsha
 
     job = Protocol(drivers=("safe",), runs=1, densities=("low",), road_rage=False).jobs()[0]
     before = inputs(job, str(ROOT))
-    monkeypatch.setattr(settings, "load_learner", lambda config: dataclasses.replace(Sharsha(), gamma=0.9))
+    monkeypatch.setattr(settings, "load_settings", lambda path: settings.Settings(learner=Sharsha(gamma=0.9)))
     after = inputs(job, str(ROOT))
     assert after["settings"] != before["settings"]
     assert {k: v for k, v in after.items() if k != "settings"} == {k: v for k, v in before.items() if k != "settings"}
@@ -227,10 +228,11 @@ def test_a_new_default_setting_in_the_code_also_makes_saved_runs_stale(monkeypat
 def test_protocol_from_toml(tmp_path):
     path = tmp_path / "e.toml"
     path.write_text('[experiment]\ndrivers = ["safe", "airport"]\nruns = 3\ncycles = 1000\nwindow = 5000\n')
-    protocol = load_protocol(path)
+    protocol = load_settings(path).experiment.with_options()
     assert protocol.drivers == ("safe", "airport") and protocol.runs == 3 and protocol.window == 1000
+    assert protocol.config == str(path)  # its runs read the same file's [freeway] and [learner] tables
     assert len(protocol.jobs()) == 2 * 3 * 2 + 2 * 3 + 2 * 3 * (2 + 1)  # and first and random on 3 skills x densities
-    assert len(load_protocol(path, fixed_policies=False).jobs()) == 2 * 3 * 2 + 2 * 3
+    assert len(protocol.with_options(fixed_policies=False).jobs()) == 2 * 3 * 2 + 2 * 3
     path.write_text('[experiment]\nrun = 3\n')
     result = icarus("experiment", "--config", str(path), cwd=tmp_path)
     assert result.returncode == 1 and "experiment.run: unknown setting" in result.stderr
@@ -331,3 +333,18 @@ def test_figures_measure_a_metric_the_safe_driver_never_shows_against_the_driver
     for driver in low:
         low[driver]["lane_changes"]["mean"] = 0.0
     assert _unit(low, "lane_changes") == (None, True)  # nothing to measure against: the panel stays empty
+
+
+def test_a_job_is_saved_as_the_plain_dict_saved_results_have_always_held():
+    from icarus_lang.experiments.protocol import Job
+
+    trained, fixed = Protocol(drivers=("safe",), runs=1, densities=("low",), road_rage=False,
+                              policies=("first",)).jobs()
+    assert list(trained.to_json().items()) == [
+        ("study", "paper"), ("plan", "plans/drive.icarus"), ("reward", "rewards/safe.toml"), ("driver", "safe"),
+        ("density", "low"), ("seed", 0), ("cycles", 32_000), ("window", 20_000), ("config", "")]
+    assert list(fixed.to_json()) == ["study", "plan", "reward", "driver", "policy", "density", "seed", "cycles",
+                                     "window", "config"]
+    assert (fixed.to_json()["policy"], fixed.to_json()["reward"]) == ("first", "")
+    assert (trained.name, fixed.name) == ("paper/low/safe/seed0", "policies/paper/low/first/seed0")
+    assert Job.from_json(fixed.to_json()) == fixed and Job.from_json(trained.to_json()) == trained

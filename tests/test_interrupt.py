@@ -135,9 +135,8 @@ def test_a_search_killed_mid_batch_resumes_with_the_uninterrupted_proposals(tmp_
 
 def test_train_off_a_terminal_prints_plain_progress_lines_with_the_mean_reward(tmp_path):
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.run import freeway_settings, parse_density
+    from icarus_lang.freeway.params import Freeway
     from icarus_lang.freeway.train import Training
-    from icarus_lang.learning.settings import load_learner
     from icarus_lang.rewards import load_reward
 
     result = icarus("train", "plans/drive.icarus", "--reward", "rewards/safe.toml", "--iterations", "1000",
@@ -148,8 +147,7 @@ def test_train_off_a_terminal_prints_plain_progress_lines_with_the_mean_reward(t
     assert all(" cycles/s" in line for line in lines)
     # The mean reward printed is the mean over the cycles since the previous line, as trained here.
     training = Training(ROOT / "plans/drive.icarus", reward=load_reward(ROOT / "rewards/safe.toml", FEATURES),
-                        freeway=freeway_settings(None, parse_density("low"), ("freeway", "learner")),
-                        learner=load_learner(None), seed=0, cycles=1000, window=500)
+                        freeway=Freeway().with_density("low"), seed=0, cycles=1000, window=500)
     rewards = []
     for _ in range(1000):
         training.step()

@@ -22,8 +22,8 @@ from conftest import make_world
 import icarus_lang
 from icarus_lang.errors import ConfigError
 from icarus_lang.learning import Learner, Schedule, Sharsha
-from icarus_lang.learning.settings import load_learner
 from icarus_lang.learning.values import REFRESH, ValueFunction
+from icarus_lang.settings import load_settings
 
 
 def by_hand(rows: np.ndarray, x: list[float], clip: float) -> list[float]:
@@ -411,17 +411,19 @@ def test_the_documented_defaults_are_the_codes():
 
 
 def test_learner_settings_from_toml(tmp_path):
-    base = Sharsha(gamma=0.9, lam=0.5)
-    assert load_learner(None, base) is base
+    base = Sharsha(gamma=0.9, lam=0.5)  # a resumed model's
+    assert load_settings(None).learner_over(base) is base
     path = tmp_path / "settings.toml"
-    path.write_text("[other]\nx = 1\n")
-    assert load_learner(path, base) == base
+    path.write_text("[freeway]\ndensity = 12\n")
+    assert load_settings(path).learner_over(base) == base and load_settings(path).learner == Sharsha()
     path.write_text("[learner]\ngamma = 0.5\nepsilon = { start = 0.3, end = 0.1, cycles = 100 }\n")
-    loaded = load_learner(path, base)
+    settings = load_settings(path)
+    loaded = settings.learner_over(base)
     assert (loaded.gamma, loaded.lam, loaded.epsilon) == (0.5, 0.5, Schedule(0.3, 0.1, cycles=100))
+    assert (settings.learner.gamma, settings.learner.lam) == (0.5, Sharsha().lam)  # a new run: over the defaults
     path.write_text('[learner]\nexploration = "boltzmann"\n')
     with pytest.raises(ConfigError, match="learner: exploration must be one of"):
-        load_learner(path, base)
+        load_settings(path)
 
 
 def test_frozen_settings_learn_nothing_choose_greedily_and_keep_the_rest():

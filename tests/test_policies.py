@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import random
 from collections import Counter
 
@@ -10,26 +11,25 @@ from test_cli import ROOT
 
 from icarus_lang.choice import FirstChooser
 from icarus_lang.experiments.policies import PreferChooser, RandomChooser, check_policy, chooser, quality, window_reward
+from icarus_lang.experiments.protocol import Job
 from icarus_lang.experiments.runner import run_job
 
 
-def job(**changes) -> dict:
-    base = {"study": "paper", "plan": "plans/drive.icarus", "reward": "rewards/reckless.toml", "driver": "reckless",
-            "density": "high", "seed": 3, "cycles": 500, "window": 180, "config": ""}
-    return {**base, **changes}
+def job(**changes) -> Job:
+    return dataclasses.replace(Job("paper", "plans/drive.icarus", "rewards/reckless.toml", "reckless", "high", 3, 500, 180),
+                               **changes)
 
 
 def test_the_window_reward_from_feature_means_is_the_reward_the_table_sums_over_the_window():
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.run import freeway_settings
+    from icarus_lang.freeway.params import Freeway
     from icarus_lang.freeway.train import Training
-    from icarus_lang.learning.settings import load_learner
     from icarus_lang.rewards import load_reward
 
     result = run_job(job(), str(ROOT))
     reward = load_reward(ROOT / "rewards" / "reckless.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", reward=reward, freeway=freeway_settings(None, "high"),
-                        learner=load_learner(None), seed=3, cycles=500, window=180)
+    training = Training(ROOT / "plans" / "drive.icarus", reward=reward, freeway=Freeway().with_density("high"),
+                        seed=3, cycles=500, window=180)
     rewards = []
     for _ in range(500):
         training.step()
@@ -42,12 +42,13 @@ def test_the_window_reward_from_feature_means_is_the_reward_the_table_sums_over_
 
 def test_a_fixed_policy_run_drives_the_trained_runs_world_and_serves_every_driver():
     from icarus_lang import load
-    from icarus_lang.freeway.run import Drive, freeway_settings
+    from icarus_lang.freeway.params import Freeway
+    from icarus_lang.freeway.run import Drive
     from icarus_lang.freeway.world import FreewayWorld
 
     fixed = run_job(job(reward="", driver="policy-first", policy="first"), str(ROOT))
     assert "window_reward" not in fixed and fixed["metrics"]["cycles"] == 180
-    world = FreewayWorld(freeway_settings(None, "high"), 3)
+    world = FreewayWorld(Freeway().with_density("high"), 3)
     drive = Drive(load(ROOT / "plans" / "drive.icarus", world.vocabulary), world, chooser=FirstChooser())
     weights = {"speed-deviation": -1.0, "nearby-cars": 0.5, "lane-change": -3.0}
     rewards = []
@@ -101,9 +102,9 @@ def test_prefer_k_takes_option_k_whenever_it_applies_and_the_first_otherwise():
 
 def synthetic(seed_rewards: dict[str, list[float]], fixed_features: dict[str, list[float]]):
     """Trained runs of one driver (weight 1 on nearby-cars) and fixed runs whose nearby-cars means are given."""
-    trained = [{"job": job(driver="crowd-lover", seed=s, density="low"), "window_reward": v,
+    trained = [{"job": job(driver="crowd-lover", seed=s, density="low").to_json(), "window_reward": v,
                 "weights": {"nearby-cars": 1.0}} for s, v in enumerate(seed_rewards["crowd-lover"])]
-    fixed = [{"job": job(driver=f"policy-{p}", policy=p, seed=s, density="low", reward=""),
+    fixed = [{"job": job(driver=f"policy-{p}", policy=p, seed=s, density="low", reward="").to_json(),
               "feature_means": {"nearby-cars": v, "speed-deviation": 9.0}}
              for p, values in fixed_features.items() for s, v in enumerate(values)]
     return trained, fixed

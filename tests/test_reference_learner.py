@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from icarus_lang.freeway.features import FEATURES
-from icarus_lang.freeway.run import freeway_settings
+from icarus_lang.freeway.params import Freeway
 from icarus_lang.freeway.train import Training
 from icarus_lang.learning import Sharsha
 from icarus_lang.learning.reference import EagerSharsha
@@ -18,7 +18,7 @@ from icarus_lang.rewards import load_reward
 def shadowed(driver: str, density: str, settings: Sharsha, cycles: int, reference_lam: float | None = None):
     """Train with the fast learner while the reference is fed the same encodings each update."""
     reward = load_reward(f"rewards/{driver}.toml", FEATURES)
-    training = Training("plans/drive.icarus", reward=reward, freeway=freeway_settings(None, density), learner=settings,
+    training = Training("plans/drive.icarus", reward=reward, freeway=Freeway().with_density(density), learner=settings,
                         seed=3, cycles=cycles)
     learner = training.learner
     lam = settings.lam if reference_lam is None else reference_lam

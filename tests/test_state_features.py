@@ -5,7 +5,8 @@ from __future__ import annotations
 import dataclasses
 
 from icarus_lang.freeway.features import CONDITIONS, FEATURES
-from icarus_lang.freeway.run import Drive, freeway_settings
+from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.run import Drive
 from icarus_lang.freeway.train import Training, evaluation_learner
 from icarus_lang.freeway.world import FreewayWorld
 from icarus_lang.learning import Sharsha
@@ -16,7 +17,7 @@ ON = dataclasses.replace(Sharsha(), state_features=True)
 
 def trained(driver: str, cycles: int = 600) -> Training:
     reward = load_reward(f"rewards/{driver}.toml", FEATURES)
-    training = Training("plans/drive.icarus", reward=reward, freeway=freeway_settings(None, "high"), learner=ON,
+    training = Training("plans/drive.icarus", reward=reward, freeway=Freeway().with_density("high"), learner=ON,
                         seed=5, cycles=cycles, diagnostics=None)
     seen = []
     encode_stack = training.learner.encoder.encode_stack
@@ -55,7 +56,7 @@ def test_a_trained_model_is_driven_with_the_same_state_features():
     training = trained("crowd-lover")
     model = training.model()
     assert model.learner.state_features
-    world = FreewayWorld(freeway_settings(None, "high"), 5)
+    world = FreewayWorld(Freeway().with_density("high"), 5)
     learner = evaluation_learner(model, world)
     assert learner.encoder.state == ("nearby-cars",)
     drive = Drive(training.drive.interpreter.program, world, learner=learner)

@@ -37,14 +37,15 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
     Without --model the first applicable option is taken at every choice
     point; with one, the option of highest learned value.
     """
-    from icarus_lang.freeway import run as freeway_run
     from icarus_lang.freeway.features import METRICS
+    from icarus_lang.freeway.run import Drive, parse_density
     from icarus_lang.freeway.world import FreewayWorld
+    from icarus_lang.settings import load_settings
 
     if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
         abort("--watch draws a live view and needs a terminal, but the output is not one; "
               "use --trace for a plain log of every cycle, or leave --watch out for the metrics", 2)
-    settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density))
+    settings = load_settings(config, ("freeway",)).freeway_at(parse_density(density))
     world = FreewayWorld(settings, seed)
     program = icarus_lang.load(file, world.vocabulary)
     print_warnings(program)
@@ -54,7 +55,7 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
         from icarus_lang.models import load_model
 
         learner = evaluation_learner(load_model(model_file, file), world, seed)
-    drive = freeway_run.Drive(program, world, record_from=cycles - window if window else 0, learner=learner)
+    drive = Drive(program, world, record_from=cycles - window if window else 0, learner=learner)
     try:
         if watch:
             _watch(drive, cycles, speed)

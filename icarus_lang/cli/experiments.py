@@ -39,22 +39,21 @@ def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage
                workers, backend, address) -> None:
     """Reproduce the paper's experiments: train every driver many times, summarise, check the claims."""
     from icarus_lang.experiments import tables
-    from icarus_lang.experiments.protocol import job_name, load_protocol
     from icarus_lang.experiments.report import write_report
     from icarus_lang.experiments.runner import run_jobs
+    from icarus_lang.settings import load_settings
 
     split = lambda text: tuple(t.strip() for t in text.split(",") if t.strip()) if text else None  # noqa: E731
-    protocol = load_protocol(config, drivers=split(drivers), runs=runs, cycles=cycles, window=window,
-                             densities=split(densities), seed=seed, road_rage=road_rage,
-                             fixed_policies=fixed_policies, policies=split(policies), config=config or None)
+    settings = load_settings(config)
+    protocol = settings.experiment.with_options(drivers=split(drivers), runs=runs, cycles=cycles, window=window,
+                                                densities=split(densities), seed=seed, road_rage=road_rage,
+                                                fixed_policies=fixed_policies, policies=split(policies))
     jobs = protocol.jobs()
-    from icarus_lang.learning.settings import load_learner
-
-    warn_exploration(load_learner(protocol.config or None), protocol.cycles, protocol.window)
+    warn_exploration(settings.learner, protocol.cycles, protocol.window)
     for job in jobs:  # fail early on a bad plan or reward file, before any process starts
-        for key in ("plan", "reward"):
-            if job[key] and not Path(job[key]).is_file():
-                abort(f"{job[key]}: no such file (needed by {job_name(job)})")
+        for path in (job.plan, job.reward):
+            if path and not Path(path).is_file():
+                abort(f"{path}: no such file (needed by {job.name})")
     out = Path(out_dir)
     with progress() as shown:
         task = shown.add_task("experiment", total=len(jobs), rate="", unit="run")
@@ -64,9 +63,9 @@ def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage
         def on_done(job, result, failure):
             done["n"] += 1
             if failure:
-                errors.print(f"[red]run {escape(job_name(job))} failed:[/] {escape(failure.error)}")
+                errors.print(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}")
             else:
-                done["cycles"] += job["cycles"]
+                done["cycles"] += job.cycles
             rate = done["cycles"] / max(time.perf_counter() - started, 1e-9)
             shown.update(task, advance=1, rate=f"{rate:,.0f} cycles/s")
 
@@ -112,11 +111,10 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     (see rewards/search/road-rage.toml).
     """
     from icarus_lang.experiments.search import load_space, run_search
+    from icarus_lang.learning import Sharsha
 
     space = load_space(space_file)
-    from icarus_lang.learning.settings import load_learner
-
-    warn_exploration(load_learner(None), cycles, min(window, cycles))
+    warn_exploration(Sharsha(), cycles, min(window, cycles))  # a search trains with the default learner
     for path in (space.plan, space.baseline):
         if path and not Path(path).is_file():
             abort(f"{space_file}: {path}: no such file")

@@ -62,18 +62,19 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
     from icarus_lang import checkpoint as checkpoints
-    from icarus_lang.freeway import run as freeway_run
     from icarus_lang.freeway.features import FEATURES, METRICS
+    from icarus_lang.freeway.run import parse_density
     from icarus_lang.freeway.train import Training
     from icarus_lang.learning import Divergence
-    from icarus_lang.learning.settings import load_learner
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
+    from icarus_lang.settings import load_settings
 
     reward = load_reward(reward_file, FEATURES)
-    settings = freeway_run.freeway_settings(config, freeway_run.parse_density(density), ("freeway", "learner"))
+    settings = load_settings(config, ("freeway", "learner"))
+    freeway = settings.freeway_at(parse_density(density))
     resume = checkpoints.read_resume(resume_file, file) if resume_file else None
-    learner = load_learner(config, checkpoints.resumed_learner(resume) if resume else None)
+    learner = settings.learner_over(checkpoints.resumed_learner(resume)) if resume else settings.learner
     warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
     out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
     try:  # find out now, not after the training, that the model cannot be written there
@@ -83,7 +84,7 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     if out.is_dir():
         abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
     checkpoints.remove_leftovers(out)
-    identity = checkpoints.identity(file, reward, settings, learner, seed)
+    identity = checkpoints.identity(file, reward, freeway, learner, seed)
     base, state = None, None  # the model resumed, and the checkpoint it continues exactly
     if resume:
         resume = checkpoints.match(resume, identity)
@@ -97,14 +98,14 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
-    training = Training(file, reward=reward, freeway=settings, learner=learner, seed=seed, cycles=iterations,
+    training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     print_warnings(training.drive.interpreter.program)
     saved = None  # (cycle, diagnostics, title) of the last checkpoint written
     resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
 
     def title() -> str:
-        return f"{reward.name}, seed {seed}, {settings.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"
+        return f"{reward.name}, seed {seed}, {freeway.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"
 
     def save(picture: bool = False):
         """The checkpoint first (if killed between the two, it is the newer, and resuming uses it), the model,

@@ -13,11 +13,53 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import build, read_toml
+from ..config import build
 from ..errors import ConfigError
-from .policies import check_policy
 
 PAPER_DRIVERS = ("airport", "safe", "goldfish", "reckless", "crowd-lover", "crowd-hater")
+LISTS = ("drivers", "densities", "policies")  # the protocol's fields that a TOML file gives as arrays
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run: a driver trained (or a fixed policy driving) on a skill, at a density, from a seed.
+
+    The experiment's protocol and the reward search make them; it crosses
+    process and machine boundaries, and is saved with its run's result as
+    :meth:`to_json`, which a rerun compares to resume.
+    """
+
+    study: str  #: the part of the experiment: paper, road-rage (section 3.5), search
+    plan: str  #: the skill's plan file
+    reward: str  #: the driver's reward table ("" for a fixed policy)
+    driver: str  #: the driver's name (a fixed policy's: policy-NAME)
+    density: str  #: a named density or cars per mile per lane
+    seed: int  #: fixes the world and the learner's exploration
+    cycles: int  #: the run's length
+    window: int  #: metrics over the last this many cycles
+    config: str = ""  #: TOML file with [freeway] and [learner] settings ("" for the defaults)
+    policy: str = ""  #: the fixed policy that drives instead of a learner (see policies.py); "" for a trained driver
+
+    @property
+    def name(self) -> str:
+        """The file stem of the run's result: study, density, driver (or fixed policy) and seed."""
+        if self.policy:
+            return f"policies/{self.study}/{self.density}/{self.policy}/seed{self.seed}"
+        return f"{self.study}/{self.density}/{self.driver}/seed{self.seed}"
+
+    def to_json(self) -> dict:
+        """As saved with the run's result (a trained driver's job has no ``policy`` key)."""
+        data = dataclasses.asdict(self)
+        policy = data.pop("policy")
+        if not policy:
+            return data
+        keys = list(data)
+        at = keys.index("density")  # where saved results have always had it
+        return {**{k: data[k] for k in keys[:at]}, "policy": policy, **{k: data[k] for k in keys[at:]}}
+
+    @classmethod
+    def from_json(cls, data: dict) -> Job:
+        return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -39,8 +81,8 @@ class Protocol:
     fixed_policies: bool = True  #: also run ``policies`` on every study's skill, density and seeds
     policies: tuple[str, ...] = ("first", "random")  #: fixed policies: first, random, prefer-K (see policies.py)
 
-    def jobs(self) -> list[dict]:
-        """Every run, as a plain dict (it crosses process and machine boundaries)."""
+    def jobs(self) -> list[Job]:
+        """Every run: the paper's, section 3.5's, then the fixed policies'."""
         out = []
         for density in self.densities:
             for driver in self.drivers:
@@ -55,52 +97,57 @@ class Protocol:
             out += self.policy_jobs()
         return out
 
-    def policy_jobs(self) -> list[dict]:
+    def policy_jobs(self) -> list[Job]:
         """One run per study skill, density, seed and fixed policy: it serves every driver (see policies.py)."""
         places = [("paper", self.plan, density) for density in self.densities]
         if self.road_rage:
             places.append(("road-rage", self.flexible_plan, self.road_rage_density))
-        return [{"study": study, "plan": plan, "reward": "", "driver": f"policy-{policy}", "policy": policy,
-                 "density": density, "seed": self.seed + k, "cycles": self.cycles, "window": self.window,
-                 "config": self.config}
+        return [Job(study, plan, "", f"policy-{policy}", density, self.seed + k, self.cycles, self.window,
+                    self.config, policy)
                 for study, plan, density in places for policy in self.policies for k in range(self.runs)]
 
-    def _job(self, study: str, plan: str, driver: str, density: str, seed: int) -> dict:
-        return {"study": study, "plan": plan, "reward": str(Path(self.rewards) / f"{driver}.toml"),
-                "driver": driver, "density": density, "seed": seed, "cycles": self.cycles,
-                "window": self.window, "config": self.config}
+    def _job(self, study: str, plan: str, driver: str, density: str, seed: int) -> Job:
+        return Job(study, plan, str(Path(self.rewards) / f"{driver}.toml"), driver, density, seed, self.cycles,
+                   self.window, self.config)
+
+    def with_options(self, **options) -> Protocol:
+        """This protocol with the command line's options over it (None: not given); the window at most the run."""
+        from .policies import check_policy
+
+        changes = {k: v for k, v in options.items() if v is not None}
+        protocol = dataclasses.replace(self, **changes)
+        if "policies" in changes:
+            for policy in protocol.policies:
+                check_policy(policy, "--policies")
+        if protocol.window > protocol.cycles:
+            protocol = dataclasses.replace(protocol, window=protocol.cycles)
+        return protocol
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
 
 
-def job_name(job: dict) -> str:
-    """The file stem of a run's result: study, density, driver (or fixed policy) and seed."""
-    if job.get("policy"):
-        return f"policies/{job['study']}/{job['density']}/{job['policy']}/seed{job['seed']}"
-    return f"{job['study']}/{job['density']}/{job['driver']}/seed{job['seed']}"
+def protocol_from_table(data, file: str) -> Protocol:
+    """The paper's protocol overridden by the [experiment] table of TOML file ``file``; its runs read that file's
+    [freeway] and [learner] tables."""
+    from .policies import check_policy
 
-
-def load_protocol(path: str | Path | None, **overrides) -> Protocol:
-    """The default protocol, then an [experiment] table of a TOML file, then command-line overrides."""
-    protocol = Protocol()
-    if path is not None:
-        data = read_toml(path).get("experiment", {})
-        data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-        for key in ("drivers", "densities", "policies"):
-            if key in data and not all(isinstance(x, (str, int, float)) for x in data[key]):
-                raise ConfigError(str(path), f"experiment.{key}", "expected a list of names")
-        protocol = build(Protocol, {k: _as_field(k, v) for k, v in data.items()}, str(path), "experiment.")
-    changes = {k: v for k, v in overrides.items() if v is not None}
-    protocol = dataclasses.replace(protocol, **changes)
+    if not isinstance(data, dict):
+        raise ConfigError(file, "experiment", "expected a table")
+    if "config" in data:
+        raise ConfigError(file, "experiment.config", "the runs read this file's own [freeway] and [learner] "
+                                                     "tables: put them here instead")
+    data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    for key in LISTS:
+        if key in data and not all(isinstance(x, (str, int, float)) for x in data[key]):
+            raise ConfigError(file, f"experiment.{key}", "expected a list of names")
+    protocol = build(Protocol, {k: _as_field(k, v) for k, v in data.items()}, file, "experiment.")
     for policy in protocol.policies:
-        check_policy(policy, str(path) if path is not None else "--policies")
-    if protocol.window > protocol.cycles:
-        protocol = dataclasses.replace(protocol, window=protocol.cycles)
-    return protocol
+        check_policy(policy, file)
+    return dataclasses.replace(protocol, config=file)
 
 
 def _as_field(key: str, value):
-    if key in ("drivers", "densities", "policies") and isinstance(value, tuple):
+    if key in LISTS and isinstance(value, tuple):
         return tuple(str(v) for v in value)
     return value

@@ -58,7 +58,7 @@ def write_report(outcome: Outcome, protocol: Protocol, out: Path) -> Report:
     write_text(out / "claims.md", claims_markdown(report, protocol, outcome))
     write_json(out / "protocol.json", protocol.to_json())
     if outcome.failures:
-        write_json(out / "failures.json", [{"job": f.job, "error": f.error, "detail": f.detail}
+        write_json(out / "failures.json", [{"job": f.job.to_json(), "error": f.error, "detail": f.detail}
                                            for f in outcome.failures])
     else:
         (out / "failures.json").unlink(missing_ok=True)

@@ -30,13 +30,13 @@ from pathlib import Path
 
 from ..errors import IcarusError
 from ..models import write_atomically
-from .protocol import job_name
+from .protocol import Job
 
 BACKENDS = ("local", "ray")
 WATCHDOG_SECONDS = 0.5  # how often a pool worker checks that its parent is still alive
 
 
-def run_job(job: dict, root: str = ".") -> dict:
+def run_job(job: Job, root: str = ".") -> dict:
     """Run one job (train a driver, or drive a fixed policy); return its metrics (runs in a worker process).
 
     Besides the behaviour metrics, every run records the mean of each reward feature over the window
@@ -48,15 +48,15 @@ def run_job(job: dict, root: str = ".") -> dict:
     settings, learner = _settings(job, root)
     read = _fingerprint(job, root, settings, learner)  # before training: a file edited meanwhile must not pass
     base = Path(root)
-    cycles, window = int(job["cycles"]), min(int(job["window"]), int(job["cycles"]))
+    cycles, window = job.cycles, min(job.window, job.cycles)
     started = time.perf_counter()
-    if job.get("policy"):
+    if job.policy:
         drive, reward = _fixed_drive(job, base, settings, cycles - window), None
     else:
         from ..freeway.train import Training
 
-        reward = load_reward(base / job["reward"], FEATURES)
-        drive = Training(base / job["plan"], reward=reward, freeway=settings, learner=learner, seed=int(job["seed"]),
+        reward = load_reward(base / job.reward, FEATURES)
+        drive = Training(base / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
                          cycles=cycles, window=window, diagnostics=None).drive  # an experiment keeps metrics, not diagnostics
     sums = dict.fromkeys(FEATURES, 0.0)
     for cycle in range(cycles):
@@ -66,7 +66,7 @@ def run_job(job: dict, root: str = ".") -> dict:
                 sums[name] += features[name]
     seconds = time.perf_counter() - started
     means = {name: total / max(window, 1) for name, total in sums.items()}
-    result = {"job": job, "inputs": read, "metrics": drive.metrics.summary(), "feature_means": means,
+    result = {"job": job.to_json(), "inputs": read, "metrics": drive.metrics.summary(), "feature_means": means,
               "seconds": seconds}
     if reward is not None:
         from .policies import window_reward
@@ -76,29 +76,28 @@ def run_job(job: dict, root: str = ".") -> dict:
     return result
 
 
-def _fixed_drive(job: dict, base: Path, settings, record_from: int):
+def _fixed_drive(job: Job, base: Path, settings, record_from: int):
     """A fixed policy driving the world exactly as a trained run of the same seed starts it."""
     from .. import load
     from ..freeway.run import Drive
     from ..freeway.world import FreewayWorld
     from .policies import chooser
 
-    world = FreewayWorld(settings, int(job["seed"]))  # as freeway/train.py seeds it
-    program = load(base / job["plan"], world.vocabulary)
-    return Drive(program, world, chooser=chooser(job["policy"], int(job["seed"])), record_from=record_from)
+    world = FreewayWorld(settings, job.seed)  # as freeway/train.py seeds it
+    program = load(base / job.plan, world.vocabulary)
+    return Drive(program, world, chooser=chooser(job.policy, job.seed), record_from=record_from)
 
 
-def _settings(job: dict, root: str):
+def _settings(job: Job, root: str):
     """The freeway and learner settings a job runs with: its config file over the code's defaults."""
-    from ..freeway.run import freeway_settings, parse_density
-    from ..learning.settings import load_learner
+    from ..freeway.run import parse_density
+    from ..settings import load_settings
 
-    config = str(Path(root) / job["config"]) if job.get("config") else None
-    settings = freeway_settings(config, parse_density(str(job["density"])), ("freeway", "learner", "experiment"))
-    return settings, load_learner(config)
+    settings = load_settings(Path(root) / job.config if job.config else None)
+    return settings.freeway_at(parse_density(job.density)), settings.learner
 
 
-def inputs(job: dict, root: str = ".") -> dict[str, str]:
+def inputs(job: Job, root: str = ".") -> dict[str, str]:
     """What a run depends on besides its job, so that a saved run is reused only while it is unchanged.
 
     The SHA-256 of the files it reads, of the settings in force (a new
@@ -108,12 +107,12 @@ def inputs(job: dict, root: str = ".") -> dict[str, str]:
     return _fingerprint(job, root, *_settings(job, root))
 
 
-def _fingerprint(job: dict, root: str, settings, learner) -> dict[str, str]:
+def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     from .. import __version__
     from ..models import file_sha256
 
     base = Path(root)
-    files = {"plan": job["plan"], "reward": job["reward"], "config": job.get("config")}
+    files = {"plan": job.plan, "reward": job.reward, "config": job.config}
     found = {name: file_sha256(base / path) for name, path in files.items() if path}
     text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
@@ -123,7 +122,7 @@ def _fingerprint(job: dict, root: str, settings, learner) -> dict[str, str]:
 
 @dataclass
 class Failure:
-    job: dict
+    job: Job
     error: str
     detail: str = ""
 
@@ -138,8 +137,8 @@ class Outcome:
     reused: int = 0
 
 
-def result_path(out: Path, job: dict) -> Path:
-    return out / "runs" / f"{job_name(job)}.json"
+def result_path(out: Path, job: Job) -> Path:
+    return out / "runs" / f"{job.name}.json"
 
 
 def write_json(path: Path, data) -> None:
@@ -151,8 +150,8 @@ def write_text(path: Path, text: str) -> None:
     write_atomically(path, text)
 
 
-def run_jobs(jobs: list[dict], out: Path, root: str = ".", workers: int | None = None, backend: str = "local",
-             address: str | None = None, on_done: Callable[[dict, dict | None, Failure | None], None] | None = None
+def run_jobs(jobs: list[Job], out: Path, root: str = ".", workers: int | None = None, backend: str = "local",
+             address: str | None = None, on_done: Callable[[Job, dict | None, Failure | None], None] | None = None
              ) -> Outcome:
     """Run every job not yet saved under ``out``; return all results (saved and new) and failures."""
     outcome = Outcome()
@@ -187,14 +186,14 @@ def run_jobs(jobs: list[dict], out: Path, root: str = ".", workers: int | None =
     return _in_protocol_order(outcome, jobs)
 
 
-def _in_protocol_order(outcome: Outcome, jobs: list[dict]) -> Outcome:
+def _in_protocol_order(outcome: Outcome, jobs: list[Job]) -> Outcome:
     """Results in the order of the jobs (drivers as the protocol lists them), not of completion."""
-    order = {job_name(job): i for i, job in enumerate(jobs)}
-    outcome.results.sort(key=lambda r: order.get(job_name(r["job"]), len(order)))
+    order = {job.name: i for i, job in enumerate(jobs)}
+    outcome.results.sort(key=lambda r: order.get(Job.from_json(r["job"]).name, len(order)))
     return outcome
 
 
-def _read(path: Path, job: dict, root: str) -> dict | None:
+def _read(path: Path, job: Job, root: str) -> dict | None:
     """A saved result, if it is one for exactly this job (same cycles, seed...) and unchanged files."""
     if not path.exists():
         return None
@@ -202,7 +201,7 @@ def _read(path: Path, job: dict, root: str) -> dict | None:
         saved = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError:
         return None
-    if saved.get("job") != job:
+    if saved.get("job") != job.to_json():
         return None
     try:
         current = inputs(job, root)
@@ -211,7 +210,7 @@ def _read(path: Path, job: dict, root: str) -> dict | None:
     return saved if saved.get("inputs") == current else None
 
 
-def _run_local(pending: list[dict], root: str, workers: int | None, finish) -> None:
+def _run_local(pending: list[Job], root: str, workers: int | None, finish) -> None:
     workers = min(workers or os.cpu_count() or 1, len(pending))
     if workers == 1:
         for job in pending:
@@ -267,7 +266,7 @@ def _stop(pool: ProcessPoolExecutor) -> None:
             process.join(5)
 
 
-def _guarded(job: dict, root: str):
+def _guarded(job: Job, root: str):
     """(result, None) or (None, Failure): one run's failure must not stop the others."""
     try:
         return run_job(job, root), None
@@ -304,7 +303,7 @@ def same_code(driver: dict[str, str], worker: dict[str, str]) -> None:
             "checkout; no result of theirs was saved")
 
 
-def _guarded_on_ray(job: dict, root: str):
+def _guarded_on_ray(job: Job, root: str):
     return code_identity(), *_guarded(job, root)
 
 
@@ -326,7 +325,7 @@ def ray_session(address: str | None) -> Iterator[int]:
             ray.shutdown()
 
 
-def _run_ray(pending: list[dict], root: str, address: str | None, finish) -> None:
+def _run_ray(pending: list[Job], root: str, address: str | None, finish) -> None:
     import ray
 
     with ray_session(address):

@@ -20,8 +20,9 @@ from .. import __version__
 from ..config import read_toml
 from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
-from ..learning.settings import load_learner
+from ..learning.settings import Sharsha
 from ..models import file_sha256
+from .protocol import Job
 from .runner import ray_session, run_jobs, write_json, write_text
 from .summary import mean_ci
 
@@ -108,7 +109,7 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
     setup = {"weights": {f: list(b) for f, b in space.weights.items()}, "objective": space.objective,
              "plan": space.plan, "plan_sha256": file_sha256(space.plan), "density": space.density,
              "runs": runs, "cycles": cycles, "window": window, "seed": seed,
-             "learner": asdict(load_learner(None)), "version": __version__}
+             "learner": asdict(Sharsha()), "version": __version__}
     if not study.trials:
         study.set_user_attr("setup", setup)
     elif study.user_attrs.get("setup") != setup:
@@ -172,9 +173,8 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
             weights = {f: trial.suggest_float(f, lo, hi) for f, (lo, hi) in space.weights.items()}
             table = out / "tables" / f"trial-{trial.number:04d}.toml"
             write_text(table, reward_toml(f"{space.name} trial {trial.number}", "proposed by the reward search", weights))
-            trial_jobs = [{"study": "search", "plan": space.plan, "reward": str(table), "driver": f"trial-{trial.number:04d}",
-                           "density": space.density, "seed": seed + k, "cycles": cycles, "window": window, "config": ""}
-                          for k in range(runs)]
+            trial_jobs = [Job("search", space.plan, str(table), f"trial-{trial.number:04d}", space.density, seed + k,
+                              cycles, window) for k in range(runs)]
             jobs += trial_jobs
             by_trial[trial.number] = (trial, weights, trial_jobs)
         outcome = run_jobs(jobs, out, ".", workers, backend, address)
@@ -185,8 +185,7 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
             study.tell(trial, state=TrialState.FAIL)
         raise
     for number, (trial, weights, trial_jobs) in by_trial.items():
-        names = {json.dumps(j, sort_keys=True) for j in trial_jobs}
-        results = [r for r in outcome.results if json.dumps(r["job"], sort_keys=True) in names]
+        results = [r for r in outcome.results if Job.from_json(r["job"]) in trial_jobs]
         value = score(space, results)
         trial.set_user_attr("metrics", _means(results))
         study.tell(trial, value)

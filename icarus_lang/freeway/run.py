@@ -8,14 +8,12 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-from pathlib import Path
 
 from ..check import CheckedProgram
-from ..config import build, read_toml
 from ..errors import ConfigError
 from ..interpreter import Decision, Interpreter
 from .features import Metrics
-from .params import DENSITIES, Freeway
+from .params import DENSITIES
 from .world import FreewayWorld
 
 
@@ -30,30 +28,6 @@ def parse_density(text: str) -> float | str:
     if not 0 < value <= 60:
         raise ConfigError("--density", "", f"expected a density between 0 and 60 cars per mile per lane, not {value:g}")
     return value
-
-
-def freeway_settings(config: str | Path | None = None, density: float | str | None = None,
-                     tables: tuple[str, ...] = ("freeway",)) -> Freeway:
-    """The default scenario, overridden by a TOML file's [freeway] table, then by ``density``.
-
-    ``tables`` are the top-level tables the file may hold (others are read elsewhere).
-    """
-    settings = Freeway()
-    if config is not None:
-        data = read_toml(config)
-        unknown = set(data) - set(tables)
-        if unknown:
-            expected = " and ".join(f"[{t}]" for t in tables)
-            raise ConfigError(str(config), sorted(unknown)[0], f"unknown table; expected {expected}")
-        settings = build(Freeway, data.get("freeway", {}), str(config), "freeway.")
-        if settings.lanes != 3:
-            raise ConfigError(str(config), "freeway.lanes", "the freeway world has 3 lanes")
-    if density is not None:
-        settings = settings.with_density(density)
-    problem = settings.check()
-    if problem:
-        raise ConfigError(str(config) if config else "--density", "freeway", problem)
-    return settings
 
 
 # The reward features Metrics.record reads: a checkpoint keeps these of each cycle recorded.

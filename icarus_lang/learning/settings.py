@@ -1,4 +1,5 @@
-"""The learner's settings: one dataclass, every field documented, loadable from TOML ([learner])."""
+"""The learner's settings: one dataclass, every field documented; a --config file's [learner] table sets them
+(``icarus_lang/settings.py``)."""
 
 from __future__ import annotations
 
@@ -86,20 +87,3 @@ class Sharsha:
         """These settings for evaluating trained values: nothing learned (values and statistics left alone),
         the greedy choice at every choice point."""
         return dataclasses.replace(self, learn=False, exploration="greedy")
-
-
-def load_learner(config=None, base: Sharsha | None = None) -> Sharsha:
-    """Learner settings: ``base`` (default: the defaults) overridden by a TOML file's [learner] table."""
-    from ..config import build, read_toml
-    from ..errors import ConfigError
-
-    settings = base or Sharsha()
-    if config is not None:
-        data = read_toml(config).get("learner")
-        if data is not None:
-            merged = {**dataclasses.asdict(settings), **data}
-            settings = build(Sharsha, merged, str(config), "learner.")
-        problem = settings.check()
-        if problem:
-            raise ConfigError(str(config), "learner", problem)
-    return settings

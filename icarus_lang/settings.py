@@ -1,0 +1,74 @@
+"""The settings a command runs with, loaded once from one ``--config`` TOML file.
+
+The file's tables are ``[freeway]`` (the world, ``freeway/params.py``),
+``[learner]`` (SHARSHA, ``learning/settings.py``) and ``[experiment]`` (the
+protocol, ``experiments/protocol.py``); each overrides the code's defaults
+key by key, checked by ``config.py``. A command names the tables it reads:
+any other table in the file is an error, as a misspelt key is, so that
+nothing in it is silently ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .config import build, read_toml
+from .errors import ConfigError
+from .experiments.protocol import Protocol, protocol_from_table
+from .freeway.params import Freeway
+from .learning.settings import Sharsha
+
+TABLES = ("freeway", "learner", "experiment")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What a ``--config`` file sets, each part over the code's defaults."""
+
+    freeway: Freeway = field(default_factory=Freeway)  #: the world: road, traffic, the agent's car
+    learner: Sharsha = field(default_factory=Sharsha)  #: SHARSHA, for a run that does not resume a model
+    experiment: Protocol = field(default_factory=Protocol)  #: what ``icarus experiment`` runs
+    file: str | None = None  #: the file read (None: the defaults alone); errors name it
+    learner_keys: tuple[str, ...] = ()  #: the learner settings the file gives, which override a resumed model's
+
+    def freeway_at(self, density: float | str | None = None) -> Freeway:
+        """The freeway at ``density`` (a scenario name or cars per mile per lane; None: the file's), checked."""
+        settings = self.freeway if density is None else self.freeway.with_density(density)
+        problem = settings.check()
+        if problem:
+            raise ConfigError(self.file or "--density", "freeway", problem)
+        return settings
+
+    def learner_over(self, base: Sharsha) -> Sharsha:
+        """The learner settings the file gives over ``base`` (a resumed model's), checked."""
+        if self.file is None:
+            return base
+        settings = dataclasses.replace(base, **{key: getattr(self.learner, key) for key in self.learner_keys})
+        problem = settings.check()
+        if problem:
+            raise ConfigError(self.file, "learner", problem)
+        return settings
+
+
+def load_settings(path: str | Path | None, tables: tuple[str, ...] = TABLES) -> Settings:
+    """The settings of TOML file ``path`` (None: the defaults), which may hold only ``tables``."""
+    if path is None:
+        return Settings()
+    file = str(path)
+    data = read_toml(path)
+    unknown = set(data) - set(tables)
+    if unknown:
+        expected = " and ".join(f"[{t}]" for t in tables)
+        raise ConfigError(file, sorted(unknown)[0], f"unknown table; expected {expected}")
+    freeway = build(Freeway, data.get("freeway", {}), file, "freeway.")
+    if freeway.lanes != 3:
+        raise ConfigError(file, "freeway.lanes", "the freeway world has 3 lanes")
+    table = data.get("learner", {})
+    learner = build(Sharsha, table, file, "learner.")
+    problem = learner.check()
+    if problem:
+        raise ConfigError(file, "learner", problem)
+    experiment = protocol_from_table(data.get("experiment", {}), file)
+    return Settings(freeway, learner, experiment, file, tuple(key.replace("-", "_") for key in table))
