@@ -18,13 +18,13 @@ from dataclasses import replace
 from pathlib import Path
 
 import icarus_lang
-from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.world import FreewayWorld
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def measure(settings: Freeway, cycles: int, seed: int) -> tuple[float, float, float]:
+def measure(settings: FreewaySettings, cycles: int, seed: int) -> tuple[float, float, float]:
     """(seconds in decide, seconds in the world, total) for ``cycles`` cycles after a short settle."""
     world = FreewayWorld(settings, seed)
     interpreter = icarus_lang.Interpreter(icarus_lang.load(ROOT / "plans" / "drive.icarus", world.vocabulary), world)
@@ -45,7 +45,7 @@ def measure(settings: Freeway, cycles: int, seed: int) -> tuple[float, float, fl
     return decide_time, world_time, decide_time + world_time
 
 
-def whole_loop(settings: Freeway, cycles: int, seed: int) -> float:
+def whole_loop(settings: FreewaySettings, cycles: int, seed: int) -> float:
     """Cycles per second of the plain loop, without per-phase timers."""
     world = FreewayWorld(settings, seed)
     interpreter = icarus_lang.Interpreter(icarus_lang.load(ROOT / "plans" / "drive.icarus", world.vocabulary), world)
@@ -65,7 +65,7 @@ def main() -> None:
     print(f"whole loop, cycles/s over {args.repeats} runs of {args.cycles:,} cycles (seeds 1..{args.repeats})")
     print(f"{'density':<10}{'cars':>6}{'min':>10}{'median':>10}{'max':>10}{'interpreter':>14}{'world':>8}")
     for density in ("low", "high"):
-        settings = Freeway().with_density(density)
+        settings = FreewaySettings().with_density(density)
         rates = [whole_loop(settings, args.cycles, seed) for seed in range(1, args.repeats + 1)]
         decide, world, total = measure(settings, args.cycles // 2, 1)
         print(f"{density:<10}{settings.traffic_cars:>6}{min(rates):>10,.0f}{statistics.median(rates):>10,.0f}"
@@ -75,7 +75,7 @@ def main() -> None:
     base = None
     for cars in (20, 80, 320):
         length = cars * 5280 / (3 * 25)
-        settings = replace(Freeway().with_density("high"), road_length=length)
+        settings = replace(FreewaySettings().with_density("high"), road_length=length)
         _, world, total = measure(settings, args.cycles // 4, 1)
         per_cycle = total / (args.cycles // 4) * 1e6
         per_world = world / (args.cycles // 4) * 1e6

@@ -34,12 +34,12 @@ def child(part: str, cycles: int, reward: str, density: str) -> None:
     import operator
 
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.params import Freeway
+    from icarus_lang.freeway.params import FreewaySettings
     from icarus_lang.freeway.train import Training
     from icarus_lang.rewards import load_reward
 
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=Freeway().with_density(density),
+    training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=FreewaySettings().with_density(density),
                         seed=1, cycles=WARM + cycles)
     for _ in range(WARM):
         training.step()

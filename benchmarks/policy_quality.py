@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from icarus_lang.experiments.policies import cell, quality  # noqa: E402
-from icarus_lang.experiments.protocol import PAPER_DRIVERS, Protocol  # noqa: E402
+from icarus_lang.experiments.protocol import PAPER_DRIVERS, ProtocolSettings  # noqa: E402
 from icarus_lang.experiments.report import split  # noqa: E402
 from icarus_lang.experiments.runner import run_jobs  # noqa: E402
 
@@ -59,7 +59,7 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="folder for the runs (default: a temporary one)")
     parser.add_argument("--config", default="", help="TOML file with [learner] (and [freeway]) settings, e.g. a variant")
     args = parser.parse_args()
-    protocol = Protocol().with_options(drivers=names(args.drivers), densities=names(args.densities), seed=args.seed,
+    protocol = ProtocolSettings().with_options(drivers=names(args.drivers), densities=names(args.densities), seed=args.seed,
                                        runs=args.runs, cycles=args.cycles, window=args.window, road_rage=False,
                                        policies=names(args.policies), fixed_policies=True, config=args.config)
     with tempfile.TemporaryDirectory() as scratch:

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from icarus_lang.freeway.features import FEATURES
-from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.train import Training
 from icarus_lang.rewards import load_reward
 
@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def rate(density: str, reward: str, seed: int, cycles: int) -> float:
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=Freeway().with_density(density),
+    training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=FreewaySettings().with_density(density),
                         seed=seed, cycles=cycles)
     start = time.perf_counter()
     for _ in range(cycles):

@@ -31,8 +31,8 @@ from .errors import ConfigError
 from .models import Model, file_sha256, load_model, read_versioned_json, write_atomically
 
 if TYPE_CHECKING:
-    from .freeway.params import Freeway
-    from .learning.settings import Sharsha
+    from .freeway.params import FreewaySettings
+    from .learning.settings import SharshaSettings
     from .rewards import RewardTable
 
 FORMAT, VERSION = "icarus-training-state", 1
@@ -58,7 +58,7 @@ def remove_leftovers(model_path: str | Path) -> None:
             leftover.unlink(missing_ok=True)
 
 
-def identity(plan_file: str | Path, reward: RewardTable, freeway: Freeway, learner: Sharsha, seed: int) -> dict:
+def identity(plan_file: str | Path, reward: RewardTable, freeway: FreewaySettings, learner: SharshaSettings, seed: int) -> dict:
     """What makes two training runs the same run: a checkpoint continues only the run it came from."""
     settings = {"plan_sha256": file_sha256(plan_file), "reward": dict(reward.weights), "seed": seed,
                 "freeway": dataclasses.asdict(freeway), "learner": dataclasses.asdict(learner)}
@@ -129,13 +129,13 @@ def read_resume(model_file: str | Path, plan_file: str | Path) -> Resume:
     return Resume(model, state)
 
 
-def resumed_learner(resume: Resume) -> Sharsha:
+def resumed_learner(resume: Resume) -> SharshaSettings:
     """The learner settings to resume with (before a --config file's)."""
     if resume.model is not None:
         return resume.model.learner
-    from .learning.settings import Sharsha
+    from .learning.settings import SharshaSettings
 
-    return build(Sharsha, resume.state["identity"].get("learner", {}), resume.state["file"], "identity.learner.")
+    return build(SharshaSettings, resume.state["identity"].get("learner", {}), resume.state["file"], "identity.learner.")
 
 
 def match(resume: Resume, current: dict) -> Resume:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .config import build
 from .errors import ConfigError
-from .learning.settings import Sharsha
+from .learning.settings import SharshaSettings
 from .learning.values import ValueFunction
 
 FORMAT, VERSION = "icarus-model", 1
@@ -34,7 +34,7 @@ def file_sha256(path: str | Path) -> str:
 class Model:
     plan_file: str
     plan_sha256: str
-    learner: Sharsha
+    learner: SharshaSettings
     functions: dict[str, ValueFunction]
     reward: dict = field(default_factory=dict)
     world: dict = field(default_factory=dict)
@@ -147,7 +147,7 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
     try:
         plan = data["plan"]
         # Models saved before state features existed were trained without them.
-        learner = build(Sharsha, {"state_features": False, **data["learner"]}, file, "learner.")
+        learner = build(SharshaSettings, {"state_features": False, **data["learner"]}, file, "learner.")
         functions = {key: ValueFunction.from_json(key, vf) for key, vf in data["value_functions"].items()}
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
                       data.get("world", {}), int(data.get("seed", 0)), int(data.get("cycles", 0)),

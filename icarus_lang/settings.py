@@ -16,9 +16,9 @@ from pathlib import Path
 
 from .config import build, read_toml
 from .errors import ConfigError
-from .experiments.protocol import Protocol, protocol_from_table
-from .freeway.params import Freeway
-from .learning.settings import Sharsha
+from .experiments.protocol import ProtocolSettings, protocol_from_table
+from .freeway.params import FreewaySettings
+from .learning.settings import SharshaSettings
 
 TABLES = ("freeway", "learner", "experiment")
 
@@ -27,13 +27,13 @@ TABLES = ("freeway", "learner", "experiment")
 class Settings:
     """What a ``--config`` file sets, each part over the code's defaults."""
 
-    freeway: Freeway = field(default_factory=Freeway)  #: the world: road, traffic, the agent's car
-    learner: Sharsha = field(default_factory=Sharsha)  #: SHARSHA, for a run that does not resume a model
-    experiment: Protocol = field(default_factory=Protocol)  #: what ``icarus experiment`` runs
+    freeway: FreewaySettings = field(default_factory=FreewaySettings)  #: the world: road, traffic, the agent's car
+    learner: SharshaSettings = field(default_factory=SharshaSettings)  #: SHARSHA, for a run that does not resume a model
+    experiment: ProtocolSettings = field(default_factory=ProtocolSettings)  #: what ``icarus experiment`` runs
     file: str | None = None  #: the file read (None: the defaults alone); errors name it
     learner_keys: tuple[str, ...] = ()  #: the learner settings the file gives, which override a resumed model's
 
-    def freeway_at(self, density: float | str | None = None) -> Freeway:
+    def freeway_at(self, density: float | str | None = None) -> FreewaySettings:
         """The freeway at ``density`` (a scenario name or cars per mile per lane; None: the file's), checked."""
         settings = self.freeway if density is None else self.freeway.with_density(density)
         problem = settings.check()
@@ -41,7 +41,7 @@ class Settings:
             raise ConfigError(self.file or "--density", "freeway", problem)
         return settings
 
-    def learner_over(self, base: Sharsha) -> Sharsha:
+    def learner_over(self, base: SharshaSettings) -> SharshaSettings:
         """The learner settings the file gives over ``base`` (a resumed model's), checked."""
         if self.file is None:
             return base
@@ -62,11 +62,11 @@ def load_settings(path: str | Path | None, tables: tuple[str, ...] = TABLES) -> 
     if unknown:
         expected = " and ".join(f"[{t}]" for t in tables)
         raise ConfigError(file, sorted(unknown)[0], f"unknown table; expected {expected}")
-    freeway = build(Freeway, data.get("freeway", {}), file, "freeway.")
+    freeway = build(FreewaySettings, data.get("freeway", {}), file, "freeway.")
     if freeway.lanes != 3:
         raise ConfigError(file, "freeway.lanes", "the freeway world has 3 lanes")
     table = data.get("learner", {})
-    learner = build(Sharsha, table, file, "learner.")
+    learner = build(SharshaSettings, table, file, "learner.")
     problem = learner.check()
     if problem:
         raise ConfigError(file, "learner", problem)

@@ -207,10 +207,10 @@ _world = None
 def _freeway_world():
     global _world
     if _world is None:
-        from icarus_lang.freeway.params import Freeway
+        from icarus_lang.freeway.params import FreewaySettings
         from icarus_lang.freeway.world import FreewayWorld
 
-        _world = FreewayWorld(Freeway(), 0)
+        _world = FreewayWorld(FreewaySettings(), 0)
     return _world
 
 

@@ -14,9 +14,9 @@ from test_cli import DRIVE, ROOT, icarus
 import icarus_lang
 from icarus_lang.errors import ConfigError
 from icarus_lang.freeway.features import FEATURES
-from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.train import Training
-from icarus_lang.learning import Learner, Schedule, Sharsha
+from icarus_lang.learning import Learner, Schedule, SharshaSettings
 from icarus_lang.learning.diagnostics import Diagnostics, DiagnosticsSettings, _Reservoir
 from icarus_lang.learning.diagnostics_report import Report, flip_rate, picture, warnings
 from icarus_lang.learning.values import Encoding
@@ -65,7 +65,7 @@ Any ()
 """
 
 
-def drive_toy(source: str, settings: Sharsha, cycles: int, diagnostics: DiagnosticsSettings, window_from: int = 0,
+def drive_toy(source: str, settings: SharshaSettings, cycles: int, diagnostics: DiagnosticsSettings, window_from: int = 0,
               on_cycle=None):
     """Train (or just run) a program on the Counter world with the diagnostics as its chooser."""
     world = Counter()
@@ -91,7 +91,7 @@ def by_option(report: Report, period: str) -> dict[str, tuple[int, int, int, int
 
 def test_freeway_counts_match_an_independent_count_made_around_the_learner():
     cycles, window = 1500, 600
-    training = Training(DRIVE, reward=AIRPORT, freeway=Freeway().with_density("high"), seed=4, cycles=cycles,
+    training = Training(DRIVE, reward=AIRPORT, freeway=FreewaySettings().with_density("high"), seed=4, cycles=cycles,
                         window=window, diagnostics=DiagnosticsSettings(every=250))
     learner = training.learner
     counts: dict[tuple[str, str], list[int]] = {}
@@ -135,7 +135,7 @@ def test_commit_mode_counts_greedy_picks_from_what_applied():
     # the first applicable option in the order of the commit values. The diagnostics see only the options tried:
     # a pick is greedy for them when every option valued above it was tried and did not apply, so where the
     # ranking skipped an option that would not have applied either they count exploring: never fewer than truly.
-    settings = Sharsha(epsilon=Schedule(0.3, 0.3, shape="constant"))
+    settings = SharshaSettings(epsilon=Schedule(0.3, 0.3, shape="constant"))
     applies = {"High": lambda x: x > 2, "Low": lambda x: x < 4, "Any": lambda x: True}
     expected, truth = {}, {}
 
@@ -175,7 +175,7 @@ def test_commit_mode_counts_greedy_picks_from_what_applied():
 def test_flips_on_a_hand_made_case():
     # a(?x) is valued x, b() 2.5: greedy is a at x = 3, 4 and b at 1, 2. After the first evaluation b's value is
     # raised to 3.5, which turns exactly the situations with x = 3 to b; nothing changes afterwards.
-    settings = Sharsha(learn=False, exploration="greedy", normalize=False)
+    settings = SharshaSettings(learn=False, exploration="greedy", normalize=False)
     every = 8
 
     def set_weights(cycle, learner, recorder):
@@ -199,7 +199,7 @@ def test_flips_on_a_hand_made_case():
 
 def test_diagnostics_leave_training_unchanged_and_value_situations_as_the_learner_does():
     def train(diagnostics):
-        training = Training(DRIVE, reward=AIRPORT, freeway=Freeway().with_density("high"), seed=5, cycles=1200,
+        training = Training(DRIVE, reward=AIRPORT, freeway=FreewaySettings().with_density("high"), seed=5, cycles=1200,
                             window=400, diagnostics=diagnostics)
         for _ in range(1200):
             training.step()
@@ -241,7 +241,7 @@ def test_the_reservoir_is_a_uniform_sample():
 
 @pytest.fixture(scope="module")
 def small_report():
-    training = Training(DRIVE, reward=AIRPORT, freeway=Freeway().with_density("high"), seed=2, cycles=900,
+    training = Training(DRIVE, reward=AIRPORT, freeway=FreewaySettings().with_density("high"), seed=2, cycles=900,
                         window=300, diagnostics=DiagnosticsSettings(every=200, sample=40))
     for _ in range(900):
         training.step()

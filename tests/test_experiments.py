@@ -15,7 +15,7 @@ import pytest
 from test_cli import ROOT, icarus
 
 from icarus_lang.experiments.claims import evaluate, spearman
-from icarus_lang.experiments.protocol import Protocol
+from icarus_lang.experiments.protocol import ProtocolSettings
 from icarus_lang.experiments.runner import run_jobs
 from icarus_lang.experiments.summary import mean_ci
 from icarus_lang.settings import load_settings
@@ -182,7 +182,7 @@ def test_a_small_experiment_end_to_end_is_deterministic_and_resumes(tmp_path):
 
 
 def test_a_failing_run_is_reported_and_the_others_are_saved(tmp_path):
-    protocol = Protocol(drivers=("airport",), runs=2, cycles=200, window=100, densities=("low",), road_rage=False,
+    protocol = ProtocolSettings(drivers=("airport",), runs=2, cycles=200, window=100, densities=("low",), road_rage=False,
                         fixed_policies=False)
     jobs = protocol.jobs()
     jobs.append(dataclasses.replace(jobs[0], seed=99, reward="rewards/no-such-driver.toml"))
@@ -200,7 +200,7 @@ def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
     for driver in ("airport", "safe"):
         shutil.copy(ROOT / "rewards" / f"{driver}.toml", rewards)
     shutil.copytree(ROOT / "plans", tmp_path / "plans")
-    protocol = Protocol(drivers=("airport", "safe"), runs=1, cycles=200, window=100, densities=("low",),
+    protocol = ProtocolSettings(drivers=("airport", "safe"), runs=1, cycles=200, window=100, densities=("low",),
                         road_rage=False, rewards="rewards", fixed_policies=False)
     first = run_jobs(protocol.jobs(), tmp_path / "out", str(tmp_path), workers=1)
     assert first.ran == 2 and not first.failures
@@ -215,11 +215,11 @@ def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
 def test_a_new_default_setting_in_the_code_also_makes_saved_runs_stale(monkeypatch):
     from icarus_lang import settings
     from icarus_lang.experiments.runner import inputs
-    from icarus_lang.learning import Sharsha
+    from icarus_lang.learning import SharshaSettings
 
-    job = Protocol(drivers=("safe",), runs=1, densities=("low",), road_rage=False).jobs()[0]
+    job = ProtocolSettings(drivers=("safe",), runs=1, densities=("low",), road_rage=False).jobs()[0]
     before = inputs(job, str(ROOT))
-    monkeypatch.setattr(settings, "load_settings", lambda path: settings.Settings(learner=Sharsha(gamma=0.9)))
+    monkeypatch.setattr(settings, "load_settings", lambda path: settings.Settings(learner=SharshaSettings(gamma=0.9)))
     after = inputs(job, str(ROOT))
     assert after["settings"] != before["settings"]
     assert {k: v for k, v in after.items() if k != "settings"} == {k: v for k, v in before.items() if k != "settings"}
@@ -338,7 +338,7 @@ def test_figures_measure_a_metric_the_safe_driver_never_shows_against_the_driver
 def test_a_job_is_saved_as_the_plain_dict_saved_results_have_always_held():
     from icarus_lang.experiments.protocol import Job
 
-    trained, fixed = Protocol(drivers=("safe",), runs=1, densities=("low",), road_rage=False,
+    trained, fixed = ProtocolSettings(drivers=("safe",), runs=1, densities=("low",), road_rage=False,
                               policies=("first",)).jobs()
     assert list(trained.to_json().items()) == [
         ("study", "paper"), ("plan", "plans/drive.icarus"), ("reward", "rewards/safe.toml"), ("driver", "safe"),

@@ -10,7 +10,7 @@ import pytest
 
 import icarus_lang
 from icarus_lang.freeway.features import FEATURES, Metrics
-from icarus_lang.freeway.params import MOBIL, MPH, Freeway, describe
+from icarus_lang.freeway.params import MOBIL, MPH, FreewaySettings, describe
 from icarus_lang.freeway.run import Drive
 from icarus_lang.freeway.vocabulary import ACTIONS, SENSORS
 from icarus_lang.freeway.world import FreewayWorld, IllegalAction
@@ -36,7 +36,7 @@ def lane_gaps(world: FreewayWorld) -> np.ndarray:
 @pytest.mark.parametrize("density", ["low", "high"])
 @pytest.mark.parametrize("seed", [11, 12])
 def test_physics_invariants_over_long_runs(density, seed):
-    world = FreewayWorld(Freeway().with_density(density), seed)
+    world = FreewayWorld(FreewaySettings().with_density(density), seed)
     drive = Drive(drive_program(world), world)
     cars, lanes_seen = world.n, set()
     expected = round(world.settings.density * 3 * world.settings.road_length / 5280)
@@ -62,7 +62,7 @@ def test_physics_invariants_over_long_runs(density, seed):
 
 
 def test_density_is_constant():
-    world = FreewayWorld(Freeway().with_density(17.5), seed=3)
+    world = FreewayWorld(FreewaySettings().with_density(17.5), seed=3)
     before = sorted(zip(world.lane.tolist(), range(world.n)))
     for _ in range(500):
         world.execute(None)
@@ -73,7 +73,7 @@ def test_density_is_constant():
 
 def test_same_seed_same_trajectory_bit_for_bit():
     def trajectory(seed):
-        world = FreewayWorld(Freeway().with_density("high"), seed)
+        world = FreewayWorld(FreewaySettings().with_density("high"), seed)
         drive = Drive(drive_program(world), world)
         states = []
         for _ in range(1500):
@@ -106,7 +106,7 @@ AGENT = (1, 1000, 60)
 
 # Traffic that never changes lanes, so that a scene stays as drawn while features are checked
 # (MOBIL's politeness would otherwise move a slow car out of the faster agent's way).
-STILL = replace(Freeway(), mobil=replace(MOBIL(), threshold=1e9))
+STILL = replace(FreewaySettings(), mobil=replace(MOBIL(), threshold=1e9))
 
 
 def scene():
@@ -261,7 +261,7 @@ def test_metrics_summary_from_known_records():
 
 def test_every_parameter_is_documented():
     text = (ROOT / "docs" / "freeway.md").read_text()
-    settings = Freeway()
+    settings = FreewaySettings()
     for group in (settings, settings.idm, settings.mobil, settings.agent, settings.sensing):
         for name, value, doc in describe(group):
             if not hasattr(value, "__dataclass_fields__"):
@@ -305,7 +305,7 @@ def brute_force_neighbours(world: FreewayWorld):
 
 @pytest.mark.parametrize("density", ["low", "high"])
 def test_neighbour_tracking_matches_brute_force(density):
-    world = FreewayWorld(Freeway().with_density(density), seed=3)
+    world = FreewayWorld(FreewaySettings().with_density(density), seed=3)
     drive = Drive(drive_program(world), world, RandomChooser(3))
     for cycle in range(3000):
         drive.step()
@@ -317,7 +317,7 @@ def test_neighbour_tracking_matches_brute_force(density):
 @pytest.mark.parametrize("seed", [1, 2])
 def test_the_skill_keeps_any_choice_safe(density, seed):
     """Whatever is chosen at the choice points, the skill's requirements prevent collisions."""
-    world = FreewayWorld(Freeway().with_density(density), seed)
+    world = FreewayWorld(FreewaySettings().with_density(density), seed)
     drive = Drive(drive_program(world), world, RandomChooser(seed))
     for _ in range(5000):
         drive.step()
@@ -361,7 +361,7 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
         return made
 
     monkeypatch.setattr(FreewayWorld, "_lane_changes", checking)
-    world = FreewayWorld(Freeway().with_density(density), seed=4)
+    world = FreewayWorld(FreewaySettings().with_density(density), seed=4)
     drive = Drive(drive_program(world), world, RandomChooser(4))
     for _ in range(2000):
         drive.step()
@@ -407,7 +407,7 @@ def test_the_compiled_car_following_matches_the_numpy_reference(density, monkeyp
         mobil = staticmethod(kernels.mobil)
 
     monkeypatch.setattr(world_module, "kernels", Checking)
-    settings = Freeway().with_density(density)
+    settings = FreewaySettings().with_density(density)
     world = FreewayWorld(settings, seed=5, warmup=10.0)
     drive = Drive(drive_program(world), world, RandomChooser(5))
     for _ in range(1000):

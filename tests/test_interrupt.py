@@ -135,7 +135,7 @@ def test_a_search_killed_mid_batch_resumes_with_the_uninterrupted_proposals(tmp_
 
 def test_train_off_a_terminal_prints_plain_progress_lines_with_the_mean_reward(tmp_path):
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.params import Freeway
+    from icarus_lang.freeway.params import FreewaySettings
     from icarus_lang.freeway.train import Training
     from icarus_lang.rewards import load_reward
 
@@ -147,7 +147,7 @@ def test_train_off_a_terminal_prints_plain_progress_lines_with_the_mean_reward(t
     assert all(" cycles/s" in line for line in lines)
     # The mean reward printed is the mean over the cycles since the previous line, as trained here.
     training = Training(ROOT / "plans/drive.icarus", reward=load_reward(ROOT / "rewards/safe.toml", FEATURES),
-                        freeway=Freeway().with_density("low"), seed=0, cycles=1000, window=500)
+                        freeway=FreewaySettings().with_density("low"), seed=0, cycles=1000, window=500)
     rewards = []
     for _ in range(1000):
         training.step()
@@ -222,9 +222,9 @@ def test_piped_tables_keep_their_full_width(tmp_path):
 ])
 def test_the_exploration_warning_compares_the_window_with_the_schedule(cycles, window, start, warned):
     from icarus_lang.experiments.runner import exploration_warning
-    from icarus_lang.learning.settings import Sharsha
+    from icarus_lang.learning.settings import SharshaSettings
 
-    learner = Sharsha()
+    learner = SharshaSettings()
     assert learner.epsilon.cycles == 12_000 and learner.epsilon.end == 0
     measured_from = start + cycles - window
     assert (exploration_warning(learner, cycles, window, start) is not None) is warned
@@ -235,12 +235,12 @@ def test_no_exploration_warning_without_exploration_that_ends():
     import dataclasses
 
     from icarus_lang.experiments.runner import exploration_warning
-    from icarus_lang.learning.settings import Schedule, Sharsha
+    from icarus_lang.learning.settings import Schedule, SharshaSettings
 
-    assert exploration_warning(Sharsha(exploration="greedy"), 100, 50) is None
-    assert exploration_warning(Sharsha(learn=False), 100, 50) is None
-    assert exploration_warning(Sharsha(epsilon=Schedule(0.1, 0.1, shape="constant")), 100, 50) is None
-    short = dataclasses.replace(Sharsha(), epsilon=Schedule(0.2, 0.0, cycles=50))
+    assert exploration_warning(SharshaSettings(exploration="greedy"), 100, 50) is None
+    assert exploration_warning(SharshaSettings(learn=False), 100, 50) is None
+    assert exploration_warning(SharshaSettings(epsilon=Schedule(0.1, 0.1, shape="constant")), 100, 50) is None
+    short = dataclasses.replace(SharshaSettings(), epsilon=Schedule(0.2, 0.0, cycles=50))
     assert exploration_warning(short, 100, 50) is None and exploration_warning(short, 100, 51) is not None
 
 
@@ -251,7 +251,7 @@ def test_ray_workers_running_other_code_than_the_command_are_refused(tmp_path, m
     import shutil
 
     from icarus_lang.errors import IcarusError
-    from icarus_lang.experiments.protocol import Protocol
+    from icarus_lang.experiments.protocol import ProtocolSettings
     from icarus_lang.experiments.runner import code_identity, package_digest, run_jobs
 
     stale = tmp_path / "checkout"
@@ -263,7 +263,7 @@ def test_ray_workers_running_other_code_than_the_command_are_refused(tmp_path, m
     assert package_digest(stale / "icarus_lang", grammar) != code_identity()["digest"]
     assert package_digest(ROOT / "icarus_lang", grammar) == code_identity()["digest"]
 
-    job = Protocol(drivers=("safe",), runs=1, cycles=20, window=10, densities=("low",), road_rage=False).jobs()[0]
+    job = ProtocolSettings(drivers=("safe",), runs=1, cycles=20, window=10, densities=("low",), road_rage=False).jobs()[0]
     monkeypatch.chdir(stale)  # enough today for Ray workers to import it; PYTHONPATH makes sure
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False,
              runtime_env={"env_vars": {"PYTHONPATH": str(stale)}})

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import icarus_lang
-from icarus_lang.learning import Divergence, Learner, Schedule, Sharsha
+from icarus_lang.learning import Divergence, Learner, Schedule, SharshaSettings
 
 GAMMA = 0.9
 
@@ -54,7 +54,7 @@ Top ()
 """
 
 
-def train(source: str, settings: Sharsha, cycles: int, seed: int = 1, record=None):
+def train(source: str, settings: SharshaSettings, cycles: int, seed: int = 1, record=None):
     world = Line()
     learner = Learner(settings, seed=seed)
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)
@@ -100,7 +100,7 @@ def test_converges_to_the_analytic_values_of_the_policy_it_follows():
     # The policy: uniformly random (epsilon 1), fixed, so Q^pi is well defined; one-hot state
     # features make the linear values able to represent it exactly.
     gamma = 0.6
-    settings = Sharsha(alpha=Schedule(0.5, 0.0005, cycles=80_000), gamma=gamma, lam=0.5, normalize=False,
+    settings = SharshaSettings(alpha=Schedule(0.5, 0.0005, cycles=80_000), gamma=gamma, lam=0.5, normalize=False,
                        exploration="epsilon-greedy", epsilon=Schedule(1.0, 1.0, shape="constant"))
     _, learner, _ = train(ONE_HOT, settings, 80_000)
     learned, exact = learned_values(ONE_HOT, learner), q_random_policy(gamma)
@@ -116,7 +116,7 @@ ALPHA = 0.3
 
 def one_level_run(traces: str, lam: float, values: str):
     """The CONTINUOUS plan trained 3,000 cycles at a constant step, random 30% of the time: (learner, record)."""
-    settings = Sharsha(alpha=Schedule(ALPHA, ALPHA, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
+    settings = SharshaSettings(alpha=Schedule(ALPHA, ALPHA, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
                        normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values=values)
     record: list = []
     _, learner, _ = train(CONTINUOUS, settings, 3000, seed=4, record=record)
@@ -193,7 +193,7 @@ Go-right () :means [ right() ]
 
 
 def test_a_clearly_better_option_is_learned():
-    settings = Sharsha(gamma=0.8, epsilon=Schedule(0.3, 0.05, cycles=4000))
+    settings = SharshaSettings(gamma=0.8, epsilon=Schedule(0.3, 0.05, cycles=4000))
     _, learner, _ = train(TWO_CHOICES, settings, 4000)
     learner.finite()
     # Moving right always gets closer to the reward; greedy choice must now take it everywhere.
@@ -206,7 +206,7 @@ def test_a_clearly_better_option_is_learned():
 
 
 def test_every_frame_of_the_stack_has_a_value_function():
-    _, learner, _ = train(TWO_CHOICES, Sharsha(), 500)
+    _, learner, _ = train(TWO_CHOICES, SharshaSettings(), 500)
     keys = set(learner.functions)
     # Calling paths name each call site by callee, line and column (Go-left () :means [ left() ] is line 5).
     assert keys == {"Top", "Top>Go-left@4:12", "Top>Go-right@4:22", "Top>Go-left@4:12>left@5:21",
@@ -215,7 +215,7 @@ def test_every_frame_of_the_stack_has_a_value_function():
 
 
 def test_same_seed_same_learning():
-    settings = Sharsha(exploration="softmax", temperature=Schedule(0.5, 0.5, shape="constant"))
+    settings = SharshaSettings(exploration="softmax", temperature=Schedule(0.5, 0.5, shape="constant"))
     a = train(TWO_CHOICES, settings, 800, seed=9)[1]
     b = train(TWO_CHOICES, settings, 800, seed=9)[1]
     a.finite(), b.finite()
@@ -223,7 +223,7 @@ def test_same_seed_same_learning():
 
 
 def test_divergence_stops_learning_with_a_clear_error():
-    settings = Sharsha(alpha=Schedule(1e6, 1e6, shape="constant"), normalize=False, gamma=0.99)
+    settings = SharshaSettings(alpha=Schedule(1e6, 1e6, shape="constant"), normalize=False, gamma=0.99)
     with pytest.raises(Divergence, match="diverged"):
         train(CONTINUOUS, settings, 5000)
 
@@ -237,7 +237,7 @@ def test_schedules():
 
 
 def test_normalisation_statistics_are_the_running_mean_and_std():
-    learner = Learner(Sharsha())
+    learner = Learner(SharshaSettings())
     world = Line()
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(CONTINUOUS, world.vocabulary), world, learner)
     seen = []
@@ -259,7 +259,7 @@ def test_normalisation_statistics_are_the_running_mean_and_std():
 def test_a_statement_option_that_acts_is_valued_by_its_action():
     world = Line()
     source = "Top () :means [ sequence [ left() right() ] right() ]"
-    learner = Learner(Sharsha(epsilon=Schedule(0.5, 0.5, shape="constant")))
+    learner = Learner(SharshaSettings(epsilon=Schedule(0.5, 0.5, shape="constant")))
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)
     reward = None
     for _ in range(50):
@@ -277,7 +277,7 @@ def test_the_stack_is_learned_from_final_bindings_not_from_those_at_choice_time(
     Check () :means [ Yes() Also() ]
     Yes () :objective [ true ] :means [ left() ]
     Also () :objective [ true ] :means [ right() ]"""
-    learner = Learner(Sharsha(normalize=False))
+    learner = Learner(SharshaSettings(normalize=False))
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)
     decision = interpreter.decide()
     learner.observe(decision.stack, None)
@@ -286,7 +286,7 @@ def test_the_stack_is_learned_from_final_bindings_not_from_those_at_choice_time(
 
 
 def test_a_frozen_learner_sharing_the_weights_leaves_them_alone():
-    _, learner, _ = train(CONTINUOUS, Sharsha(normalize=False), 600, seed=5)
+    _, learner, _ = train(CONTINUOUS, SharshaSettings(normalize=False), 600, seed=5)
     learner.finite()
     before = {k: list(v.weights) for k, v in learner.functions.items()}
     frozen = Learner(learner.settings.frozen(), functions=learner.functions)
@@ -300,7 +300,7 @@ def test_a_frozen_learner_sharing_the_weights_leaves_them_alone():
 def test_a_saved_model_values_frames_exactly_as_the_trained_learner(tmp_path):
     from icarus_lang.learning.values import ValueFunction
 
-    _, learner, _ = train(CONTINUOUS, Sharsha(), 650, seed=6)
+    _, learner, _ = train(CONTINUOUS, SharshaSettings(), 650, seed=6)
     learner.finite()
     for key, vf in learner.functions.items():
         loaded = ValueFunction.from_json(key, __import__("json").loads(__import__("json").dumps(vf.to_json())))
@@ -317,13 +317,13 @@ def test_training_on_the_freeway_keeps_every_estimate_within_the_discounted_rewa
     from pathlib import Path
 
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.params import Freeway
+    from icarus_lang.freeway.params import FreewaySettings
     from icarus_lang.freeway.train import Training
     from icarus_lang.rewards import load_reward
 
     root = Path(__file__).resolve().parent.parent
     reward = load_reward(root / "rewards" / "safe.toml", FEATURES)
-    training = Training(root / "plans" / "drive.icarus", reward=reward, freeway=Freeway().with_density("high"),
+    training = Training(root / "plans" / "drive.icarus", reward=reward, freeway=FreewaySettings().with_density("high"),
                         seed=3, cycles=3000)
     largest_reward, largest_value = 0.0, 0.0
     for _ in range(3000):

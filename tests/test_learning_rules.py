@@ -21,7 +21,7 @@ from conftest import make_world
 
 import icarus_lang
 from icarus_lang.errors import ConfigError
-from icarus_lang.learning import Learner, Schedule, Sharsha
+from icarus_lang.learning import Learner, Schedule, SharshaSettings
 from icarus_lang.learning.values import REFRESH, ValueFunction
 from icarus_lang.settings import load_settings
 
@@ -116,7 +116,7 @@ CHOOSE = "Top () :means [ go(1) go(2) go(3) go(4) ]"
 N = 4000
 
 
-def run_choices(source: str, settings: Sharsha, cycles: int, seed: int = 5, fallback: float = 0.0,
+def run_choices(source: str, settings: SharshaSettings, cycles: int, seed: int = 5, fallback: float = 0.0,
                 scale: float = 1.0):
     """The decisions of a learner that values ``go(v)`` and ``A(v)`` at ``scale`` v, and a ``go`` option
     of Top called with 0 at ``fallback``."""
@@ -139,8 +139,8 @@ def run_choices(source: str, settings: Sharsha, cycles: int, seed: int = 5, fall
     return decisions, learner
 
 
-def explore(exploration: str, **schedules) -> Sharsha:
-    return Sharsha(exploration=exploration, normalize=False, learn=False, **schedules)
+def explore(exploration: str, **schedules) -> SharshaSettings:
+    return SharshaSettings(exploration=exploration, normalize=False, learn=False, **schedules)
 
 
 def constant(value: float) -> Schedule:
@@ -164,7 +164,7 @@ def test_epsilon_greedy_explores_at_the_rate_epsilon_says(commit, epsilon):
 
 
 def test_epsilon_follows_its_schedule_as_the_learner_counts_cycles():
-    settings = Sharsha(exploration="epsilon-greedy", normalize=False, epsilon=Schedule(1.0, 0.0, cycles=2000),
+    settings = SharshaSettings(exploration="epsilon-greedy", normalize=False, epsilon=Schedule(1.0, 0.0, cycles=2000),
                        alpha=constant(0.0))
     decisions, learner = run_choices(CHOOSE, settings, 4000)
     assert learner.cycle == 4000
@@ -210,7 +210,7 @@ A (?x) :requires [ ?x > 10 ] :means [ go(?x) ]
 """
 
 
-def ranked_orders(settings: Sharsha, cycles: int) -> list[tuple]:
+def ranked_orders(settings: SharshaSettings, cycles: int) -> list[tuple]:
     decisions, _ = run_choices(RANKED, settings, cycles + 1, fallback=-50.0)
     orders = []
     for d in decisions[1:]:
@@ -259,7 +259,7 @@ Sub (?x) :requires [ bind (?y, 10 * ?x) bind (?z, ?x + 100) ] :means [ go(?x) ]
 
 def test_commit_values_an_option_by_its_arguments_with_its_other_features_at_their_mean():
     world = make_world({}, ("go",))
-    learner = Learner(Sharsha(exploration="greedy", normalize=True, clip=100.0, learn=False))
+    learner = Learner(SharshaSettings(exploration="greedy", normalize=True, clip=100.0, learn=False))
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(UNKNOWN, world.vocabulary), world, learner)
     learner.observe(interpreter.decide().stack, None)
     subs = sorted((vf for vf in learner.functions.values() if vf.names[1:] == ["Sub.?x", "Sub.?y", "Sub.?z"]),
@@ -288,7 +288,7 @@ def test_commit_values_an_option_by_its_arguments_with_its_other_features_at_the
 def test_a_statement_option_ranks_at_value_zero_in_commit_mode():
     world = make_world({}, ("go",))
     source = "Top () :means commit [ go(5) sequence [ go(7) ] ]"
-    learner = Learner(Sharsha(exploration="greedy", normalize=False, learn=False))
+    learner = Learner(SharshaSettings(exploration="greedy", normalize=False, learn=False))
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)
     learner.observe(interpreter.decide().stack, None)
     for vf in learner.functions.values():
@@ -318,7 +318,7 @@ class Line(icarus_lang.World):
 def test_commit_mode_on_a_one_level_plan_learns_exactly_what_sarsa_lambda_learns(traces, lam):
     source = "Top () :requires [ bind (?a, x1()) bind (?b, x2()) ] :means commit [ left() right() ]"
     alpha, gamma = 0.3, 0.9
-    settings = Sharsha(alpha=constant(alpha), gamma=gamma, lam=lam, traces=traces, normalize=False,
+    settings = SharshaSettings(alpha=constant(alpha), gamma=gamma, lam=lam, traces=traces, normalize=False,
                        exploration="epsilon-greedy", epsilon=constant(0.3))
     world = Line()
     learner = Learner(settings, seed=2)
@@ -381,10 +381,10 @@ def test_schedules_at_their_ends_and_between():
 def test_each_bad_setting_is_named(change, message):
     base = dict(exploration="epsilon-greedy", traces="accumulating", gamma=0.9, lam=0.5, clip=5.0,
                 alpha=constant(0.1), epsilon=constant(0.1), temperature=constant(0.5))
-    assert Sharsha(**base).check() is None
-    assert Sharsha(**{**base, "gamma": 1.0, "lam": 0.0, "epsilon": Schedule(1.0, 1.0)}).check() is None
-    assert Sharsha(**{**base, "gamma": 0.0, "lam": 1.0, "epsilon": Schedule(0.0, 0.0)}).check() is None
-    problem = Sharsha(**{**base, **change}).check()
+    assert SharshaSettings(**base).check() is None
+    assert SharshaSettings(**{**base, "gamma": 1.0, "lam": 0.0, "epsilon": Schedule(1.0, 1.0)}).check() is None
+    assert SharshaSettings(**{**base, "gamma": 0.0, "lam": 1.0, "epsilon": Schedule(0.0, 0.0)}).check() is None
+    problem = SharshaSettings(**{**base, **change}).check()
     assert problem is not None and problem.startswith(message), problem
 
 
@@ -392,8 +392,8 @@ def test_the_documented_defaults_are_the_codes():
     # docs/learning.md's settings table: "0.1 → 0.01 linear over 32,000 cycles", "0.99", "true", ...
     doc = (Path(__file__).resolve().parent.parent / "docs" / "learning.md").read_text(encoding="utf-8")
     rows = dict(re.findall(r"^\| `(\w+)` \| ([^|]+?) \|", doc, re.M))
-    defaults = Sharsha()
-    assert set(rows) == {f.name for f in dataclasses.fields(Sharsha)}
+    defaults = SharshaSettings()
+    assert set(rows) == {f.name for f in dataclasses.fields(SharshaSettings)}
     for name, text in rows.items():
         value = getattr(defaults, name)
         if isinstance(value, Schedule):
@@ -411,23 +411,23 @@ def test_the_documented_defaults_are_the_codes():
 
 
 def test_learner_settings_from_toml(tmp_path):
-    base = Sharsha(gamma=0.9, lam=0.5)  # a resumed model's
+    base = SharshaSettings(gamma=0.9, lam=0.5)  # a resumed model's
     assert load_settings(None).learner_over(base) is base
     path = tmp_path / "settings.toml"
     path.write_text("[freeway]\ndensity = 12\n")
-    assert load_settings(path).learner_over(base) == base and load_settings(path).learner == Sharsha()
+    assert load_settings(path).learner_over(base) == base and load_settings(path).learner == SharshaSettings()
     path.write_text("[learner]\ngamma = 0.5\nepsilon = { start = 0.3, end = 0.1, cycles = 100 }\n")
     settings = load_settings(path)
     loaded = settings.learner_over(base)
     assert (loaded.gamma, loaded.lam, loaded.epsilon) == (0.5, 0.5, Schedule(0.3, 0.1, cycles=100))
-    assert (settings.learner.gamma, settings.learner.lam) == (0.5, Sharsha().lam)  # a new run: over the defaults
+    assert (settings.learner.gamma, settings.learner.lam) == (0.5, SharshaSettings().lam)  # a new run: over the defaults
     path.write_text('[learner]\nexploration = "boltzmann"\n')
     with pytest.raises(ConfigError, match="learner: exploration must be one of"):
         load_settings(path)
 
 
 def test_frozen_settings_learn_nothing_choose_greedily_and_keep_the_rest():
-    settings = Sharsha(gamma=0.9, lam=0.5, exploration="softmax", epsilon=Schedule(0.3, 0.1, cycles=100),
+    settings = SharshaSettings(gamma=0.9, lam=0.5, exploration="softmax", epsilon=Schedule(0.3, 0.1, cycles=100),
                        state_features=True)
     frozen = settings.frozen()
     assert (frozen.learn, frozen.exploration) == (False, "greedy")

@@ -22,13 +22,13 @@ def job(**changes) -> Job:
 
 def test_the_window_reward_from_feature_means_is_the_reward_the_table_sums_over_the_window():
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.params import Freeway
+    from icarus_lang.freeway.params import FreewaySettings
     from icarus_lang.freeway.train import Training
     from icarus_lang.rewards import load_reward
 
     result = run_job(job(), str(ROOT))
     reward = load_reward(ROOT / "rewards" / "reckless.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", reward=reward, freeway=Freeway().with_density("high"),
+    training = Training(ROOT / "plans" / "drive.icarus", reward=reward, freeway=FreewaySettings().with_density("high"),
                         seed=3, cycles=500, window=180)
     rewards = []
     for _ in range(500):
@@ -42,13 +42,13 @@ def test_the_window_reward_from_feature_means_is_the_reward_the_table_sums_over_
 
 def test_a_fixed_policy_run_drives_the_trained_runs_world_and_serves_every_driver():
     from icarus_lang import load
-    from icarus_lang.freeway.params import Freeway
+    from icarus_lang.freeway.params import FreewaySettings
     from icarus_lang.freeway.run import Drive
     from icarus_lang.freeway.world import FreewayWorld
 
     fixed = run_job(job(reward="", driver="policy-first", policy="first"), str(ROOT))
     assert "window_reward" not in fixed and fixed["metrics"]["cycles"] == 180
-    world = FreewayWorld(Freeway().with_density("high"), 3)
+    world = FreewayWorld(FreewaySettings().with_density("high"), 3)
     drive = Drive(load(ROOT / "plans" / "drive.icarus", world.vocabulary), world, chooser=FirstChooser())
     weights = {"speed-deviation": -1.0, "nearby-cars": 0.5, "lane-change": -3.0}
     rewards = []

@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 
 from icarus_lang.freeway.features import FEATURES
-from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.train import Training
-from icarus_lang.learning import Sharsha
+from icarus_lang.learning import SharshaSettings
 from icarus_lang.learning.reference import EagerSharsha
 from icarus_lang.rewards import load_reward
 
 
-def shadowed(driver: str, density: str, settings: Sharsha, cycles: int, reference_lam: float | None = None):
+def shadowed(driver: str, density: str, settings: SharshaSettings, cycles: int, reference_lam: float | None = None):
     """Train with the fast learner while the reference is fed the same encodings each update."""
     reward = load_reward(f"rewards/{driver}.toml", FEATURES)
-    training = Training("plans/drive.icarus", reward=reward, freeway=Freeway().with_density(density), learner=settings,
+    training = Training("plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density(density), learner=settings,
                         seed=3, cycles=cycles)
     learner = training.learner
     lam = settings.lam if reference_lam is None else reference_lam
@@ -52,7 +52,7 @@ def shadowed(driver: str, density: str, settings: Sharsha, cycles: int, referenc
                                                              ("airport", "high", "replacing", "additive"),
                                                              ("goldfish", "high", "replacing", "separate")])
 def test_fast_learner_equals_eager_reference_on_the_driving_skill(driver, density, traces, values):
-    settings = dataclasses.replace(Sharsha(), traces=traces, values=values)
+    settings = dataclasses.replace(SharshaSettings(), traces=traces, values=values)
     functions, reference, depths = shadowed(driver, density, settings, 2_000)
     assert max(depths) >= 4  # stacks of four frames and more: Drive > plan > option > action
     assert set(reference.w) <= set(functions) and len(reference.w) >= 8
@@ -63,6 +63,6 @@ def test_fast_learner_equals_eager_reference_on_the_driving_skill(driver, densit
 
 
 def test_the_comparison_notices_a_reference_with_another_trace_decay():
-    functions, reference, _ = shadowed("crowd-hater", "high", Sharsha(), 1_500, reference_lam=0.5)
+    functions, reference, _ = shadowed("crowd-hater", "high", SharshaSettings(), 1_500, reference_lam=0.5)
     differs = [key for key, w in reference.w.items() if not np.allclose(functions[key].weights, w, rtol=1e-6)]
     assert len(differs) >= 3

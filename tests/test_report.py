@@ -18,7 +18,7 @@ from test_experiments import paper_like
 
 from icarus_lang.experiments import figures
 from icarus_lang.experiments.claims import evaluate
-from icarus_lang.experiments.protocol import Protocol
+from icarus_lang.experiments.protocol import ProtocolSettings
 from icarus_lang.experiments.report import write_report
 from icarus_lang.experiments.runner import Outcome
 from icarus_lang.experiments.summary import summarise
@@ -123,7 +123,7 @@ def test_the_report_writes_every_section_and_keeps_fixed_policies_out_of_runs_cs
                       "cycles": 600, "window": 300, "plan": "p", "reward": ""},
               "metrics": runs[0]["metrics"], "seconds": 0.0, "feature_means": {"nearby-cars": v}}
              for density in ("low", "high") for p, v in (("first", 0.1), ("random", 0.3)) for k in range(4)]
-    report = write_report(Outcome(results=runs + fixed), Protocol(runs=4, cycles=600, window=300), tmp_path)
+    report = write_report(Outcome(results=runs + fixed), ProtocolSettings(runs=4, cycles=600, window=300), tmp_path)
     rows = list(csv.DictReader(io.StringIO((tmp_path / "runs.csv").read_text())))
     assert len(rows) == len(runs) and {r["cycles"] for r in rows} == {"600"}
     assert len(list(csv.DictReader(io.StringIO((tmp_path / "policies.csv").read_text())))) == len(fixed)
@@ -185,7 +185,7 @@ def test_the_report_is_written_when_no_run_of_a_density_ever_had_a_car_ahead(tmp
     for r in runs:
         if r["job"]["density"] == "high":
             r["metrics"]["following_distance"] = None
-    report = write_report(Outcome(results=runs), Protocol(runs=3, cycles=600, window=300), tmp_path)
+    report = write_report(Outcome(results=runs), ProtocolSettings(runs=3, cycles=600, window=300), tmp_path)
     shrink = claim(report.claims, "At high density following distances shrink")
     assert shrink.holds is None and "not measured" in (tmp_path / "claims.md").read_text()
     spread = report.reliability["spread"]["high"]["safe"]["following_distance"]

@@ -19,10 +19,10 @@ from test_cli import DRIVE, ROOT, icarus, icarus_command
 
 from icarus_lang import checkpoint, cli
 from icarus_lang.freeway.features import FEATURES, Metrics
-from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.run import RECORDED_FEATURES
 from icarus_lang.freeway.train import Training
-from icarus_lang.learning.settings import Sharsha
+from icarus_lang.learning.settings import SharshaSettings
 from icarus_lang.models import save_model
 from icarus_lang.rewards import load_reward
 
@@ -37,12 +37,12 @@ def other_warnings(output: str) -> list[str]:
 
 def training(density: str, cycles: int, state: dict | None = None, plan=DRIVE, window: int = WINDOW) -> Training:
     reward = load_reward(REWARD, FEATURES)
-    return Training(str(plan), reward=reward, freeway=Freeway().with_density(density), seed=SEED, cycles=cycles,
+    return Training(str(plan), reward=reward, freeway=FreewaySettings().with_density(density), seed=SEED, cycles=cycles,
                     window=window, state=state)
 
 
 def identity(density: str, plan=DRIVE) -> dict:
-    return checkpoint.identity(str(plan), load_reward(REWARD, FEATURES), Freeway().with_density(density), Sharsha(),
+    return checkpoint.identity(str(plan), load_reward(REWARD, FEATURES), FreewaySettings().with_density(density), SharshaSettings(),
                                SEED)
 
 

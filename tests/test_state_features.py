@@ -5,19 +5,19 @@ from __future__ import annotations
 import dataclasses
 
 from icarus_lang.freeway.features import CONDITIONS, FEATURES
-from icarus_lang.freeway.params import Freeway
+from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.run import Drive
 from icarus_lang.freeway.train import Training, evaluation_learner
 from icarus_lang.freeway.world import FreewayWorld
-from icarus_lang.learning import Sharsha
+from icarus_lang.learning import SharshaSettings
 from icarus_lang.rewards import load_reward
 
-ON = dataclasses.replace(Sharsha(), state_features=True)
+ON = dataclasses.replace(SharshaSettings(), state_features=True)
 
 
 def trained(driver: str, cycles: int = 600) -> Training:
     reward = load_reward(f"rewards/{driver}.toml", FEATURES)
-    training = Training("plans/drive.icarus", reward=reward, freeway=Freeway().with_density("high"), learner=ON,
+    training = Training("plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density("high"), learner=ON,
                         seed=5, cycles=cycles, diagnostics=None)
     seen = []
     encode_stack = training.learner.encoder.encode_stack
@@ -56,7 +56,7 @@ def test_a_trained_model_is_driven_with_the_same_state_features():
     training = trained("crowd-lover")
     model = training.model()
     assert model.learner.state_features
-    world = FreewayWorld(Freeway().with_density("high"), 5)
+    world = FreewayWorld(FreewaySettings().with_density("high"), 5)
     learner = evaluation_learner(model, world)
     assert learner.encoder.state == ("nearby-cars",)
     drive = Drive(training.drive.interpreter.program, world, learner=learner)

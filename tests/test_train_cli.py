@@ -38,9 +38,9 @@ def test_train_saves_a_readable_model_and_reports(trained):
     data = json.loads(model.read_text())
     assert data["format"] == "icarus-model" and data["cycles"] == 3000 and data["seed"] == 2
     assert data["plan"]["sha256"] and data["reward"]["weights"] == {"speed-deviation": -1.0}
-    from icarus_lang.learning import Sharsha
+    from icarus_lang.learning import SharshaSettings
 
-    assert data["learner"]["gamma"] == Sharsha().gamma and data["world"]["freeway"]["density"] == 25.0
+    assert data["learner"]["gamma"] == SharshaSettings().gamma and data["world"]["freeway"]["density"] == 25.0
     assert not any(name.startswith("state.") for vf in data["value_functions"].values() for name in vf["features"])
     options = [k for k in data["value_functions"] if k.split(">")[-1].startswith("move-left@")]
     assert options, list(data["value_functions"])

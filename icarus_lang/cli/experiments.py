@@ -111,10 +111,10 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     (see rewards/search/road-rage.toml).
     """
     from icarus_lang.experiments.search import load_space, run_search
-    from icarus_lang.learning import Sharsha
+    from icarus_lang.learning import SharshaSettings
 
     space = load_space(space_file)
-    warn_exploration(Sharsha(), cycles, min(window, cycles))  # a search trains with the default learner
+    warn_exploration(SharshaSettings(), cycles, min(window, cycles))  # a search trains with the default learner
     for path in (space.plan, space.baseline):
         if path and not Path(path).is_file():
             abort(f"{space_file}: {path}: no such file")

@@ -63,7 +63,7 @@ class Job:
 
 
 @dataclass(frozen=True)
-class Protocol:
+class ProtocolSettings:
     """One experiment's settings; every run is a (plan, driver, density, seed) job."""
 
     drivers: tuple[str, ...] = PAPER_DRIVERS  #: reward tables, by file stem in ``rewards``
@@ -110,7 +110,7 @@ class Protocol:
         return Job(study, plan, str(Path(self.rewards) / f"{driver}.toml"), driver, density, seed, self.cycles,
                    self.window, self.config)
 
-    def with_options(self, **options) -> Protocol:
+    def with_options(self, **options) -> ProtocolSettings:
         """This protocol with the command line's options over it (None: not given); the window at most the run."""
         from .policies import check_policy
 
@@ -127,7 +127,7 @@ class Protocol:
         return dataclasses.asdict(self)
 
 
-def protocol_from_table(data, file: str) -> Protocol:
+def protocol_from_table(data, file: str) -> ProtocolSettings:
     """The paper's protocol overridden by the [experiment] table of TOML file ``file``; its runs read that file's
     [freeway] and [learner] tables."""
     from .policies import check_policy
@@ -141,7 +141,7 @@ def protocol_from_table(data, file: str) -> Protocol:
     for key in LISTS:
         if key in data and not all(isinstance(x, (str, int, float)) for x in data[key]):
             raise ConfigError(file, f"experiment.{key}", "expected a list of names")
-    protocol = build(Protocol, {k: _as_field(k, v) for k, v in data.items()}, file, "experiment.")
+    protocol = build(ProtocolSettings, {k: _as_field(k, v) for k, v in data.items()}, file, "experiment.")
     for policy in protocol.policies:
         check_policy(policy, file)
     return dataclasses.replace(protocol, config=file)

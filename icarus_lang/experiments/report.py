@@ -13,7 +13,7 @@ from pathlib import Path
 from . import figures
 from .claims import Claim, evaluate
 from .policies import quality, quality_markdown
-from .protocol import Protocol
+from .protocol import ProtocolSettings
 from .reliability import reliability, reliability_markdown
 from .runner import Outcome, write_json, write_text
 from .summary import policies_csv, runs_csv, summarise, summary_csv
@@ -35,7 +35,7 @@ def split(results: list[dict]) -> tuple[list[dict], list[dict]]:
     return [r for r in results if not r["job"].get("policy")], [r for r in results if r["job"].get("policy")]
 
 
-def write_report(outcome: Outcome, protocol: Protocol, out: Path) -> Report:
+def write_report(outcome: Outcome, protocol: ProtocolSettings, out: Path) -> Report:
     """Write runs.csv/json, policies.csv/json, summary.csv/json, claims.md/json and the figures."""
     out.mkdir(parents=True, exist_ok=True)
     trained, fixed = split(outcome.results)
@@ -75,7 +75,7 @@ def paired_text(claim: Claim) -> str:
             f"(the other way {p['losses']}, tied {p['ties']}; sign test p = {p['p']:.3g})")
 
 
-def claims_markdown(report: Report, protocol: Protocol, outcome: Outcome) -> str:
+def claims_markdown(report: Report, protocol: ProtocolSettings, outcome: Outcome) -> str:
     claims = report.claims
     held = sum(c.holds is True for c in claims)
     measured = sum(c.holds is not None for c in claims)

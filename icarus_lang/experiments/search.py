@@ -20,7 +20,7 @@ from .. import __version__
 from ..config import read_toml
 from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
-from ..learning.settings import Sharsha
+from ..learning.settings import SharshaSettings
 from ..models import file_sha256
 from .protocol import Job
 from .runner import ray_session, run_jobs, write_json, write_text
@@ -109,7 +109,7 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
     setup = {"weights": {f: list(b) for f, b in space.weights.items()}, "objective": space.objective,
              "plan": space.plan, "plan_sha256": file_sha256(space.plan), "density": space.density,
              "runs": runs, "cycles": cycles, "window": window, "seed": seed,
-             "learner": asdict(Sharsha()), "version": __version__}
+             "learner": asdict(SharshaSettings()), "version": __version__}
     if not study.trials:
         study.set_user_attr("setup", setup)
     elif study.user_attrs.get("setup") != setup:

@@ -81,7 +81,7 @@ DENSITIES = {"low": 8.0, "high": 25.0}
 
 
 @dataclass(frozen=True)
-class Freeway:
+class FreewaySettings:
     """A whole freeway scenario: road, traffic and agent settings."""
 
     density: float = DENSITIES["low"]  #: traffic cars per mile per lane
@@ -120,7 +120,7 @@ class Freeway:
             return "mobil.interval must be at least 1"
         return None
 
-    def with_density(self, density: float | str) -> Freeway:
+    def with_density(self, density: float | str) -> FreewaySettings:
         return replace(self, density=DENSITIES[density] if isinstance(density, str) else float(density))
 
 

@@ -11,20 +11,20 @@ from pathlib import Path
 
 from .. import load
 from ..errors import ConfigError
-from ..learning import Divergence, Learner, Sharsha
+from ..learning import Divergence, Learner, SharshaSettings
 from ..learning.diagnostics import Diagnostics, DiagnosticsSettings, Report
 from ..learning.values import ValueFunction
 from ..models import Model, file_sha256
 from ..rewards import RewardTable
 from .features import CONDITIONS
-from .params import Freeway
+from .params import FreewaySettings
 from .run import Drive
 from .world import FreewayWorld
 
 EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the world's
 
 
-def reward_state(world: FreewayWorld, weights: dict[str, float], settings: Sharsha) -> dict:
+def reward_state(world: FreewayWorld, weights: dict[str, float], settings: SharshaSettings) -> dict:
     """The state features a learner values frames by: the current values of the reward's own conditions."""
     if not settings.state_features:
         return {}
@@ -52,12 +52,12 @@ class Training:
     """
 
     def __init__(self, plan_file: str | Path, *, reward: RewardTable, cycles: int, seed: int = 0,
-                 freeway: Freeway | None = None, learner: Sharsha | None = None, window: int | None = None,
+                 freeway: FreewaySettings | None = None, learner: SharshaSettings | None = None, window: int | None = None,
                  resume: Model | None = None, state: dict | None = None,
                  diagnostics: DiagnosticsSettings | None = DiagnosticsSettings()):
         """``freeway`` and ``learner`` settings default to the code's; ``window`` to the whole run."""
-        freeway = freeway if freeway is not None else Freeway()
-        learner = learner if learner is not None else Sharsha()
+        freeway = freeway if freeway is not None else FreewaySettings()
+        learner = learner if learner is not None else SharshaSettings()
         self.plan_file, self.reward, self.freeway, self.seed, self.cycles = str(plan_file), reward, freeway, seed, cycles
         self.world = FreewayWorld(freeway, seed)
         program = load(plan_file, self.world.vocabulary)

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import IcarusError
 from ..world import World
 from . import kernels
-from .params import MOBIL, MPH, Freeway
+from .params import MOBIL, MPH, FreewaySettings
 from .traffic import Layout, Moves, candidate_moves, idm_scalar, resolve_conflicts
 from .vocabulary import ACTIONS, SENSORS
 
@@ -43,10 +43,10 @@ class Car:
 class FreewayWorld(World):
     """A three-lane ring road of traffic and one agent car, fixed by ``settings`` and ``seed``."""
 
-    def __init__(self, settings: Freeway | None = None, seed: int = 0, warmup: float = 60.0):
-        self._initialise(settings or Freeway(), seed, warmup, None)
+    def __init__(self, settings: FreewaySettings | None = None, seed: int = 0, warmup: float = 60.0):
+        self._initialise(settings or FreewaySettings(), seed, warmup, None)
 
-    def _initialise(self, settings: Freeway, seed: int, warmup: float, scene) -> None:
+    def _initialise(self, settings: FreewaySettings, seed: int, warmup: float, scene) -> None:
         super().__init__()
         self.settings = s = settings
         self.rng = np.random.default_rng(seed)
@@ -106,14 +106,14 @@ class FreewayWorld(World):
 
     @classmethod
     def from_scene(cls, cars: list[tuple[int, float, float]], agent: tuple[int, float, float],
-                   settings: Freeway | None = None, desired: list[float] | None = None) -> FreewayWorld:
+                   settings: FreewaySettings | None = None, desired: list[float] | None = None) -> FreewayWorld:
         """A world in a given state, for tests and for exploring a situation.
 
         ``cars`` are (lane, position ft, speed mph) with lanes 0 left to 2
         right; ``agent`` likewise; ``desired`` the cars' desired speeds (mph,
         default their speeds). The ring keeps ``settings.road_length``.
         """
-        base = settings or Freeway()
+        base = settings or FreewaySettings()
         if desired is not None and (len(desired) != len(cars) or min(desired, default=1.0) <= 0):
             raise ValueError("scene: give each car a positive desired speed")
         density = len(cars) * 5280.0 / (base.lanes * base.road_length)

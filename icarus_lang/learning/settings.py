@@ -31,7 +31,7 @@ class Schedule:
 
 
 @dataclass(frozen=True)
-class Sharsha:
+class SharshaSettings:
     """SHARSHA's settings (docs/learning.md gives the update they parameterise)."""
 
     # The step size decays so that each run's values settle, as stochastic approximation needs.
@@ -83,7 +83,7 @@ class Sharsha:
             return "clip must be positive"
         return None
 
-    def frozen(self) -> Sharsha:
+    def frozen(self) -> SharshaSettings:
         """These settings for evaluating trained values: nothing learned (values and statistics left alone),
         the greedy choice at every choice point."""
         return dataclasses.replace(self, learn=False, exploration="greedy")

@@ -34,7 +34,7 @@ from operator import mul
 
 from ..errors import IcarusError
 from ..runtime import Action, Frame
-from .settings import Sharsha
+from .settings import SharshaSettings
 from .values import Encoder, Encoding, ValueFunction
 
 # Fold the decay factor into the traces, and restart the accumulator, once the factor is this
@@ -55,11 +55,11 @@ class Learner:
     and the reward that followed the previous one.
     """
 
-    def __init__(self, settings: Sharsha | None = None, seed: int = 0,
+    def __init__(self, settings: SharshaSettings | None = None, seed: int = 0,
                  functions: dict[str, ValueFunction] | None = None, cycle: int = 0,
                  state: tuple[str, ...] = (), read_state=None):
         """``state``: names of world quantities every value function also sees; ``read_state()`` their values now."""
-        self.settings = settings or Sharsha()
+        self.settings = settings or SharshaSettings()
         self.functions: dict[str, ValueFunction] = functions if functions is not None else {}
         self.encoder = Encoder(self.functions, state, read_state)
         self._additive = self.settings.values == "additive"
