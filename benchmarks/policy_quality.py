@@ -59,9 +59,10 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="folder for the runs (default: a temporary one)")
     parser.add_argument("--config", default="", help="TOML file with [learner] (and [freeway]) settings, e.g. a variant")
     args = parser.parse_args()
-    protocol = ProtocolSettings().with_options(drivers=names(args.drivers), densities=names(args.densities), seed=args.seed,
-                                       runs=args.runs, cycles=args.cycles, window=args.window, road_rage=False,
-                                       policies=names(args.policies), fixed_policies=True, config=args.config)
+    protocol = ProtocolSettings().with_options(drivers=names(args.drivers), densities=names(args.densities),
+                                               seed=args.seed, runs=args.runs, cycles=args.cycles, window=args.window,
+                                               road_rage=False, policies=names(args.policies), fixed_policies=True,
+                                               config=args.config)
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(args.out) if args.out else Path(scratch)
         started = time.perf_counter()

@@ -58,7 +58,8 @@ def remove_leftovers(model_path: str | Path) -> None:
             leftover.unlink(missing_ok=True)
 
 
-def identity(plan_file: str | Path, reward: RewardTable, freeway: FreewaySettings, learner: SharshaSettings, seed: int) -> dict:
+def identity(plan_file: str | Path, reward: RewardTable, freeway: FreewaySettings, learner: SharshaSettings,
+             seed: int) -> dict:
     """What makes two training runs the same run: a checkpoint continues only the run it came from."""
     settings = {"plan_sha256": file_sha256(plan_file), "reward": dict(reward.weights), "seed": seed,
                 "freeway": dataclasses.asdict(freeway), "learner": dataclasses.asdict(learner)}
@@ -135,7 +136,8 @@ def resumed_learner(resume: Resume) -> SharshaSettings:
         return resume.model.learner
     from .learning.settings import SharshaSettings
 
-    return build(SharshaSettings, resume.state["identity"].get("learner", {}), resume.state["file"], "identity.learner.")
+    return build(SharshaSettings, resume.state["identity"].get("learner", {}), resume.state["file"],
+                 "identity.learner.")
 
 
 def match(resume: Resume, current: dict) -> Resume:

@@ -28,7 +28,7 @@ class Settings:
     """What a ``--config`` file sets, each part over the code's defaults."""
 
     freeway: FreewaySettings = field(default_factory=FreewaySettings)  #: the world: road, traffic, the agent's car
-    learner: SharshaSettings = field(default_factory=SharshaSettings)  #: SHARSHA, for a run that does not resume a model
+    learner: SharshaSettings = field(default_factory=SharshaSettings)  #: SHARSHA (a new run's; see learner_over)
     experiment: ProtocolSettings = field(default_factory=ProtocolSettings)  #: what ``icarus experiment`` runs
     file: str | None = None  #: the file read (None: the defaults alone); errors name it
     learner_keys: tuple[str, ...] = ()  #: the learner settings the file gives, which override a resumed model's

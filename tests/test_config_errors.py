@@ -112,13 +112,15 @@ def test_one_file_is_read_once_for_the_world_the_learner_and_the_experiment(tmp_
     assert (settings.freeway.density, settings.freeway.idm.time_headway) == (12.0, 1.2)
     assert settings.freeway_at("high").density == 25.0 and settings.freeway_at("high").idm.time_headway == 1.2
     assert settings.learner.gamma == 0.5 and settings.learner_keys == ("gamma",)
-    assert (settings.experiment.runs, settings.experiment.drivers, settings.experiment.config) == (3, ("safe",), str(path))
+    experiment = settings.experiment
+    assert (experiment.runs, experiment.drivers, experiment.config) == (3, ("safe",), str(path))
     assert {job.config for job in settings.experiment.jobs()} == {str(path)}  # every run reads the same file
 
 
 @pytest.mark.parametrize("text, tables, key, expected", [
     ("[learner]\ngamma = 0.5\n", ("freeway",), "learner", "unknown table; expected [freeway]"),
-    ("[experiment]\nruns = 3\n", ("freeway", "learner"), "experiment", "unknown table; expected [freeway] and [learner]"),
+    ("[experiment]\nruns = 3\n", ("freeway", "learner"), "experiment",
+     "unknown table; expected [freeway] and [learner]"),
     ("density = 12\n", ("freeway",), "density", "unknown table; expected [freeway]"),
     ("[freeway]\nlanes = 4\n", ("freeway",), "freeway.lanes", "the freeway world has 3 lanes"),
     ("[learner]\ngama = 0.5\n", ("freeway", "learner"), "learner.gama", "unknown setting; expected one of alpha, "),

@@ -65,8 +65,8 @@ Any ()
 """
 
 
-def drive_toy(source: str, settings: SharshaSettings, cycles: int, diagnostics: DiagnosticsSettings, window_from: int = 0,
-              on_cycle=None):
+def drive_toy(source: str, settings: SharshaSettings, cycles: int, diagnostics: DiagnosticsSettings,
+              window_from: int = 0, on_cycle=None):
     """Train (or just run) a program on the Counter world with the diagnostics as its chooser."""
     world = Counter()
     learner = Learner(settings, seed=3)

@@ -182,8 +182,8 @@ def test_a_small_experiment_end_to_end_is_deterministic_and_resumes(tmp_path):
 
 
 def test_a_failing_run_is_reported_and_the_others_are_saved(tmp_path):
-    protocol = ProtocolSettings(drivers=("airport",), runs=2, cycles=200, window=100, densities=("low",), road_rage=False,
-                        fixed_policies=False)
+    protocol = ProtocolSettings(drivers=("airport",), runs=2, cycles=200, window=100, densities=("low",),
+                                road_rage=False, fixed_policies=False)
     jobs = protocol.jobs()
     jobs.append(dataclasses.replace(jobs[0], seed=99, reward="rewards/no-such-driver.toml"))
     outcome = run_jobs(jobs, tmp_path, str(ROOT), workers=1)

@@ -263,7 +263,8 @@ def test_ray_workers_running_other_code_than_the_command_are_refused(tmp_path, m
     assert package_digest(stale / "icarus_lang", grammar) != code_identity()["digest"]
     assert package_digest(ROOT / "icarus_lang", grammar) == code_identity()["digest"]
 
-    job = ProtocolSettings(drivers=("safe",), runs=1, cycles=20, window=10, densities=("low",), road_rage=False).jobs()[0]
+    job = ProtocolSettings(drivers=("safe",), runs=1, cycles=20, window=10, densities=("low",),
+                           road_rage=False).jobs()[0]
     monkeypatch.chdir(stale)  # enough today for Ray workers to import it; PYTHONPATH makes sure
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False,
              runtime_env={"env_vars": {"PYTHONPATH": str(stale)}})

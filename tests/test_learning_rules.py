@@ -420,7 +420,7 @@ def test_learner_settings_from_toml(tmp_path):
     settings = load_settings(path)
     loaded = settings.learner_over(base)
     assert (loaded.gamma, loaded.lam, loaded.epsilon) == (0.5, 0.5, Schedule(0.3, 0.1, cycles=100))
-    assert (settings.learner.gamma, settings.learner.lam) == (0.5, SharshaSettings().lam)  # a new run: over the defaults
+    assert (settings.learner.gamma, settings.learner.lam) == (0.5, SharshaSettings().lam)  # a new run: the defaults
     path.write_text('[learner]\nexploration = "boltzmann"\n')
     with pytest.raises(ConfigError, match="learner: exploration must be one of"):
         load_settings(path)

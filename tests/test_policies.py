@@ -16,8 +16,8 @@ from icarus_lang.experiments.runner import run_job
 
 
 def job(**changes) -> Job:
-    return dataclasses.replace(Job("paper", "plans/drive.icarus", "rewards/reckless.toml", "reckless", "high", 3, 500, 180),
-                               **changes)
+    trained = Job("paper", "plans/drive.icarus", "rewards/reckless.toml", "reckless", "high", 3, 500, 180)
+    return dataclasses.replace(trained, **changes)
 
 
 def test_the_window_reward_from_feature_means_is_the_reward_the_table_sums_over_the_window():

@@ -18,8 +18,8 @@ from icarus_lang.rewards import load_reward
 def shadowed(driver: str, density: str, settings: SharshaSettings, cycles: int, reference_lam: float | None = None):
     """Train with the fast learner while the reference is fed the same encodings each update."""
     reward = load_reward(f"rewards/{driver}.toml", FEATURES)
-    training = Training("plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density(density), learner=settings,
-                        seed=3, cycles=cycles)
+    training = Training("plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density(density),
+                        learner=settings, seed=3, cycles=cycles)
     learner = training.learner
     lam = settings.lam if reference_lam is None else reference_lam
     reference = EagerSharsha(settings.gamma, lam, settings.traces == "replacing", settings.values == "additive")

@@ -42,8 +42,8 @@ def training(density: str, cycles: int, state: dict | None = None, plan=DRIVE, w
 
 
 def identity(density: str, plan=DRIVE) -> dict:
-    return checkpoint.identity(str(plan), load_reward(REWARD, FEATURES), FreewaySettings().with_density(density), SharshaSettings(),
-                               SEED)
+    return checkpoint.identity(str(plan), load_reward(REWARD, FEATURES), FreewaySettings().with_density(density),
+                               SharshaSettings(), SEED)
 
 
 def run_to(run: Training, end: int, saves=None) -> Training:

@@ -20,7 +20,8 @@ from .progress import progress
 @click.option("--density", default="low", show_default=True, metavar="low|high|N",
               help="Traffic density: a named scenario or cars per mile per lane.")
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles to run (0.2 s each).")
-@click.option("--seed", default=0, show_default=True, type=int, help="Fixes traffic and the agent's start: same seed, same run.")
+@click.option("--seed", default=0, show_default=True, type=int,
+              help="Fixes traffic and the agent's start: same seed, same run.")
 @click.option("--window", type=click.IntRange(1), metavar="N",
               help="Report metrics over the last N cycles (default: all).")
 @click.option("--config", type=click.Path(exists=True, dir_okay=False), help="TOML file with [freeway] settings.")
@@ -76,7 +77,8 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
                         shown.update(task, completed=cycle + 1, rate=f"{rate:,.0f} cycles/s")
     except KeyboardInterrupt:
         errors.print(f"[yellow]interrupted after {drive.cycle} cycles[/]")
-        console.print(display.metrics_table(drive.metrics.summary(), METRICS, f"behaviour over {drive.metrics.cycles:,} cycles"))
+        console.print(display.metrics_table(drive.metrics.summary(), METRICS,
+                                            f"behaviour over {drive.metrics.cycles:,} cycles"))
         sys.exit(130)
     title = (f"{file.name}, density {settings.density:g} cars/mile/lane ({settings.traffic_cars} cars), seed {seed}: "
              f"behaviour over {drive.metrics.cycles:,} cycles")

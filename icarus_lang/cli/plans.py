@@ -28,7 +28,8 @@ world_option = click.option("--world", type=click.Choice(WORLDS), default="freew
                                  "only).")
 vocabulary_option = click.option("--vocabulary", "vocabulary_file", type=click.Path(exists=True, dir_okay=False),
                                  help="Check against sensors and actions declared in a TOML file instead.")
-top_option = click.option("--top", metavar="PLAN", help="The plan evaluated each cycle (default: the first in the file).")
+top_option = click.option("--top", metavar="PLAN",
+                          help="The plan evaluated each cycle (default: the first in the file).")
 
 
 def vocabulary(world: str, vocabulary_file: str | None):

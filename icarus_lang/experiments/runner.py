@@ -56,8 +56,9 @@ def run_job(job: Job, root: str = ".") -> dict:
         from ..freeway.train import Training
 
         reward = load_reward(base / job.reward, FEATURES)
+        # An experiment keeps metrics, not diagnostics.
         drive = Training(base / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
-                         cycles=cycles, window=window, diagnostics=None).drive  # an experiment keeps metrics, not diagnostics
+                         cycles=cycles, window=window, diagnostics=None).drive
     sums = dict.fromkeys(FEATURES, 0.0)
     for cycle in range(cycles):
         features = drive.step().features

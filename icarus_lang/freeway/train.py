@@ -52,8 +52,8 @@ class Training:
     """
 
     def __init__(self, plan_file: str | Path, *, reward: RewardTable, cycles: int, seed: int = 0,
-                 freeway: FreewaySettings | None = None, learner: SharshaSettings | None = None, window: int | None = None,
-                 resume: Model | None = None, state: dict | None = None,
+                 freeway: FreewaySettings | None = None, learner: SharshaSettings | None = None,
+                 window: int | None = None, resume: Model | None = None, state: dict | None = None,
                  diagnostics: DiagnosticsSettings | None = DiagnosticsSettings()):
         """``freeway`` and ``learner`` settings default to the code's; ``window`` to the whole run."""
         freeway = freeway if freeway is not None else FreewaySettings()
