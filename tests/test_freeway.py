@@ -11,6 +11,7 @@ import pytest
 import icarus_lang
 from icarus_lang.freeway.features import FEATURES, Metrics
 from icarus_lang.freeway.params import MOBIL, MPH, Freeway, describe
+from icarus_lang.freeway.road import Road
 from icarus_lang.freeway.run import Drive
 from icarus_lang.freeway.vocabulary import ACTIONS, SENSORS
 from icarus_lang.freeway.world import FreewayWorld, IllegalAction
@@ -23,11 +24,20 @@ def drive_program(world):
     return icarus_lang.load(DRIVE, world.vocabulary)
 
 
+def sense(world, name, *args):
+    """A sensor's value, read through the table plans read it from."""
+    return world.sensor_functions[name](*args)
+
+
+def act(world, name):
+    world.execute(icarus_lang.Action(name, (), None, None))
+
+
 def lane_gaps(world: FreewayWorld) -> np.ndarray:
     """Bumper-to-bumper gaps between consecutive traffic cars in each lane, computed from scratch."""
     s, gaps = world.settings, []
     for lane in range(s.lanes):
-        xs = np.sort(world.x[world.lane == lane])
+        xs = np.sort(world.road.x[world.road.lane == lane])
         if len(xs) > 1:
             gaps.append((np.roll(xs, -1) - xs) % s.road_length - s.car_length)
     return np.concatenate(gaps) if gaps else np.array([np.inf])
@@ -45,13 +55,13 @@ def test_physics_invariants_over_long_runs(density, seed):
     for cycle in range(6000):
         drive.step()
         min_gap = min(min_gap, lane_gaps(world).min())
-        assert len(world.x) == cars and np.all((world.x >= 0) & (world.x < world.settings.road_length))
-        assert np.all((world.v >= 0) & (world.v <= world.v0 + 0.5 * MPH))
+        assert len(world.road.x) == cars and np.all((world.road.x >= 0) & (world.road.x < world.settings.road_length))
+        assert np.all((world.road.v >= 0) & (world.road.v <= world.road.v0 + 0.5 * MPH))
         assert 0 <= world.av <= world.settings.agent.max_speed * MPH
-        lanes_seen.update(np.unique(world.lane).tolist())
+        lanes_seen.update(np.unique(world.road.lane).tolist())
         if cycle % 10 == 0:
             for lane in range(3):
-                speeds[lane].extend(world.v[world.lane == lane].tolist())
+                speeds[lane].extend(world.road.v[world.road.lane == lane].tolist())
     assert min_gap > 0, "two traffic cars touched"
     assert lanes_seen <= {0, 1, 2}
     assert drive.metrics.collisions == 0
@@ -63,11 +73,11 @@ def test_physics_invariants_over_long_runs(density, seed):
 
 def test_density_is_constant():
     world = FreewayWorld(Freeway().with_density(17.5), seed=3)
-    before = sorted(zip(world.lane.tolist(), range(world.n)))
+    before = sorted(zip(world.road.lane.tolist(), range(world.n)))
     for _ in range(500):
         world.execute(None)
         world.advance()
-    assert world.n == round(17.5 * 3) and len(world.x) == world.n
+    assert world.n == round(17.5 * 3) and len(world.road.x) == world.n
     assert len({car for _, car in before}) == world.n
 
 
@@ -78,7 +88,7 @@ def test_same_seed_same_trajectory_bit_for_bit():
         states = []
         for _ in range(1500):
             step = drive.step()
-            states.append((world.x.copy(), world.v.copy(), world.lane.copy(), world.ax, world.av,
+            states.append((world.road.x.copy(), world.road.v.copy(), world.road.lane.copy(), world.ax, world.av,
                            repr(step.decision.action)))
         return states
 
@@ -86,6 +96,18 @@ def test_same_seed_same_trajectory_bit_for_bit():
     assert all(np.array_equal(p[0], q[0]) and np.array_equal(p[1], q[1]) and np.array_equal(p[2], q[2])
                and p[3:] == q[3:] for p, q in zip(a, b))
     assert not np.array_equal(a[-1][0], c[-1][0])
+
+
+def test_the_road_steps_its_traffic_without_the_world():
+    """The warm-up is the road alone: a road built and stepped from the seed, with no agent's car
+    and no world, reaches the traffic the world placed its car into."""
+    settings = Freeway().with_density("high")
+    world = FreewayWorld(settings, seed=9, warmup=10.0)
+    road = Road(settings, np.random.default_rng(9))
+    for cycle in range(50):
+        road.step(cycle % settings.mobil.interval == 0)
+    for got, want in ((road.x, world.road.x), (road.v, world.road.v), (road.lane, world.road.lane)):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_the_world_provides_exactly_its_declared_vocabulary():
@@ -117,62 +139,62 @@ def test_sensors_on_a_hand_made_scene():
     w = scene()
     closing_ahead = (60 - 40) * MPH  # ft/s
     closing_behind = (70 - 60) * MPH
-    assert w.sense_velocity() == pytest.approx(60)
-    assert w.sense_target_speed() == 62 and w.sense_lane() == 2
-    assert w.sense_car_ahead_center().id == 0 and w.sense_car_behind_center().id == 1
-    assert w.sense_velocity(w.sense_car_ahead_center()) == pytest.approx(40)
-    assert w.sense_distance_ahead() == pytest.approx(185) and w.sense_distance_behind() == pytest.approx(65)
-    assert w.sense_time_to_impact() == pytest.approx(185 / closing_ahead)
-    assert w.sense_time_to_impact_behind() == pytest.approx(65 / closing_behind)
-    assert w.sense_car_ahead_left().id == 2 and w.sense_car_behind_left().id == 3
-    assert w.sense_car_ahead_right() is None and w.sense_car_behind_right() is None  # 685 ft: out of range
-    assert w.sense_distance(w.cars[2]) == pytest.approx(85) and w.sense_distance(w.cars[1]) == pytest.approx(-65)
-    assert w.sense_lane_clear_left() is False  # car 3 is alongside
-    assert w.sense_lane_clear_right() is True
-    assert w.sense_cars_near_left() == 2 and w.sense_cars_near_right() == 0
-    assert w.sense_nearby_cars() == 3  # car 1 behind (65 ft), cars 2 and 3 on the left; car 0 at 185 ft is not near
-    assert w.sense_changing_lanes() is False
+    assert sense(w, "velocity") == pytest.approx(60)
+    assert sense(w, "target-speed") == 62 and sense(w, "lane") == 2
+    assert sense(w, "car-ahead-center").id == 0 and sense(w, "car-behind-center").id == 1
+    assert sense(w, "velocity", sense(w, "car-ahead-center")) == pytest.approx(40)
+    assert sense(w, "distance-ahead") == pytest.approx(185) and sense(w, "distance-behind") == pytest.approx(65)
+    assert sense(w, "time-to-impact") == pytest.approx(185 / closing_ahead)
+    assert sense(w, "time-to-impact-behind") == pytest.approx(65 / closing_behind)
+    assert sense(w, "car-ahead-left").id == 2 and sense(w, "car-behind-left").id == 3
+    assert sense(w, "car-ahead-right") is None and sense(w, "car-behind-right") is None  # 685 ft: out of range
+    assert sense(w, "distance", w.cars[2]) == pytest.approx(85) and sense(w, "distance", w.cars[1]) == pytest.approx(-65)
+    assert sense(w, "lane-clear-left") is False  # car 3 is alongside
+    assert sense(w, "lane-clear-right") is True
+    assert sense(w, "cars-near-left") == 2 and sense(w, "cars-near-right") == 0
+    assert sense(w, "nearby-cars") == 3  # car 1 behind (65 ft), cars 2 and 3 on the left; car 0 at 185 ft is not near
+    assert sense(w, "changing-lanes") is False
 
 
 def test_missing_cars_are_none():
     w = FreewayWorld.from_scene([(2, 4000, 60)], (0, 100, 50))
-    assert w.sense_car_ahead_center() is None and w.sense_distance_ahead() is None
-    assert w.sense_time_to_impact() is None and w.sense_time_to_impact_behind() is None
-    assert w.sense_cars_near_left() is None and w.sense_car_ahead_left() is None
-    assert w.sense_lane_clear_left() is False and w.sense_lane_clear_right() is True
+    assert sense(w, "car-ahead-center") is None and sense(w, "distance-ahead") is None
+    assert sense(w, "time-to-impact") is None and sense(w, "time-to-impact-behind") is None
+    assert sense(w, "cars-near-left") is None and sense(w, "car-ahead-left") is None
+    assert sense(w, "lane-clear-left") is False and sense(w, "lane-clear-right") is True
 
 
 def test_time_to_impact_is_none_when_not_closing():
     w = FreewayWorld.from_scene([(1, 300, 70)], (1, 100, 60))
-    assert w.sense_car_ahead_center().id == 0 and w.sense_time_to_impact() is None
+    assert sense(w, "car-ahead-center").id == 0 and sense(w, "time-to-impact") is None
 
 
 def test_lane_clear_needs_the_follower_not_to_brake_hard():
     # right lane: a car 40 ft behind (past the 30 ft minimum) but 30 mph faster: IDM would brake beyond 4 m/s^2
     w = FreewayWorld.from_scene([(2, 45, 85)], (1, 100, 55))
-    assert w.sense_lane_clear_right() is False
+    assert sense(w, "lane-clear-right") is False
     slow = FreewayWorld.from_scene([(2, 45, 50)], (1, 100, 55))
-    assert slow.sense_lane_clear_right() is True
+    assert sense(slow, "lane-clear-right") is True
 
 
 def test_illegal_actions_are_refused_with_a_clear_error():
     w = FreewayWorld.from_scene([(1, 300, 60)], (0, 100, 60))
     with pytest.raises(IllegalAction, match="no lane to the left of the left lane"):
-        w.act_change_left()
+        act(w, "change-left")
     occupied = FreewayWorld.from_scene([(1, 103, 60)], (0, 100, 60))
     with pytest.raises(IllegalAction, match="center lane is occupied: car 0"):
-        occupied.act_change_right()
-    w.act_change_right()
+        act(occupied, "change-right")
+    act(w, "change-right")
     with pytest.raises(IllegalAction, match="already under way"):
-        w.act_change_right()
+        act(w, "change-right")
 
 
 def test_a_lane_change_takes_its_time_and_occupies_both_lanes():
     w = FreewayWorld.from_scene([(1, 600, 60), (2, 40, 60)], (2, 300, 60))
     w.execute(icarus_lang.Action("change-left", (), None, None))
-    assert w.sense_lane() == 2 and w.sense_changing_lanes()
+    assert sense(w, "lane") == 2 and sense(w, "changing-lanes")
     steps = 0
-    while w.sense_changing_lanes():
+    while sense(w, "changing-lanes"):
         w.execute(None)
         w.advance()
         steps += 1
@@ -192,19 +214,19 @@ def test_emergency_brake_scene():
     assert actions[:8] == ["hard-brake()"] * 8  # braking continues while impact is under 2.5 s away
     # It stops behind the jam (which creeps at 0.1 mph) and keeps at least the 10 ft the skill demands.
     assert world.av < 1 * MPH and drive.metrics.collisions == 0
-    assert 5 < world.sense_distance_ahead() < 20
+    assert 5 < sense(world, "distance-ahead") < 20
 
 
 def test_features_on_hand_made_scenes():
     w = scene()
     w.execute(icarus_lang.Action("cruise", (), None, None))
     f = w.advance()
-    assert set(f) == set(FEATURES)
-    tti = w.sense_time_to_impact()
+    assert list(f) == list(FEATURES)  # measured in the order they are documented
+    tti = sense(w, "time-to-impact")
     assert f["tti-ahead"] == pytest.approx(min(tti, 100) - 100)
     assert f["speed-deviation"] == pytest.approx(2.0)
     assert f["slowing"] == 0 and f["speeding-up"] == 0 and f["lane-change"] == 0
-    assert f["following-distance"] == pytest.approx(w.sense_distance_ahead())
+    assert f["following-distance"] == pytest.approx(sense(w, "distance-ahead"))
     w.execute(icarus_lang.Action("hard-brake", (), None, None))
     f = w.advance()
     assert f["slowing"] == pytest.approx(20.0)
@@ -293,12 +315,12 @@ def brute_force_neighbours(world: FreewayWorld):
     """Per lane, the nearest traffic car ahead and behind the agent, by checking every car."""
     L, result = world.settings.road_length, []
     for lane in range(world.settings.lanes):
-        cars = [c for c in range(world.n) if world.lane[c] == lane]
+        cars = [c for c in range(world.n) if world.road.lane[c] == lane]
         if not cars:
             result.append((None, None))
             continue
-        ahead = min(cars, key=lambda c: (float(world.x[c]) - world.ax) % L)
-        behind = min(cars, key=lambda c: (world.ax - float(world.x[c])) % L)
+        ahead = min(cars, key=lambda c: (float(world.road.x[c]) - world.ax) % L)
+        behind = min(cars, key=lambda c: (world.ax - float(world.road.x[c])) % L)
         result.append((ahead, behind))
     return result
 
@@ -309,7 +331,7 @@ def test_neighbour_tracking_matches_brute_force(density):
     drive = Drive(drive_program(world), world, RandomChooser(3))
     for cycle in range(3000):
         drive.step()
-        tracked = [(a[0] if a else None, b[0] if b else None) for a, b in zip(world.ahead, world.behind)]
+        tracked = [(a[0] if a else None, b[0] if b else None) for a, b in zip(world.neighbourhood.ahead, world.neighbourhood.behind)]
         assert tracked == brute_force_neighbours(world), f"cycle {cycle}"
 
 
@@ -327,24 +349,24 @@ def test_the_skill_keeps_any_choice_safe(density, seed):
 
 def test_a_car_exactly_level_with_the_agent_blocks_the_lane():
     w = FreewayWorld.from_scene([(1, 100, 60), (1, 600, 60), (2, 2000, 60)], (0, 100, 60))
-    assert w.behind[1][0] == 0 and w.behind[1][1] < 0  # alongside: a negative gap
-    assert w.sense_lane_clear_right() is False
+    assert w.neighbourhood.behind[1][0] == 0 and w.neighbourhood.behind[1][1] < 0  # alongside: a negative gap
+    assert sense(w, "lane-clear-right") is False
     with pytest.raises(IllegalAction, match="occupied"):
-        w.act_change_right()
+        act(w, "change-right")
 
 
 @pytest.mark.parametrize("density", ["low", "high", 1.0])  # 1 car per mile per lane: empty lanes, lone cars
 def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_reference(density, monkeypatch):
-    """Between lane changes the world re-sorts its layout for MOBIL instead of rebuilding it, and
+    """Between lane changes the road re-sorts its layout for MOBIL instead of rebuilding it, and
     decides MOBIL's lane changes with a compiled kernel: both must change nothing."""
-    from icarus_lang.freeway.traffic import Layout, mobil_candidates, resolve_conflicts
+    from icarus_lang.freeway.traffic import RoadLayout, mobil_candidates, resolve_conflicts
 
     checked, changes, lone = [], [], []
-    real = FreewayWorld._lane_changes
+    real = Road._lane_changes
 
     def checking(self, x, v, v0, accel, layout):
         s = self.settings
-        fresh = Layout(x, self.LANE[:len(x)], s.lanes, s.road_length, s.car_length)
+        fresh = RoadLayout(x, self.LANE[:len(x)], s.lanes, s.road_length, s.car_length)
         fresh.measure(x)
         for name in ("order", "key", "starts", "counts", "leader", "follower", "gap"):
             np.testing.assert_array_equal(getattr(layout, name), getattr(fresh, name), err_msg=name)
@@ -355,12 +377,12 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
         anything = replace(s.mobil, threshold=-np.inf, safe_decel=np.inf)
         assert self._mobil_candidates(x, v, v0, accel, layout, anything) == mobil_candidates(
             x, v, v0, accel, fresh, self.n, self._moves, s.idm, anything)
-        checked.append(self.cycle)
+        checked.append(len(x))
         changes.extend(made)
         lone.append(len(fresh.alone) > 0 or 0 in fresh.counts)
         return made
 
-    monkeypatch.setattr(FreewayWorld, "_lane_changes", checking)
+    monkeypatch.setattr(Road, "_lane_changes", checking)
     world = FreewayWorld(Freeway().with_density(density), seed=4)
     drive = Drive(drive_program(world), world, RandomChooser(4))
     for _ in range(2000):
@@ -375,7 +397,7 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
 def test_the_compiled_car_following_matches_the_numpy_reference(density, monkeypatch):
     """IDM and the time step, compiled, give the numpy reference's numbers to the last bit."""
     from icarus_lang.freeway import kernels
-    from icarus_lang.freeway import world as world_module
+    from icarus_lang.freeway import road as road_module
     from icarus_lang.freeway.traffic import idm_accel
 
     calls = {"follow": 0, "integrate": 0}
@@ -406,7 +428,7 @@ def test_the_compiled_car_following_matches_the_numpy_reference(density, monkeyp
 
         mobil = staticmethod(kernels.mobil)
 
-    monkeypatch.setattr(world_module, "kernels", Checking)
+    monkeypatch.setattr(road_module, "kernels", Checking)
     settings = Freeway().with_density(density)
     world = FreewayWorld(settings, seed=5, warmup=10.0)
     drive = Drive(drive_program(world), world, RandomChooser(5))

@@ -1,14 +1,18 @@
 """Reward features and behaviour metrics: the names reward tables and reports use.
 
-One registry, ``FEATURES``: reward files are checked against its keys. Each
-cycle the world computes every feature for the state the cycle's action led
-to; ``Metrics`` accumulates the behaviour the paper reports over a window of
-cycles. Definitions are in docs/freeway.md.
+One registry, ``FEATURES``: reward files are checked against its keys.
+:func:`measure` computes every feature, each formula beside its name in the
+same order, from the sensor values and events of the cycle the world passes
+in, for the state the cycle's action led to. ``Metrics`` accumulates the
+behaviour the paper reports over a window of cycles. Definitions are in
+docs/freeway.md.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
+from .params import Sensing
 
 FEATURES: dict[str, str] = {
     "tti-ahead": "min(time to impact with the car ahead, 100 s) - 100: 0 when no closing car, down to -100 (s)",
@@ -24,6 +28,30 @@ FEATURES: dict[str, str] = {
     "following-distance": "gap to the car ahead in the agent's lane, 500 ft when none is seen (ft)",
     "collision": "1 on a cycle in which the agent's car touched another",
 }
+
+
+def measure(*, time_to_impact: float | None, time_to_impact_behind: float | None, velocity: float,
+            target_speed: float, command: float, started_change: bool, nearby_cars: int, passed: int,
+            being_passed: int, cutoff: bool, distance_ahead: float | None, collided: bool,
+            sensing: Sensing) -> dict[str, float]:
+    """The reward features, by name: from the sensors of those names (s, mph, ft), the speed
+    ``command`` of the cycle's action (mph/s, + faster) and its events."""
+    cap = sensing.tti_cap
+    return {
+        "tti-ahead": (min(time_to_impact, cap) - cap) if time_to_impact is not None else 0.0,
+        "tti-behind": (min(time_to_impact_behind, cap) - cap) if time_to_impact_behind is not None else 0.0,
+        "speed-deviation": abs(velocity - target_speed),
+        "slowing": max(0.0, -command),
+        "speeding-up": max(0.0, command),
+        "lane-change": 1.0 if started_change else 0.0,
+        "nearby-cars": float(nearby_cars),
+        "passed": float(passed),
+        "being-passed": float(being_passed),
+        "cutoff": 1.0 if cutoff else 0.0,
+        "following-distance": distance_ahead if distance_ahead is not None else sensing.range,
+        "collision": 1.0 if collided else 0.0,
+    }
+
 
 # The features that describe the state the agent is in, which lasts from cycle to cycle; the others
 # are events of the cycle's action. Value functions see the reward's conditions (learning/settings.py,

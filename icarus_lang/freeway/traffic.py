@@ -1,6 +1,6 @@
 """The traffic model: IDM car-following and MOBIL lane changes on a ring road, vectorised with numpy.
 
-The world runs IDM and MOBIL through the compiled loops of ``kernels.py``;
+The road runs IDM and MOBIL through the compiled loops of ``kernels.py``;
 ``idm_accel`` and ``mobil_candidates`` here are their reference, which the
 tests hold the kernels to bit for bit.
 
@@ -22,7 +22,7 @@ import numpy as np
 from .params import IDM, MOBIL
 
 
-class Layout:
+class RoadLayout:
     """The order of the entries: leaders and followers per lane, and the gaps between them.
 
     Built by sorting (lane, position); valid until some vehicle changes lane,
@@ -105,7 +105,7 @@ class Layout:
                 "follower": self.follower.tolist(), "alone": self.alone.tolist()}
 
     @classmethod
-    def from_state(cls, state: dict) -> Layout:
+    def from_state(cls, state: dict) -> RoadLayout:
         """The layout :meth:`state` described, exactly: a lane's order is kept, not sorted afresh."""
         layout = cls.__new__(cls)
         layout.length, layout.car = float(state["length"]), float(state["car"])
@@ -157,7 +157,7 @@ class Moves(NamedTuple):
     """Every lane change the traffic cars could make, one entry per (car, direction).
 
     They depend only on the cars' lanes, which change a few times a minute,
-    so the world keeps them until a car changes lane.
+    so the road keeps them until a car changes lane.
     """
 
     car: np.ndarray  # the car that would move
@@ -174,7 +174,7 @@ def candidate_moves(lane: np.ndarray, home: np.ndarray, lanes: int, lane_bias: f
     return Moves(car, target, np.where(toward, lane_bias, -lane_bias))
 
 
-def mobil_candidates(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves, idm: IDM,
+def mobil_candidates(x, v, v0, accel, layout: RoadLayout, traffic: int, moves: Moves, idm: IDM,
                      mobil: MOBIL) -> list[tuple[float, int, int]]:
     """The moves MOBIL allows this cycle among the traffic cars' ``moves``, as (incentive, car, new lane).
 
@@ -182,7 +182,7 @@ def mobil_candidates(x, v, v0, accel, layout: Layout, traffic: int, moves: Moves
     gains, plus the lane bias, must exceed the threshold; safety: the new
     follower brakes less than ``safe_decel`` and neither gap is negative.
     Both directions are evaluated in one vectorised pass. This is the
-    reference the world's compiled ``kernels.mobil`` is tested against.
+    reference the road's compiled ``kernels.mobil`` is tested against.
     """
     length, car_len, m = layout.length, layout.car, len(x)
     i, t = moves.car, moves.lane

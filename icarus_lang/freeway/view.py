@@ -19,16 +19,16 @@ BEHIND, AHEAD = 250.0, 750.0  # feet of road shown behind and ahead of the agent
 
 def road(world: FreewayWorld, width: int = 80) -> Text:
     """Lanes as rows of characters; each column covers (BEHIND + AHEAD) / width feet."""
-    s = world.settings
+    s, traffic = world.settings, world.road
     L, scale = s.road_length, (BEHIND + AHEAD) / width
     rows = [[(" ", "")] * width for _ in range(s.lanes)]
     for car in range(world.n):
-        rel = (float(world.x[car]) - world.ax + L / 2) % L - L / 2
+        rel = (float(traffic.x[car]) - world.ax + L / 2) % L - L / 2
         column = int((rel + BEHIND) / scale)
         if 0 <= column < width:
-            speed = float(world.v[car]) / MPH
+            speed = float(traffic.v[car]) / MPH
             style = "red" if speed < 50 else "yellow" if speed < 58 else "cyan" if speed < 66 else "magenta"
-            rows[int(world.lane[car])][column] = ("█", style)
+            rows[int(traffic.lane[car])][column] = ("█", style)
     agent = int(BEHIND / scale)
     mark = "▶" if world.agent_from is None else ("◥" if world.agent_lane < world.agent_from else "◢")
     rows[world.agent_lane][agent] = (mark, "bold green")
