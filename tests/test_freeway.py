@@ -116,6 +116,15 @@ def test_the_world_provides_exactly_its_declared_vocabulary():
     assert set(world.vocabulary.actions) == {a.name for a in ACTIONS}
 
 
+def test_a_sensor_the_vocabulary_does_not_declare_is_refused():
+    class Extra(FreewayWorld):
+        def _sensors(self):
+            return {**super()._sensors(), "altitude": lambda: 0.0}
+
+    with pytest.raises(TypeError, match="does not declare altitude"):
+        Extra.from_scene([(1, 300, 50)], (1, 100, 60))
+
+
 # A hand-made scene. Agent in the center lane at x = 1000 ft, 60 mph.
 #   car 0: center, 1200 ft, 40 mph   -> ahead, gap 1200 - 1000 - 15 = 185 ft
 #   car 1: center,  920 ft, 70 mph   -> behind, gap 1000 - 920 - 15 = 65 ft (wants 70: stays)
