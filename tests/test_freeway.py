@@ -10,7 +10,7 @@ import pytest
 
 import icarus_lang
 from icarus_lang.freeway.features import FEATURES, Metrics
-from icarus_lang.freeway.params import MOBIL, MPH, Freeway, describe
+from icarus_lang.freeway.params import MOBIL, MPH, FreewaySettings, describe
 from icarus_lang.freeway.road import Road
 from icarus_lang.freeway.run import Drive
 from icarus_lang.freeway.vocabulary import ACTIONS, SENSORS
@@ -72,7 +72,7 @@ def test_physics_invariants_over_long_runs(density, seed):
 
 
 def test_density_is_constant():
-    world = FreewayWorld(Freeway().with_density(17.5), seed=3)
+    world = FreewayWorld(FreewaySettings().with_density(17.5), seed=3)
     before = sorted(zip(world.road.lane.tolist(), range(world.n)))
     for _ in range(500):
         world.execute(None)
@@ -101,7 +101,7 @@ def test_same_seed_same_trajectory_bit_for_bit():
 def test_the_road_steps_its_traffic_without_the_world():
     """The warm-up is the road alone: a road built and stepped from the seed, with no agent's car
     and no world, reaches the traffic the world placed its car into."""
-    settings = Freeway().with_density("high")
+    settings = FreewaySettings().with_density("high")
     world = FreewayWorld(settings, seed=9, warmup=10.0)
     road = Road(settings, np.random.default_rng(9))
     for cycle in range(50):
@@ -392,7 +392,7 @@ def test_mobil_sees_a_layout_built_afresh_and_its_kernel_matches_the_numpy_refer
         return made
 
     monkeypatch.setattr(Road, "_lane_changes", checking)
-    world = FreewayWorld(Freeway().with_density(density), seed=4)
+    world = FreewayWorld(FreewaySettings().with_density(density), seed=4)
     drive = Drive(drive_program(world), world, RandomChooser(4))
     for _ in range(2000):
         drive.step()
@@ -438,7 +438,7 @@ def test_the_compiled_car_following_matches_the_numpy_reference(density, monkeyp
         mobil = staticmethod(kernels.mobil)
 
     monkeypatch.setattr(road_module, "kernels", Checking)
-    settings = Freeway().with_density(density)
+    settings = FreewaySettings().with_density(density)
     world = FreewayWorld(settings, seed=5, warmup=10.0)
     drive = Drive(drive_program(world), world, RandomChooser(5))
     for _ in range(1000):

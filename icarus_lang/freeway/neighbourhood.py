@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import Freeway
+from .params import FreewaySettings
 from .road import Road
 
 Neighbour = tuple[int, float]  # (traffic car, gap to it in ft, bumper to bumper)
@@ -20,7 +20,7 @@ class Neighbourhood:
     """Per lane, the nearest car ahead and behind at any range; and, within sensor range, the
     closest in the lanes the agent occupies and how many of each lane's two are nearby."""
 
-    def __init__(self, settings: Freeway):
+    def __init__(self, settings: FreewaySettings):
         self.settings = settings
         self.ahead: list[Neighbour | None] = [None] * settings.lanes
         self.behind: list[Neighbour | None] = [None] * settings.lanes

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels
-from .params import MOBIL, MPH, Freeway
+from .params import MOBIL, MPH, FreewaySettings
 from .traffic import Moves, RoadLayout, candidate_moves, resolve_conflicts
 
 
@@ -20,7 +20,7 @@ class Road:
     """A three-lane ring of ``settings.traffic_cars`` cars, set up from ``rng``: lanes in turn,
     evenly spaced with jitter, desired speeds a truncated normal."""
 
-    def __init__(self, settings: Freeway, rng: np.random.Generator):
+    def __init__(self, settings: FreewaySettings, rng: np.random.Generator):
         self.settings = s = settings
         self.n = n = s.traffic_cars
         lane = np.arange(n) % s.lanes
@@ -180,7 +180,7 @@ class Road:
         self._moves = None  # a function of lane and home: rebuilt identically at the next MOBIL decision
 
 
-def _desired_speeds(s: Freeway, rng: np.random.Generator, n: int) -> np.ndarray:
+def _desired_speeds(s: FreewaySettings, rng: np.random.Generator, n: int) -> np.ndarray:
     """Traffic's desired speeds (mph): normal, truncated by redrawing, which keeps the normal's shape inside the bounds."""
     speeds = rng.normal(s.speed_mean, s.speed_sd, n)
     bad = (speeds < s.speed_min) | (speeds > s.speed_max)

@@ -23,7 +23,7 @@ from ..errors import IcarusError
 from ..world import World
 from . import features
 from .neighbourhood import Neighbourhood
-from .params import MPH, Freeway
+from .params import MPH, FreewaySettings
 from .road import Road
 from .traffic import idm_scalar
 from .vocabulary import ACTIONS, SENSORS
