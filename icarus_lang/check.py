@@ -17,6 +17,7 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass, field
 
+from . import collector
 from . import nodes as n
 from .builtins import BUILTINS
 from .errors import Diagnostic, IcarusCheckError, SourceLines
@@ -87,7 +88,8 @@ def check(program: n.Program, vocabulary: Vocabulary | None = None, top: str | N
     # the walk can go through every plan, each at its deepest statement.
     previous = make_room((len(program.plans) + 1) * (FRAMES_PER_PLAN + FRAMES_PER_LEVEL * nesting))
     try:
-        return _Checker(program, vocabulary or Vocabulary(), top, nesting).run()
+        with collector.paused():
+            return _Checker(program, vocabulary or Vocabulary(), top, nesting).run()
     except RecursionError:  # only past stack._CEILING: tens of thousands of plans passing one variable down
         span = n.Span(program.file, 1, 1, 1, 2)
         raise IcarusCheckError((Diagnostic("error", "plans pass variables down a chain too long to check", span),

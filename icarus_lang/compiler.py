@@ -18,6 +18,7 @@ from operator import itemgetter
 
 import numpy as np
 
+from . import collector
 from . import nodes as n
 from .builtins import BUILTINS
 from .check import CheckedProgram, Layout
@@ -82,12 +83,13 @@ def compile_program(checked: CheckedProgram, world, interp) -> dict[str, Compile
     # Compiling recurses once per level of a statement, never from one plan into another.
     previous = make_room(checked.frames_per_plan())
     try:
-        plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
-        has_sequences = any(_has_sequence(p) for p in checked.plans.values())
-        recursive = _recursive_calls(checked)
-        for name, plan in checked.plans.items():
-            _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
-        return plans
+        with collector.paused():
+            plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
+            has_sequences = any(_has_sequence(p) for p in checked.plans.values())
+            recursive = _recursive_calls(checked)
+            for name, plan in checked.plans.items():
+                _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
+            return plans
     finally:
         restore(previous)
 

@@ -13,6 +13,7 @@ from rich.table import Table
 from rich.text import Text
 from rich.tree import Tree
 
+from . import collector
 from . import nodes as n
 from .check import CheckedProgram
 from .errors import Diagnostic
@@ -73,17 +74,18 @@ def plan_tree(checked: CheckedProgram, functions: dict | None = None) -> Tree:
     """
     previous = make_room((len(checked.plans) + 1) * FRAMES_PER_PLAN)  # one level per plan of a chain
     try:
-        shown: set[str] = set()
-        notes = {}
-        for point, option, vf in choice_functions(checked, functions or {}):
-            notes.setdefault((point, option), []).append(vf)
-        root = Tree(_plan_label(checked.plans[checked.top]))
-        _expand(root, checked.plans[checked.top], checked, shown, notes)
-        unreached = [p for name, p in checked.plans.items() if name not in shown]
-        for plan in unreached:
-            branch = root.add(Text.assemble(_plan_label(plan), ("  (never called)", "dim")))
-            _expand(branch, plan, checked, shown, notes)
-        return root
+        with collector.paused():
+            shown: set[str] = set()
+            notes = {}
+            for point, option, vf in choice_functions(checked, functions or {}):
+                notes.setdefault((point, option), []).append(vf)
+            root = Tree(_plan_label(checked.plans[checked.top]))
+            _expand(root, checked.plans[checked.top], checked, shown, notes)
+            unreached = [p for name, p in checked.plans.items() if name not in shown]
+            for plan in unreached:
+                branch = root.add(Text.assemble(_plan_label(plan), ("  (never called)", "dim")))
+                _expand(branch, plan, checked, shown, notes)
+            return root
     finally:
         restore(previous)
 

@@ -16,17 +16,23 @@ import lark
 from lark import Lark, Token, Tree, v_args
 from lark.visitors import Transformer_NonRecursive
 
+from . import collector
 from . import nodes as n
 from .errors import Diagnostic, IcarusSyntaxError, source_line
 from .stack import NESTING_LIMIT, make_room, restore
 
-# The longest plan file, in tokens (names, numbers, brackets, ...) and in characters. Lark parses
-# about 60,000 tokens a second, so a file at the limit loads in about a second; the issue's
-# 144 KB reproducer has 48,000.
-MAX_TOKENS = 65_536
+# The longest plan file, in tokens (names, numbers, brackets, ...) and in characters. Loading costs
+# about 60 us of CPU a statement (parse, check, compile and the plan tree; a statement can be
+# one token, `true`), so a file at the limit loads in about a second; plans/drive.icarus has
+# 491 tokens, a 33rd of the limit.
+MAX_TOKENS = 16_384
 MAX_SOURCE = 2**20
-# Counts tokens the way the grammar splits them, closely enough for a limit, at the speed of re.
-_ROUGH_TOKEN = re.compile(r';[^\n]*|"[^"\n]*"|\*not\*|[?:]?[\w.-]+|\S')
+# Counts tokens the way the grammar splits them, at the speed of re. It may count more than Lark
+# lexes (a comment is one) but never fewer before the first character Lark rejects: a name joins
+# parts with '-' only before a letter, as NAME does, so '1-1-1' and '-----' count every '-'
+# (tests/test_parser.py checks it against Lark's lexer).
+_ROUGH_TOKEN = re.compile(r';[^\n]*|"[^"\n]*"|\*not\*|[?:]?[A-Za-z_]\w*(?:-[A-Za-z_]\w*)*'
+                          r'|\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+|\S')
 
 # Lark's deepest stack, when it first builds the parser from the grammar (about 150 measured).
 _PARSER_FRAMES = 400
@@ -74,20 +80,21 @@ def parse(source: str, file: str = "<string>") -> n.Program:
     if too_long:
         raise IcarusSyntaxError(Diagnostic("error", f"the file is too long: {too_long}", n.Span(file, 1, 1, 1, 1),
                                            "", "split it, or generate fewer plans"))
-    previous = make_room(_PARSER_FRAMES)
-    try:
-        tree = _lark().parse(source)
-    except lark.exceptions.UnexpectedInput as error:
-        raise IcarusSyntaxError(_diagnose(error, source, file)) from None
-    finally:
-        restore(previous)
-    try:
-        _refuse_deep_nesting(tree, file, source)
-        return _Build(file, source).transform(tree)
-    except lark.exceptions.VisitError as error:
-        if isinstance(error.orig_exc, IcarusSyntaxError):
-            raise error.orig_exc from None
-        raise
+    with collector.paused():
+        previous = make_room(_PARSER_FRAMES)
+        try:
+            tree = _lark().parse(source)
+        except lark.exceptions.UnexpectedInput as error:
+            raise IcarusSyntaxError(_diagnose(error, source, file)) from None
+        finally:
+            restore(previous)
+        try:
+            _refuse_deep_nesting(tree, file, source)
+            return _Build(file, source).transform(tree)
+        except lark.exceptions.VisitError as error:
+            if isinstance(error.orig_exc, IcarusSyntaxError):
+                raise error.orig_exc from None
+            raise
 
 
 # Rules that frame statements rather than nest them: a sequence's steps are one level below it.

@@ -14,8 +14,10 @@ from icarus_lang.errors import MAX_SHOWN, QUOTE_WIDTH, Diagnostic
 from icarus_lang.freeway.vocabulary import freeway_vocabulary
 from icarus_lang.nodes import Span
 
-# The reproducer: 144 KB on one line, 16,000 plans named after the action cruise.
-CRUISE = "cruise() " * 16_000
+# The reproducer was 16,000 plans named after the action cruise on one line (144 KB, 48,000
+# tokens), now past the token limit; 5,000 of them (15,000 tokens, 45 KB) are the same bug within it.
+CALLS = 5_000
+CRUISE = "cruise() " * CALLS
 
 
 def test_a_long_line_is_quoted_as_a_window_around_the_caret():
@@ -50,18 +52,25 @@ def test_the_reproducer_checks_in_linear_time_with_a_short_message():
         icarus_lang.loads(CRUISE, freeway_vocabulary(), file="cruise.icarus")
     message = str(raised.value)
     seconds = time.process_time() - started
-    assert len(raised.value.diagnostics) == 16_000  # all found, few shown
-    assert message.splitlines()[0] == "16,000 errors in plan file"
-    assert message.endswith(f"... and {16_000 - MAX_SHOWN:,} more errors")
+    assert len(raised.value.diagnostics) == CALLS  # all found, few shown
+    assert message.splitlines()[0] == f"{CALLS:,} errors in plan file"
+    assert message.endswith(f"... and {CALLS - MAX_SHOWN:,} more errors")
     assert len(message) < 4000
-    assert seconds < 5, seconds  # about 0.5 s of CPU; it took 49 s quoting the line 16,000 times
+    assert seconds < 2, seconds  # about 0.2 s of CPU; 16,000 calls took 49 s quoting the line each time
+
+
+def test_the_original_reproducer_is_refused_as_too_long_at_once():
+    started = time.process_time()
+    with pytest.raises(icarus_lang.IcarusSyntaxError, match="the file is too long: about 48,000 tokens"):
+        icarus_lang.loads("cruise() " * 16_000, freeway_vocabulary(), file="cruise.icarus")
+    assert time.process_time() - started < 0.5
 
 
 def test_diagnostics_on_one_line_share_its_text():
-    # A quarter of the reproducer (quoting the line in each error would take 4,000 x 36 KB = 144 MB).
+    # Quoting the line in each error would take 4,000 x 36 KB = 144 MB.
     tracemalloc.start()
     with pytest.raises(icarus_lang.IcarusCheckError) as raised:
-        icarus_lang.loads(CRUISE[:len(CRUISE) // 4], freeway_vocabulary(), file="cruise.icarus")
+        icarus_lang.loads("cruise() " * 4000, freeway_vocabulary(), file="cruise.icarus")
     str(raised.value)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
@@ -75,8 +84,8 @@ def test_icarus_check_prints_the_first_errors_and_a_count(tmp_path):
     result = CliRunner().invoke(cli.main, ["check", str(plan)])
     assert result.exit_code == 1
     assert result.output.count(": error: ") == MAX_SHOWN
-    assert f"... and {16_000 - MAX_SHOWN:,} more errors" in result.output
-    assert "16,000 errors" in result.output
+    assert f"... and {CALLS - MAX_SHOWN:,} more errors" in result.output
+    assert f"{CALLS:,} errors" in result.output
     assert len(result.output) < 5000  # it wrote 3.46 GB
 
 
@@ -89,5 +98,5 @@ def test_a_long_chain_of_plans_checks_in_linear_time():
         icarus_lang.check(program, freeway_vocabulary())
         return time.process_time() - started
 
-    small, large = cpu(500), cpu(4000)
+    small, large = cpu(200), cpu(1600)  # 1,600 plans: 14,400 tokens, within the limit
     assert large < 8 * small * 3, (small, large)  # 8 times the plans: quadratic would be 64 times

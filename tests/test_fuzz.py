@@ -77,9 +77,14 @@ def test_mutated_plans_and_tables_raise_only_documented_errors_in_bounded_time(s
 
 @pytest.mark.parametrize("opening, closing", WRAPS)
 def test_nesting_far_past_the_limit_is_a_syntax_error(scratch, opening, closing):
-    source = "P () :requires [ " + opening * 20_000 + "true" + closing * 20_000 + " ] :means [ cruise() ]"
-    # Parentheses group without nesting anything.
-    assert run_case("plan", source, scratch) == ("ok" if opening == "(" else "IcarusSyntaxError")
+    # 5,000 levels of the widest wrap, *not* (...), are 15,000 tokens: within the file's limit.
+    source = "P () :requires [ " + opening * 5_000 + "true" + closing * 5_000 + " ] :means [ cruise() ]"
+    try:
+        icarus_lang.loads(source, VOCABULARY)
+    except IcarusSyntaxError as error:
+        assert "nested more than 100 deep" in str(error)
+    else:  # parentheses group without nesting anything
+        assert opening == "("
 
 
 @pytest.mark.parametrize("target, text", [

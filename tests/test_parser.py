@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from icarus_lang import IcarusSyntaxError, parse
@@ -167,3 +169,46 @@ def test_true_in_lower_case_gets_no_truth_hint():
     with pytest.raises(IcarusSyntaxError) as raised:
         parse("P () :requires [ true x ] :means [ a() ]")
     assert raised.value.diagnostic.hint == "" and "unexpected ']'" in raised.value.diagnostic.message
+
+
+DRIVE = (Path(__file__).resolve().parent.parent / "plans" / "drive.icarus").read_text(encoding="utf-8")
+
+
+def _lark_tokens_before_an_error(source: str) -> int:
+    """How many tokens Lark's lexer yields before the first character it rejects."""
+    import lark
+
+    from icarus_lang.parser import _lark
+
+    count = 0
+    try:
+        for _ in _lark().lex(source):
+            count += 1
+    except lark.exceptions.UnexpectedInput:
+        pass
+    return count
+
+
+@pytest.mark.parametrize("source", [
+    "-" * 500, "1-" * 300, "?x-1" * 200, "a-b-c-1-2" * 100, "1.2.3.4.5" * 100, "1e5e5e5" * 100, ":a-b-" * 100,
+    "*not**not*" * 100, "x-é-1" * 50, '"s"-"t"' * 100, "; c\n-" * 100, ".5.5" * 100, "a_1-b_2-3" * 100,
+    "Drive () :means [ cruise() ]", DRIVE,
+])
+def test_the_token_limit_counts_at_least_what_lark_lexes(source):
+    # The limit is checked with a regular expression before Lark runs; it must not let through
+    # a file that Lark would lex into more tokens (a run of 870 KB of '-' once counted as one).
+    from icarus_lang.parser import _ROUGH_TOKEN
+
+    assert _ROUGH_TOKEN.subn("", source)[1] >= _lark_tokens_before_an_error(source)
+
+
+def test_a_file_of_many_operators_is_too_long():
+    with pytest.raises(IcarusSyntaxError, match="the file is too long: about 20,0"):
+        parse("P () :requires [ 1 " + "-" * 20_000 + " 1 ] :means [ cruise() ]")
+
+
+def test_the_driving_plan_is_far_below_the_token_limit():
+    # The limit (docs/language.md) leaves a real plan file thirty times the room it needs.
+    from icarus_lang.parser import _ROUGH_TOKEN, MAX_TOKENS
+
+    assert _ROUGH_TOKEN.subn("", DRIVE)[1] * 30 < MAX_TOKENS
