@@ -13,6 +13,7 @@ and arithmetic None.
 from __future__ import annotations
 
 import operator
+import sys
 from numbers import Real
 from operator import itemgetter
 
@@ -29,6 +30,19 @@ from .stack import make_room, restore
 
 _MISSING = object()
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
+# Integers as large as the largest float (about 1.8e308) and no larger: past it, arithmetic overflows.
+_LARGEST_INT = int(sys.float_info.max)
+
+
+def _short(value) -> str:
+    """A number for a message: a 300-digit integer shown as 1e+299, not in full."""
+    if isinstance(value, int) and abs(value) > 10**15:
+        if abs(value) <= _LARGEST_INT:
+            return f"{float(value):.3g}"
+        return f"an integer of about {int(value.bit_length() * 0.30103):,} digits"  # log10(2) per bit
+    return repr(value)
+
+
 _COMPARE = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
             "==": operator.eq, "!=": operator.ne}
 # Types accepted as they are, per declared sensor return kind; others go through _CONVERT.
@@ -424,16 +438,32 @@ class _PlanCompiler:
     def arith(self, expr: n.Arith):
         left, right, op = self.expr(expr.left), self.expr(expr.right), _ARITH[expr.op]
 
+        def overflow(fr, a, b):
+            return self.error(f"arithmetic overflow: {_short(a)} {expr.op} {_short(b)} is beyond the largest number, "
+                              "about 1.8e308", fr, expr.span)
+
         def arith(fr):
             a, b = left(fr), right(fr)
             if a is None or b is None:
                 return None
             try:
-                return op(a, b)
+                value = op(a, b)
             except ZeroDivisionError:
                 raise self.error("division by zero", fr, expr.span) from None
+            except OverflowError:  # an int past the float range mixed with a float, or divided
+                raise overflow(fr, a, b) from None
             except TypeError:
                 raise self.error(f"cannot compute {a!r} {expr.op} {b!r}", fr, expr.span) from None
+            # Numbers stay within the float range (docs/language.md): a float overflowing to infinity
+            # from finite operands, or an integer as large, stops the cycle; an infinite sensor value
+            # goes through IEEE arithmetic as it is. (x - x is 0.0 for every finite float.)
+            cls = value.__class__
+            if cls is float:
+                if value - value != 0.0 and a - a == 0.0 and b - b == 0.0:
+                    raise overflow(fr, a, b)
+            elif cls is int and not -_LARGEST_INT <= value <= _LARGEST_INT:
+                raise overflow(fr, a, b)
+            return value
         return arith
 
     def compare(self, expr: n.Compare):

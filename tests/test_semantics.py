@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import math
+import sys
+import time
+
 import pytest
 from conftest import make_world, run_cycles
 
@@ -246,6 +250,10 @@ def test_output_parameter_left_unbound_is_a_runtime_error():
     ("P () :requires [ s() > 1 ] :means [ go() ]", {"s": lambda: 1 / 0}, "sensor s raised ZeroDivisionError"),
     ("P () :requires [ sqrt(z() - 1) > 0 ] :means [ go() ]", {"z": 0}, "sqrt"),
     ("P () :objective [ R(1) ] R (?n) :objective [ R(?n + 1) ]", {}, "recursion deeper than 100"),
+    ("P () :requires [ bind (?x, 1e308 * 10) ] :means [ go() ]", {}, "arithmetic overflow: 1e+308 * 10 is beyond"),
+    ("P () :requires [ bind (?x, z() + z()) ] :means [ go() ]", {"z": -1e308}, "overflow: -1e+308 + -1e+308"),
+    ("P () :requires [ bind (?x, z() * z()) ] :means [ go() ]", {"z": 10**300}, "overflow: 1e+300 * 1e+300"),
+    ("P () :requires [ z() + 1.5 > 0 ] :means [ go() ]", {"z": 10**400}, "an integer of about 400 digits + 1.5"),
 ])
 def test_runtime_errors_name_plan_position_and_stack(source, sensors, message):
     world = make_world(sensors, ACTIONS)
@@ -306,3 +314,22 @@ def test_an_output_parameter_bound_by_a_failed_objective_is_unbound_in_requires(
 def test_a_variable_twice_in_a_fact_pattern_matches_equal_fields():
     world = make_world({}, ACTIONS, {"road": [("a", "b"), ("c", "c")]})
     assert repr(run_cycles('P () :requires [ road(?x, ?x) ] :means [ go(?x) ]', world)[0]) == 'go("c")'
+
+
+def test_arithmetic_up_to_the_largest_float_is_exact_and_an_infinite_sensor_value_passes_through():
+    big = int(sys.float_info.max)
+    world = make_world({"z": big, "inf": math.inf}, ACTIONS)
+    source = "P () :requires [ bind (?x, z() - 1 + 1) bind (?y, inf() - 1) ] :means [ go(?x, ?y) ]"
+    (action,) = run_cycles(source, world)
+    assert action.args == (big, math.inf)
+
+
+def test_repeated_squaring_stops_at_the_float_range_instead_of_growing_without_bound():
+    # Python's integers have no limit: this plan once multiplied numbers of 2^k digits until memory ran out.
+    source = "P () :means [ Sq(999999999999999) ]\nSq (?x) :requires [ bind (?y, ?x * ?x) ] :means [ Sq(?y) ]"
+    started = time.process_time()
+    with pytest.raises(icarus_lang.IcarusRuntimeError, match="arithmetic overflow") as raised:
+        run_cycles(source, make_world({}, ACTIONS))
+    assert time.process_time() - started < 1
+    # 15 digits squared five times is about 480 digits: the fifth product is the first past 1.8e308.
+    assert len(raised.value.stack) == 1 + 5
