@@ -17,12 +17,12 @@ what the interpreter needs. A program registers its own with decorators::
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from .config import read_toml
 from .errors import ConfigError
 
 Returns = Literal["number", "boolean", "object", "string", "any"]
@@ -152,12 +152,7 @@ def load_vocabulary(path: str | Path) -> Vocabulary:
         adjacent = { arity = 2 }
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(str(path), "", f"not valid TOML: {error}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(str(path), "", "not a text file (not UTF-8)") from None
+    data = read_toml(path)  # bad TOML, too deep, a 4,301-digit integer, unreadable: a ConfigError naming the file
     vocabulary = Vocabulary()
     for section in data:
         if section not in ("sensors", "actions", "facts"):

@@ -125,6 +125,18 @@ def test_vocabulary_from_toml(tmp_path):
     assert loads("P () :requires [ temp() > 1 edge(?a, ?b) ] :means [ heat() ]", vocabulary).top == "P"
 
 
+def test_icarus_check_reports_a_bad_vocabulary_file_without_a_traceback(tmp_path):
+    from click.testing import CliRunner
+
+    import cli
+
+    (tmp_path / "v.toml").write_text("[sensors]\nx = { arity = " + "[" * 5000 + " }\n")
+    (tmp_path / "p.icarus").write_text("P () :means [ x() ]\n")
+    result = CliRunner().invoke(cli.main, ["check", str(tmp_path / "p.icarus"), "--vocabulary", str(tmp_path / "v.toml")])
+    assert result.exit_code != 0 and "Traceback" not in result.output and result.exception.__class__ is SystemExit
+    assert "v.toml" in result.output and "nested too deeply" in result.output
+
+
 @pytest.mark.parametrize("text, key, expected", [
     ("[sensor]\nx = {}", "sensor", "unknown table"),
     ("[sensors]\nx = 3", "sensors.x", "expected a table"),
@@ -133,10 +145,17 @@ def test_vocabulary_from_toml(tmp_path):
     ("[actions]\nx = { colour = 1 }", "actions.x.colour", "unknown field"),
     ("[sensors]\nx = {}\n[actions]\nx = {}", "actions.x", "declared twice"),
     ("[sensors\n", "", "not valid TOML"),
+    ("[sensors]\nx = { arity = " + "9" * 4301 + " }", "", "not valid TOML: Exceeds the limit"),
+    ("[sensors]\nx = { doc = " + "[" * 5000 + "]" * 5000 + " }", "", "nested too deeply"),
+    (b"[sensors]\nx = { doc = \"\xff\" }", "", "not a text file (not UTF-8)"),
+    (None, "", "cannot be read: No such file"),
 ])
 def test_vocabulary_errors_name_file_key_and_expectation(tmp_path, text, key, expected):
     path = tmp_path / "bad.toml"
-    path.write_text(text)
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    elif text is not None:
+        path.write_text(text)
     with pytest.raises(ConfigError) as raised:
         load_vocabulary(path)
     assert raised.value.file == str(path) and raised.value.key == key and expected in raised.value.expected
