@@ -30,14 +30,10 @@ from .stack import make_room, restore
 
 _MISSING = object()
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
-# Integers as large as the largest float (about 1.8e308) and no larger: past it, arithmetic overflows.
-_LARGEST_INT = int(sys.float_info.max)
-
-
 def _short(value) -> str:
     """A number for a message: a 300-digit integer shown as 1e+299, not in full."""
     if isinstance(value, int) and abs(value) > 10**15:
-        if abs(value) <= _LARGEST_INT:
+        if abs(value) <= sys.float_info.max:
             return f"{float(value):.3g}"
         return f"an integer of about {int(value.bit_length() * 0.30103):,} digits"  # log10(2) per bit
     return repr(value)
@@ -437,6 +433,7 @@ class _PlanCompiler:
 
     def arith(self, expr: n.Arith):
         left, right, op = self.expr(expr.left), self.expr(expr.right), _ARITH[expr.op]
+        largest, smallest = sys.float_info.max, -sys.float_info.max
 
         def overflow(fr, a, b):
             return self.error(f"arithmetic overflow: {_short(a)} {expr.op} {_short(b)} is beyond the largest number, "
@@ -456,14 +453,15 @@ class _PlanCompiler:
                 raise self.error(f"cannot compute {a!r} {expr.op} {b!r}", fr, expr.span) from None
             # Numbers stay within the float range (docs/language.md): a float overflowing to infinity
             # from finite operands, or an integer as large, stops the cycle; an infinite sensor value
-            # goes through IEEE arithmetic as it is. (x - x is 0.0 for every finite float.)
-            cls = value.__class__
-            if cls is float:
-                if value - value != 0.0 and a - a == 0.0 and b - b == 0.0:
-                    raise overflow(fr, a, b)
-            elif cls is int and not -_LARGEST_INT <= value <= _LARGEST_INT:
-                raise overflow(fr, a, b)
-            return value
+            # goes through IEEE arithmetic as it is. (The range test costs about 240 instructions.)
+            try:
+                if smallest <= value <= largest:
+                    return value
+            except TypeError:  # not a number: a value of an untyped sensor, passed on as it always was
+                return value
+            if not (a - a == 0.0 and b - b == 0.0):  # an operand is infinite or NaN (x - x is 0 when finite)
+                return value
+            raise overflow(fr, a, b)
         return arith
 
     def compare(self, expr: n.Compare):

@@ -318,10 +318,10 @@ def test_a_variable_twice_in_a_fact_pattern_matches_equal_fields():
 
 def test_arithmetic_up_to_the_largest_float_is_exact_and_an_infinite_sensor_value_passes_through():
     big = int(sys.float_info.max)
-    world = make_world({"z": big, "inf": math.inf}, ACTIONS)
-    source = "P () :requires [ bind (?x, z() - 1 + 1) bind (?y, inf() - 1) ] :means [ go(?x, ?y) ]"
+    world = make_world({"z": big, "inf": math.inf, "nan": math.nan}, ACTIONS)
+    source = "P () :requires [ bind (?x, z() - 1 + 1) bind (?y, inf() - 1) bind (?n, nan() * 2) ] :means [ go(?x, ?y, ?n) ]"
     (action,) = run_cycles(source, world)
-    assert action.args == (big, math.inf)
+    assert action.args[:2] == (big, math.inf) and math.isnan(action.args[2])
 
 
 def test_repeated_squaring_stops_at_the_float_range_instead_of_growing_without_bound():
