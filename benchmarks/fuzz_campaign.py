@@ -115,7 +115,8 @@ def main() -> None:
                 print(f"  {done:,} cases, {time.perf_counter() - started:,.0f} s", file=sys.stderr, flush=True)
 
     total = sum(outcomes.values())
-    print(f"cases {args.start:,}..{args.start + total - 1:,} (seed {args.seed}): {total:,} in "
+    first = indices[0]  # --replay runs one case, not --start's
+    print(f"cases {first:,}..{first + total - 1:,} (seed {args.seed}): {total:,} in "
           f"{time.perf_counter() - started:,.1f} s" + (" (stopped by SIGTERM before the end)" if stopped else ""))
     for outcome, count in outcomes.most_common():
         print(f"  {outcome:<22} {count:>8,}")

@@ -181,7 +181,7 @@ def make_case(rng: random.Random, plans: list[str], tables: list[tuple[str, str]
             return target, "random-bytes", random_bytes(rng)
         return target, "table", mutate_table(rng, text)
     text = rng.choice(plans)
-    # The huge inputs cost a second each to parse: one case in twenty-five of each is plenty.
+    # The huge inputs within the token limit cost up to a second each: one case in twenty-five of each is plenty.
     mutation = rng.choices(["tokens", "bytes", "truncate", "nesting", "huge-line", "huge-number", "random-bytes",
                             "splice"], weights=[40, 12, 10, 4, 4, 10, 8, 12])[0]
     if mutation == "tokens":
