@@ -13,11 +13,13 @@ and arithmetic None.
 from __future__ import annotations
 
 import operator
+import sys
 from numbers import Real
 from operator import itemgetter
 
 import numpy as np
 
+from . import collector
 from . import nodes as n
 from .builtins import BUILTINS
 from .check import CheckedProgram, Layout
@@ -28,6 +30,15 @@ from .stack import make_room, restore
 
 _MISSING = object()
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
+def _short(value) -> str:
+    """A number for a message: a 300-digit integer shown as 1e+299, not in full."""
+    if isinstance(value, int) and abs(value) > 10**15:
+        if abs(value) <= sys.float_info.max:
+            return f"{float(value):.3g}"
+        return f"an integer of about {int(value.bit_length() * 0.30103):,} digits"  # log10(2) per bit
+    return repr(value)
+
+
 _COMPARE = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
             "==": operator.eq, "!=": operator.ne}
 # Types accepted as they are, per declared sensor return kind; others go through _CONVERT.
@@ -82,12 +93,13 @@ def compile_program(checked: CheckedProgram, world, interp) -> dict[str, Compile
     # Compiling recurses once per level of a statement, never from one plan into another.
     previous = make_room(checked.frames_per_plan())
     try:
-        plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
-        has_sequences = any(_has_sequence(p) for p in checked.plans.values())
-        recursive = _recursive_calls(checked)
-        for name, plan in checked.plans.items():
-            _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
-        return plans
+        with collector.paused():
+            plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
+            has_sequences = any(_has_sequence(p) for p in checked.plans.values())
+            recursive = _recursive_calls(checked)
+            for name, plan in checked.plans.items():
+                _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
+            return plans
     finally:
         restore(previous)
 
@@ -421,17 +433,35 @@ class _PlanCompiler:
 
     def arith(self, expr: n.Arith):
         left, right, op = self.expr(expr.left), self.expr(expr.right), _ARITH[expr.op]
+        largest, smallest = sys.float_info.max, -sys.float_info.max
+
+        def overflow(fr, a, b):
+            return self.error(f"arithmetic overflow: {_short(a)} {expr.op} {_short(b)} is beyond the largest number, "
+                              "about 1.8e308", fr, expr.span)
 
         def arith(fr):
             a, b = left(fr), right(fr)
             if a is None or b is None:
                 return None
             try:
-                return op(a, b)
+                value = op(a, b)
             except ZeroDivisionError:
                 raise self.error("division by zero", fr, expr.span) from None
+            except OverflowError:  # an int past the float range mixed with a float, or divided
+                raise overflow(fr, a, b) from None
             except TypeError:
                 raise self.error(f"cannot compute {a!r} {expr.op} {b!r}", fr, expr.span) from None
+            # Numbers stay within the float range (docs/language.md): a float overflowing to infinity
+            # from finite operands, or an integer as large, stops the cycle; an infinite sensor value
+            # goes through IEEE arithmetic as it is. (The range test costs about 240 instructions.)
+            try:
+                if smallest <= value <= largest:
+                    return value
+            except TypeError:  # not a number: a value of an untyped sensor, passed on as it always was
+                return value
+            if not (a - a == 0.0 and b - b == 0.0):  # an operand is infinite or NaN (x - x is 0 when finite)
+                return value
+            raise overflow(fr, a, b)
         return arith
 
     def compare(self, expr: n.Compare):
