@@ -114,9 +114,12 @@ def test_ctrl_c_saves_the_model_reached(tmp_path):
     out = tmp_path / "stopped.json"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     process = subprocess.Popen([icarus_command(), "train", str(DRIVE), "--reward", str(REWARDS / "goldfish.toml"),
-                                "--iterations", "10000000", "--out", str(out)], cwd=tmp_path,
+                                "--iterations", "10000000", "--checkpoint", "1000", "--out", str(out)], cwd=tmp_path,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(4)
+    deadline = time.monotonic() + 120  # interrupt once training is under way, however slow the start-up
+    while not out.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert out.exists(), "training never wrote its first checkpoint"
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=30)
     assert process.returncode == 130 and "Traceback" not in err and "model saved" in err
