@@ -15,11 +15,12 @@ scope gets a slot of its own, so no evaluation ever has to undo a binding.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from . import collector
 from . import nodes as n
 from .builtins import BUILTINS
+from .checked import CheckedProgram, Layout, kind_of_name
 from .errors import Diagnostic, IcarusCheckError, SourceLines
 from .outcomes import reachability
 from .stack import FRAMES_PER_LEVEL, FRAMES_PER_PLAN, make_room, restore
@@ -27,58 +28,6 @@ from .world import Vocabulary
 
 VALUE_KINDS = {"number", "boolean", "object", "string", "any"}
 STATEMENT_KINDS = {"boolean", "object", "any", "plan", "action"}
-
-
-@dataclass
-class Layout:
-    """Where a plan's variables live at run time."""
-
-    slot_names: list[str] = field(default_factory=list)
-    var_slots: dict[int, int] = field(default_factory=dict)  # id(Var node) -> slot
-    frame_slots: list[int] = field(default_factory=list)  # slots shown as the frame's bindings
-    slot_kinds: dict[int, str] = field(default_factory=dict)  # slot -> kind of the value bound to it
-    checked_slots: set[int] = field(default_factory=set)  # slots an output parameter may leave unbound
-    out_args: dict[int, tuple[int, ...]] = field(default_factory=dict)  # id(plan Call) -> positions passed unbound
-    # id(plan Call) -> positions passing on one of this plan's own parameters that may have arrived
-    # unbound (an output parameter handed down to a plan that binds it): copied back if still unbound.
-    relay_args: dict[int, tuple[int, ...]] = field(default_factory=dict)
-    output_params: tuple[int, ...] = ()  # parameters a caller may pass unbound
-    fact_binds: dict[int, tuple[bool, ...]] = field(default_factory=dict)  # id(fact Call) -> binds?
-
-
-@dataclass
-class CheckedProgram:
-    """A program that passed the checks, with what the compiler needs."""
-
-    program: n.Program
-    vocabulary: Vocabulary
-    top: str
-    plans: dict[str, n.Plan]
-    layouts: dict[str, Layout]
-    warnings: tuple[Diagnostic, ...]
-    nesting: int = 0  # deepest nesting of statements and expressions, in levels
-
-    def frames_per_plan(self) -> int:
-        """Python frames one plan call can take in a recursive pass: its own and its deepest statement's."""
-        return FRAMES_PER_PLAN + FRAMES_PER_LEVEL * self.nesting
-
-    def kind_of(self, name: str) -> str:
-        """``plan``, ``action``, ``sensor``, ``fact`` or ``builtin``."""
-        return _kind_of(name, self.plans, self.vocabulary)
-
-
-def _kind_of(name: str, plans: dict, vocabulary: Vocabulary) -> str | None:
-    if name in plans:
-        return "plan"
-    if name in vocabulary.actions:
-        return "action"
-    if name in vocabulary.sensors:
-        return "sensor"
-    if name in vocabulary.facts:
-        return "fact"
-    if name in BUILTINS:
-        return "builtin"
-    return None
 
 
 def check(program: n.Program, vocabulary: Vocabulary | None = None, top: str | None = None) -> CheckedProgram:
@@ -140,7 +89,7 @@ class _Checker:
                               self.nesting)
 
     def _kind(self, name: str) -> str | None:
-        return _kind_of(name, self.plans, self.vocabulary)
+        return kind_of_name(name, self.plans, self.vocabulary)
 
     def _declare(self, plan: n.Plan) -> None:
         if plan.name in self.plans:
