@@ -128,7 +128,7 @@ def test_vocabulary_from_toml(tmp_path):
 def test_icarus_check_reports_a_bad_vocabulary_file_without_a_traceback(tmp_path):
     from click.testing import CliRunner
 
-    import cli
+    from icarus_lang import cli
 
     (tmp_path / "v.toml").write_text("[sensors]\nx = { arity = " + "[" * 5000 + " }\n")
     (tmp_path / "p.icarus").write_text("P () :means [ x() ]\n")
