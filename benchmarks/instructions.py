@@ -9,7 +9,7 @@ as time does, so confirm a gain in wall-clock time (benchmarks/training.py).
 Each part of a cycle is counted by calling it through ``operator.call``,
 used nowhere else, and telling callgrind to count only inside that function.
 
-Run:  python benchmarks/instructions.py [--cycles 3000] [--reward airport] [--density high]
+Run:  python benchmarks/instructions.py [--cycles 3000] [--reward airport] [--density high] [--config FILE]
 Needs valgrind (Debian's package).
 """
 
@@ -29,19 +29,19 @@ PARTS = ("cycle", "decide", "learner", "world")
 WARM = 500  # cycles before counting: every calling path has met its value function
 
 
-def child(part: str, cycles: int, reward: str, density: str) -> None:
+def child(part: str, cycles: int, reward: str, density: str, config: str | None) -> None:
     """Train, counting only ``part`` of each cycle (run under callgrind)."""
     import operator
 
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.freeway.params import Freeway
     from icarus_lang.freeway.train import Training
-    from icarus_lang.learning import Sharsha
+    from icarus_lang.learning.settings import load_learner
     from icarus_lang.rewards import load_reward
 
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", None, table, Freeway().with_density(density), Sharsha(),
-                        1, WARM + cycles)
+    training = Training(ROOT / "plans" / "drive.icarus", None, table, Freeway().with_density(density),
+                        load_learner(config), 1, WARM + cycles)
     for _ in range(WARM):
         training.step()
     drive = training.drive
@@ -66,7 +66,8 @@ def child(part: str, cycles: int, reward: str, density: str) -> None:
 def count(part: str, args) -> int:
     command = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", "--collect-atstart=no",
                "--toggle-collect=_operator_call", sys.executable, __file__, "--child", part,
-               "--cycles", str(args.cycles), "--reward", args.reward, "--density", args.density]
+               "--cycles", str(args.cycles), "--reward", args.reward, "--density", args.density,
+               *(["--config", args.config] if args.config else [])]
     done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": "0"},
                           check=False)
     found = re.search(r"Collected : (\d+)", done.stderr)
@@ -80,10 +81,11 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=3000)
     parser.add_argument("--reward", default="airport")
     parser.add_argument("--density", default="high")
+    parser.add_argument("--config", default=None, help="TOML file with [learner] settings (default: the defaults)")
     parser.add_argument("--child", choices=PARTS, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(args.child, args.cycles, args.reward, args.density)
+        child(args.child, args.cycles, args.reward, args.density, args.config)
         return
     if shutil.which("valgrind") is None:
         raise SystemExit("valgrind is not installed (apt-get install valgrind)")

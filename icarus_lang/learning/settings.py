@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 EXPLORATION = ("epsilon-greedy", "softmax", "greedy")
 VALUES = ("additive", "separate")
 TRACES = ("accumulating", "replacing")
+EXPLORING_PICKS = ("uniform", "least-tried")
 SHAPES = ("constant", "linear", "exponential")
 
 
@@ -42,12 +43,19 @@ class Sharsha:
     # often): docs/learning.md, "Why the reward did not decide the behaviour".
     gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda
+    # Every value carries the mean reward / (1 - gamma), about 100 times it; options updated rarely lag
+    # behind in that shared part, so with positive rewards they look worse than they are (docs/learning.md).
+    reward_centering: float = 0.0  #: step size of the running mean reward subtracted from every reward before learning (Naik et al. 2024); 0: off
     traces: str = "accumulating"  #: accumulating (e <- gl e + x) or replacing (e <- x)
     exploration: str = "epsilon-greedy"  #: epsilon-greedy, softmax or greedy
     # Exploration ends at cycle 12,000, before the paper's measured window (the last 20,000 of
     # 32,000): with epsilon still 0.01-0.1 there, random picks (half of them lane changes) made
     # as many lane changes as the drivers' preferences did, and hid the differences between them.
     epsilon: Schedule = field(default_factory=lambda: Schedule(0.2, 0.0, cycles=12_000))  #: epsilon-greedy: chance of a random option
+    # Uniform picks leave options that apply rarely (the lane changes) with a few dozen updates, and their
+    # values far from their returns; least-tried ("balanced wandering", Kearns & Singh 2002) spends the
+    # exploring picks on them (docs/learning.md, "Balanced exploration").
+    exploring_pick: str = "uniform"  #: epsilon-greedy's exploring pick: uniform, or least-tried (the option taken fewest times, ties uniform)
     temperature: Schedule = field(default_factory=lambda: Schedule(1.0, 0.05))  #: softmax: temperature, in units of value
     # Additive values let a rarely taken option start from its callers' estimate instead of zero;
     # measured at five design seeds they did not beat separate ones (docs/learning.md).
@@ -65,6 +73,10 @@ class Sharsha:
             return f"exploration must be one of {', '.join(EXPLORATION)}"
         if self.values not in VALUES:
             return f"values must be one of {', '.join(VALUES)}"
+        if self.exploring_pick not in EXPLORING_PICKS:
+            return f"exploring_pick must be one of {', '.join(EXPLORING_PICKS)}"
+        if self.exploring_pick == "least-tried" and not self.normalize:
+            return "exploring_pick = least-tried counts the options' observations, which need normalize on"
         if self.traces not in TRACES:
             return f"traces must be one of {', '.join(TRACES)}"
         for name in ("alpha", "epsilon", "temperature"):
@@ -77,6 +89,8 @@ class Sharsha:
             return "gamma and lam must lie in [0, 1]"
         if self.epsilon.start > 1 or self.epsilon.end > 1:
             return "epsilon must lie in [0, 1]"
+        if not 0 <= self.reward_centering <= 1:
+            return "reward_centering must lie in [0, 1]"
         if self.clip <= 0:
             return "clip must be positive"
         return None

@@ -63,6 +63,7 @@ class Learner:
         self.functions: dict[str, ValueFunction] = functions if functions is not None else {}
         self.encoder = Encoder(self.functions, state, read_state)
         self._additive = self.settings.values == "additive"
+        self._balanced = self.settings.exploring_pick == "least-tried"
         self.random = random.Random(seed)
         self.cycle = cycle  # cycles trained: drives the schedules
         self._scale = 1.0  # product of gamma lambda since the traces were last rescaled
@@ -71,6 +72,11 @@ class Learner:
         self.last_values: dict[int, list[tuple]] = {}  # id(choosing frame) -> [(candidate, value)], this cycle
         self.shown_values: dict[int, list[tuple]] = {}  # the same for the cycle last observed, for display
         self.td_error: float | None = None  # delta_p of the last update, for diagnostics to read
+        # Reward centering: the running mean reward, by the unbiased constant-step-size trick (Sutton &
+        # Barto, exercise 2.7): steps beta / weight, weight <- weight + beta (1 - weight), so the first
+        # reward sets the mean and none is biased toward the starting 0.
+        self.average_reward = 0.0
+        self._average_weight = 0.0
 
     # -- values ----------------------------------------------------------------
 
@@ -133,11 +139,15 @@ class Learner:
         # Additive values rate an option by the action it returned, the stack SARSA would take;
         # separate ones by the option's own frame. A statement option has only the action.
         additive = self._additive
-        values = [self.value(self.encoder.encode(c.value if additive or c.frame is None else c.frame))
-                  for c in candidates]
+        encode = self.encoder.encode
+        values = [self.value(encode(c.value if additive or c.frame is None else c.frame)) for c in candidates]
         self.last_values[id(frame)] = list(zip(candidates, values))
         mode, parameter = self._explore()
         if mode == "epsilon-greedy" and self.random.random() < parameter:
+            if self._balanced:
+                taken = [encode(c.value if c.frame is None else c.frame).vf.count for c in candidates]
+                fewest = [c for c, n in zip(candidates, taken) if n == min(taken)]
+                return fewest[self.random.randrange(len(fewest))]
             return candidates[self.random.randrange(len(candidates))]
         if mode == "softmax" and parameter > 0:
             top = max(values)
@@ -148,12 +158,15 @@ class Learner:
 
     def rank(self, point, frame, candidates):
         """Commit mode: order by the value of each option's callee given only its arguments."""
-        values = [self._commit_value(frame, c) for c in candidates]
+        taken = []  # least-tried: times each option's frame was in a calling stack
+        values = [self._commit_value(frame, c, taken) for c in candidates]
         self.last_values[id(frame)] = list(zip(candidates, values))
         mode, parameter = self._explore()
         order = sorted(range(len(candidates)), key=lambda i: -values[i])
         if mode == "epsilon-greedy" and self.random.random() < parameter:
             self.random.shuffle(order)
+            if self._balanced:  # the least tried first, ties in the shuffled order
+                order.sort(key=taken.__getitem__)
         elif mode == "softmax" and parameter > 0:
             remaining, order = list(range(len(candidates))), []
             while remaining:  # sample without replacement in proportion to exp(value / T)
@@ -164,8 +177,11 @@ class Learner:
                 remaining.remove(pick)
         return [candidates[i] for i in order]
 
-    def _commit_value(self, frame, candidate) -> float:
-        """Before investigation a callee has only its arguments: its other own features count 0."""
+    def _commit_value(self, frame, candidate, taken: list[int] | None = None) -> float:
+        """Before investigation a callee has only its arguments: its other own features count 0.
+
+        Appends to ``taken`` (if given) the times the option's frame was in a calling stack (0 for a statement).
+        """
         site = candidate.site
         if site.kind == "plan":
             probe = Frame(site.target, site, candidate.args, frame)
@@ -174,8 +190,12 @@ class Learner:
         elif site.kind == "action":
             probe, unknown = Action(site.callee, candidate.args, site, frame), 0
         else:
+            if taken is not None:
+                taken.append(0)
             return 0.0
         encoding = self.encoder.encode(probe)
+        if taken is not None:
+            taken.append(encoding.vf.count)
         x = list(self._features(encoding))
         if unknown:  # not yet bound: at their mean, i.e. 0 once normalised
             x[len(x) - unknown:] = [0.0] * unknown
@@ -203,6 +223,11 @@ class Learner:
         """One SHARSHA step for the transition previous stack -> reward -> next primitive action."""
         s = self.settings
         alpha = s.alpha.at(self.cycle)
+        beta = s.reward_centering
+        if beta:  # learn values of reward minus its running mean: policy-invariant for a constant mean
+            self._average_weight += beta * (1.0 - self._average_weight)
+            self.average_reward += beta / self._average_weight * (reward - self.average_reward)
+            reward -= self.average_reward
         target = reward + s.gamma * self.value(next_primitive)
         if self._additive:
             # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
@@ -287,6 +312,7 @@ class Learner:
             {"function": e.vf.key, "raw": list(e.raw), "x": None if e.x is None else list(e.x)} for e in self._previous]
         return {"random": [version, list(internal), gauss], "cycle": self.cycle, "scale": self._scale,
                 "accumulator": self._accumulator, "previous": previous,
+                "average_reward": [self.average_reward, self._average_weight],
                 "functions": {key: vf.state() for key, vf in self.functions.items()}}
 
     def restore(self, state: dict) -> None:
@@ -294,6 +320,7 @@ class Learner:
         version, internal, gauss = state["random"]
         self.random.setstate((int(version), tuple(int(i) for i in internal), None if gauss is None else float(gauss)))
         self.cycle, self._scale, self._accumulator = int(state["cycle"]), float(state["scale"]), float(state["accumulator"])
+        self.average_reward, self._average_weight = (float(v) for v in state.get("average_reward", (0.0, 0.0)))
         functions = {}
         for key, saved in state["functions"].items():
             vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]])

@@ -1,0 +1,155 @@
+"""Reward centering and least-tried exploration, checked against values computed independently."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import make_world
+from test_learning import ALPHA, CONTINUOUS, GAMMA, Line, state_features, train
+
+import icarus_lang
+from icarus_lang.learning import Learner, Schedule, Sharsha
+from icarus_lang.models import load_model
+
+BETA = 0.05
+
+
+def centred_run(lam: float):
+    settings = Sharsha(alpha=Schedule(ALPHA, ALPHA, shape="constant"), gamma=GAMMA, lam=lam, normalize=False,
+                       epsilon=Schedule(0.3, 0.3, shape="constant"), reward_centering=BETA)
+    record: list = []
+    _, learner, _ = train(CONTINUOUS, settings, 3000, seed=4, record=record)
+    return learner, record
+
+
+def recency_weighted_mean(rewards: list[float], beta: float) -> float:
+    """The closed form of the unbiased constant-step average: weights beta (1 - beta)^(n - i), normalised."""
+    n = len(rewards)
+    weights = [beta * (1 - beta) ** (n - 1 - i) for i in range(n)]
+    return sum(w * r for w, r in zip(weights, rewards)) / sum(weights)
+
+
+def test_the_mean_reward_is_the_recency_weighted_mean_with_no_pull_toward_zero():
+    learner, record = centred_run(0.7)
+    rewards = [reward for _, _, reward in record[1:]]  # the reward that followed each cycle but the last
+    assert learner.average_reward == pytest.approx(recency_weighted_mean(rewards, BETA), abs=1e-12)
+    first = Learner(Sharsha(reward_centering=BETA))
+    world = Line()
+    interpreter = icarus_lang.Interpreter(icarus_lang.loads(CONTINUOUS, world.vocabulary), world, first)
+    first.observe(interpreter.decide().stack, None)
+    first.observe(interpreter.decide().stack, 3.0)
+    assert first.average_reward == 3.0  # the first reward sets the mean: it starts from no guess
+
+
+@pytest.mark.parametrize("lam", [0.7, 0.0])
+def test_centred_learning_is_plain_sarsa_lambda_on_the_reward_minus_its_running_mean(lam):
+    learner, record = centred_run(lam)
+    w = {a: np.zeros(3) for a in ("left", "right")}
+    z = {a: np.zeros(3) for a in ("left", "right")}
+    rewards = []
+    for t in range(len(record) - 1):
+        state, action, _ = record[t]
+        next_state, next_action, reward = record[t + 1]
+        rewards.append(reward)
+        centred = reward - recency_weighted_mean(rewards, BETA)
+        x = state_features(state)
+        delta = centred + GAMMA * w[next_action] @ state_features(next_state) - w[action] @ x
+        for a in z:
+            z[a] *= GAMMA * lam
+        z[action] = z[action] + ALPHA / max(1.0, x @ x) * x
+        for a in w:
+            w[a] += delta * z[a]
+    learner.finite()
+    for action in ("left", "right"):
+        (vf,) = [f for k, f in learner.functions.items() if k.split(">")[-1].startswith(action + "@")]
+        assert vf.weights == pytest.approx(list(w[action]), abs=1e-9)
+
+
+def test_a_checkpointed_centring_learner_continues_exactly():
+    settings = Sharsha(reward_centering=BETA, epsilon=Schedule(0.3, 0.3, shape="constant"))
+    world = Line()
+    program = icarus_lang.loads(CONTINUOUS, world.vocabulary)
+    learner = Learner(settings, seed=2)
+    interpreter = icarus_lang.Interpreter(program, world, learner)
+    reward = None
+    for _ in range(300):
+        decision = interpreter.decide()
+        learner.observe(decision.stack, reward)
+        world.execute(decision.action)
+        reward = world.reward()
+    copy = Learner(settings)
+    copy.restore(json.loads(json.dumps(learner.state())))
+    assert (copy.average_reward, copy._average_weight) == (learner.average_reward, learner._average_weight)
+    assert learner._average_weight > 0.99
+
+
+CHOOSE = "Top () :means [ go(1) go(2) go(3) go(4) ]"
+
+
+def picks(settings: Sharsha, cycles: int, commit: bool = False) -> list[int]:
+    """Which go(v) is taken each cycle by a learner that values go(v) at v (alpha 0): go(4) is best."""
+    world = make_world({}, ("go",))
+    source = CHOOSE.replace(":means", ":means commit") if commit else CHOOSE
+    learner = Learner(settings, seed=5)
+    interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)
+    interpreter.decide()  # meets every calling path, creating its value function
+    options = sorted((vf for vf in learner.functions.values() if vf.names == ["bias", "go.arg1"]),
+                     key=lambda vf: int(vf.key.rsplit(":", 1)[1]))  # go(1) .. go(4) by source column
+    for value, vf in enumerate(options, 1):
+        vf.weights = [float(value), 0.0]  # the bias: normalisation leaves it alone
+    taken = []
+    for _ in range(cycles):
+        decision = interpreter.decide()
+        taken.append(decision.action.args[0])
+        learner.observe(decision.stack, 0.0)
+    return taken
+
+
+def explore(epsilon: float, pick: str) -> Sharsha:
+    # normalize stays on (its counts are what least-tried reads); alpha 0 keeps the values as set.
+    return Sharsha(alpha=Schedule(0.0, 0.0, shape="constant"), epsilon=Schedule(epsilon, epsilon, shape="constant"),
+                   exploring_pick=pick)
+
+
+@pytest.mark.parametrize("commit", [False, True])
+def test_least_tried_keeps_every_option_within_one_take_of_the_others(commit):
+    taken = picks(explore(1.0, "least-tried"), 400, commit)
+    for t in range(1, len(taken) + 1):
+        counts = [taken[:t].count(v) for v in (1, 2, 3, 4)]
+        assert max(counts) - min(counts) <= 1, (t, counts)
+    uniform = picks(explore(1.0, "uniform"), 400, commit)
+    counts = [uniform.count(v) for v in (1, 2, 3, 4)]
+    assert max(counts) - min(counts) > 1  # uniform picks do not balance: the test can tell them apart
+
+
+def test_least_tried_spends_every_exploring_pick_away_from_the_most_taken_greedy_option():
+    n, epsilon = 4000, 0.2
+    balanced, uniform = picks(explore(epsilon, "least-tried"), n), picks(explore(epsilon, "uniform"), n)
+    # Greedy takes go(4) 80% of the time, so it is always the most taken and an exploring pick never is.
+    bound = 4 * (epsilon * (1 - epsilon) / n) ** 0.5
+    assert abs(balanced.count(4) / n - (1 - epsilon)) < bound
+    assert abs(uniform.count(4) / n - (1 - 3 * epsilon / 4)) < bound
+    counts = [balanced.count(v) for v in (1, 2, 3)]
+    assert max(counts) - min(counts) <= 1
+
+
+def test_least_tried_needs_the_normalisation_counts():
+    problem = Sharsha(exploring_pick="least-tried", normalize=False).check()
+    assert problem and "normalize" in problem
+    assert Sharsha(exploring_pick="widest").check().startswith("exploring_pick must be one of")
+    assert Sharsha(reward_centering=1.5).check() == "reward_centering must lie in [0, 1]"
+
+
+def test_a_model_saved_before_these_settings_loads_with_the_old_behaviour(tmp_path):
+    from icarus_lang.freeway.train import Training  # noqa: F401 (the saved model below is a plain file)
+    from icarus_lang.models import Model, save_model
+
+    path = tmp_path / "old.json"
+    save_model(Model("plan.icarus", "0" * 64, Sharsha(reward_centering=0.01, exploring_pick="least-tried"), {}), path)
+    data = json.loads(path.read_text())
+    del data["learner"]["reward_centering"], data["learner"]["exploring_pick"]
+    path.write_text(json.dumps(data))
+    learner = load_model(path).learner
+    assert (learner.reward_centering, learner.exploring_pick) == (0.0, "uniform")
