@@ -44,7 +44,8 @@ class Sharsha:
     gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda
     # Every value carries the mean reward / (1 - gamma), about 100 times it; options updated rarely lag
-    # behind in that shared part, so with positive rewards they look worse than they are (docs/learning.md).
+    # behind in that shared part, so with positive rewards they look worse than they are. 0.001 won more
+    # seeds at 9100-9109 (100 of 140 against 80) but not the other criteria (docs/learning.md).
     reward_centering: float = 0.0  #: step size of the running mean reward subtracted from every reward before learning (Naik et al. 2024); 0: off
     traces: str = "accumulating"  #: accumulating (e <- gl e + x) or replacing (e <- x)
     exploration: str = "epsilon-greedy"  #: epsilon-greedy, softmax or greedy
