@@ -63,7 +63,7 @@ TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 
 # Mutant.key() -> why no test can tell the mutant from the original.
-_V, _C, _F = "icarus_lang/learning/values.py", "icarus_lang/compiler.py", "icarus_lang/freeway/features.py"
+_V, _R, _F = "icarus_lang/learning/values.py", "icarus_lang/runtime.py", "icarus_lang/freeway/features.py"
 EQUIVALENT: dict[tuple, str] = {
     (_V, "ValueFunction.__init__", "self.mark = 0.0  # the learner's accumulator when the trace was last folded "
      "into the weights", "0.0", "1.0", 0):
@@ -80,7 +80,7 @@ EQUIVALENT: dict[tuple, str] = {
         "with gamma lambda = 0 (this branch) the learner never makes a trace, so there is none to clear",
     ("icarus_lang/learning/sharsha.py", "Learner._rescale", "vf.trace = None", "vf.trace = None", "(deleted)", 0):
         "a trace under 1e-12 moves no weight measurably: dropping it only saves work",
-    (_C, "CompiledPlan.__init__", "self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))",
+    (_R, "CompiledPlan.__init__", "self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))",
      "len(layout.slot_names) - len(plan.params)", "len(layout.slot_names) + len(plan.params)", 0):
         "the extra slots at the end of a frame's variables are never read: every slot comes from the layout",
     **{("icarus_lang/experiments/claims.py", "spearman.ranks", "out[order[k]] = (i + j) / 2 + 1", before, after, 0):

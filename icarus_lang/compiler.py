@@ -20,10 +20,10 @@ import numpy as np
 
 from . import nodes as n
 from .builtins import BUILTINS
-from .check import CheckedProgram, Layout
+from .check import CheckedProgram
 from .choice import Candidate, ChoicePoint, OptionSite
-from .outcomes import calls_in
-from .runtime import UNBOUND, Action, Frame
+from .outcomes import recursive_calls
+from .runtime import UNBOUND, Action, CallSite, CompiledPlan, Frame
 from .stack import make_room, restore
 
 _MISSING = object()
@@ -52,59 +52,18 @@ def _as_string(value):
 _CONVERT = {"number": _as_number, "boolean": _as_boolean, "string": _as_string}
 
 
-class CallSite:
-    """A call of a plan or action that is not a choice-point option."""
-
-    __slots__ = ("span", "callee")
-
-    def __init__(self, span: n.Span, callee: str):
-        self.span, self.callee = span, callee
-
-
-class CompiledPlan:
-    """A plan ready to run: ``run(frame)`` returns True, False or an Action."""
-
-    def __init__(self, plan: n.Plan, layout: Layout):
-        self.name = plan.name
-        self.node = plan
-        self.params = tuple(p.name for p in plan.params)
-        self.slot_names = layout.slot_names
-        self.frame_slots = tuple(layout.frame_slots)
-        # Bindings that can be numbers: the features a learner values this plan's frames by.
-        self.numeric_slots = tuple(s for s in layout.frame_slots
-                                   if layout.slot_kinds.get(s, "any") in ("number", "boolean", "any"))
-        self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))
-        self.point: ChoicePoint | None = None
-        self.run = None  # set by the compiler once every plan exists (plans call each other)
-
-
 def compile_program(checked: CheckedProgram, world, interp) -> dict[str, CompiledPlan]:
     # Compiling recurses once per level of a statement, never from one plan into another.
     previous = make_room(checked.frames_per_plan())
     try:
         plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
         has_sequences = any(_has_sequence(p) for p in checked.plans.values())
-        recursive = _recursive_calls(checked)
+        recursive = recursive_calls(checked.plans)
         for name, plan in checked.plans.items():
             _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
         return plans
     finally:
         restore(previous)
-
-
-def _recursive_calls(checked: CheckedProgram) -> set[tuple[str, str]]:
-    """(caller, callee) pairs on a cycle of the call graph: only these calls count depth."""
-    graph = {name: {c.name for c in calls_in(plan) if c.name in checked.plans} for name, plan in checked.plans.items()}
-    reach = {}
-    for start in graph:
-        seen, todo = set(), [start]
-        while todo:
-            for callee in graph[todo.pop()]:
-                if callee not in seen:
-                    seen.add(callee)
-                    todo.append(callee)
-        reach[start] = seen
-    return {(a, b) for a, callees in graph.items() for b in callees if a in reach[b]}
 
 
 def _has_sequence(plan: n.Plan) -> bool:

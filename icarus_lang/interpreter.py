@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from .choice import Chooser, FirstChooser
 from .compiler import compile_program
 from .errors import IcarusRuntimeError
-from .runtime import UNBOUND, Action, Decision, Frame, _make, literal
+from .runtime import UNBOUND, Action, Decision, Frame, _make, literal, runtime_error
 from .stack import make_room, restore
 
 if TYPE_CHECKING:
@@ -121,8 +121,4 @@ class Interpreter:
 
     def error(self, message: str, frame: Frame, span) -> IcarusRuntimeError:
         """The runtime error for ``frame``, with the Icarus calling stack above it."""
-        chain = []
-        while frame is not None:
-            chain.append((frame.plan.name, frame.args, frame.site.span if frame.site else None))
-            frame = frame.parent
-        return IcarusRuntimeError(message, chain[0][0] if chain else "?", span, tuple(reversed(chain)))
+        return runtime_error(message, frame, span)

@@ -160,3 +160,18 @@ def calls_in(plan: n.Plan):
             stack.append(node.expr)
         elif isinstance(node, n.Sequence):
             stack.extend(reversed(node.steps))
+
+
+def recursive_calls(plans: dict[str, n.Plan]) -> set[tuple[str, str]]:
+    """(caller, callee) pairs on a cycle of the call graph: only these calls count recursion depth."""
+    graph = {name: {c.name for c in calls_in(plan) if c.name in plans} for name, plan in plans.items()}
+    reach = {}
+    for start in graph:
+        seen, todo = set(), [start]
+        while todo:
+            for callee in graph[todo.pop()]:
+                if callee not in seen:
+                    seen.add(callee)
+                    todo.append(callee)
+        reach[start] = seen
+    return {(a, b) for a, callees in graph.items() for b in callees if a in reach[b]}

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, NamedTuple
 
+from .errors import IcarusRuntimeError
+
 if TYPE_CHECKING:
-    from .compiler import CompiledPlan
+    from . import nodes as n
+    from .check import Layout
+    from .choice import ChoicePoint
 
 
 class _Unbound:
@@ -30,6 +34,36 @@ def literal(value) -> str:
     if isinstance(value, str):
         return f'"{value}"'
     return repr(value)
+
+
+class CallSite:
+    """A call of a plan or action that is not a choice-point option."""
+
+    __slots__ = ("span", "callee")
+
+    def __init__(self, span: n.Span, callee: str):
+        self.span, self.callee = span, callee
+
+
+class CompiledPlan:
+    """A plan ready to run: ``run(frame)`` returns True, False or an Action.
+
+    Here, not in the compiler, because frames, choosers and learners read its
+    shape (names, slots) without needing to know how it runs.
+    """
+
+    def __init__(self, plan: n.Plan, layout: Layout):
+        self.name = plan.name
+        self.node = plan
+        self.params = tuple(p.name for p in plan.params)
+        self.slot_names = layout.slot_names
+        self.frame_slots = tuple(layout.frame_slots)
+        # Bindings that can be numbers: the features a learner values this plan's frames by.
+        self.numeric_slots = tuple(s for s in layout.frame_slots
+                                   if layout.slot_kinds.get(s, "any") in ("number", "boolean", "any"))
+        self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))
+        self.point: ChoicePoint | None = None
+        self.run = None  # set by the compiler once every plan exists (plans call each other)
 
 
 class Frame:
@@ -141,3 +175,12 @@ class Decision(NamedTuple):
             chain.append(frame)
             frame = frame.parent
         return tuple(reversed(chain))
+
+
+def runtime_error(message: str, frame: Frame | None, span) -> IcarusRuntimeError:
+    """The runtime error for ``frame``, with the Icarus calling stack above it."""
+    chain = []
+    while frame is not None:
+        chain.append((frame.plan.name, frame.args, frame.site.span if frame.site else None))
+        frame = frame.parent
+    return IcarusRuntimeError(message, chain[0][0] if chain else "?", span, tuple(reversed(chain)))
