@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
+from . import nodes as n
 from .nodes import Span
 
 if TYPE_CHECKING:
@@ -46,6 +47,23 @@ class ChoicePoint:
     commit: bool
     span: Span
     options: tuple[OptionSite, ...] = ()
+
+
+def choice_point(plan: n.Plan, kind_of, plans: dict) -> ChoicePoint:
+    """A plan's ``:means`` as a choice point with one site per option; ``plans``: the compiled plans by name."""
+    point = ChoicePoint(plan.name, plan.means.commit, plan.means.span)
+    sites = []
+    for index, option in enumerate(plan.means.options):
+        kind = kind_of(option.name) if isinstance(option, n.Call) else None
+        kind = kind if kind in ("plan", "action") else "statement"
+        if kind == "plan":
+            params = plans[option.name].params
+        else:
+            params = tuple(f"arg{i + 1}" for i in range(len(option.args))) if kind == "action" else ()
+        sites.append(OptionSite(point, index, option.name if kind != "statement" else None, kind, params,
+                                option.span, plans[option.name] if kind == "plan" else None))
+    object.__setattr__(point, "options", tuple(sites))  # the sites name their point: made after it
+    return point
 
 
 class Candidate(NamedTuple):

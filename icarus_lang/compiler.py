@@ -23,7 +23,7 @@ from .builtins import BUILTINS
 from .check import CheckedProgram
 from .choice import Candidate, ChoicePoint, OptionSite
 from .outcomes import recursive_calls
-from .runtime import UNBOUND, Action, CallSite, CompiledPlan, Frame
+from .runtime import UNBOUND, Action, CallSite, CompiledPlan, CycleState, Frame, runtime_error
 from .stack import make_room, restore
 
 _MISSING = object()
@@ -52,7 +52,7 @@ def _as_string(value):
 _CONVERT = {"number": _as_number, "boolean": _as_boolean, "string": _as_string}
 
 
-def compile_program(checked: CheckedProgram, world, interp) -> dict[str, CompiledPlan]:
+def compile_program(checked: CheckedProgram, world, state: CycleState) -> dict[str, CompiledPlan]:
     # Compiling recurses once per level of a statement, never from one plan into another.
     previous = make_room(checked.frames_per_plan())
     try:
@@ -60,7 +60,7 @@ def compile_program(checked: CheckedProgram, world, interp) -> dict[str, Compile
         has_sequences = any(_has_sequence(p) for p in checked.plans.values())
         recursive = recursive_calls(checked.plans)
         for name, plan in checked.plans.items():
-            _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
+            _PlanCompiler(checked, world, state, plans, plans[name], has_sequences, recursive).compile(plan)
         return plans
     finally:
         restore(previous)
@@ -79,8 +79,9 @@ def _has_sequence(plan: n.Plan) -> bool:
 
 
 class _PlanCompiler:
-    def __init__(self, checked, world, interp, plans, target: CompiledPlan, has_sequences: bool, recursive: set):
-        self.checked, self.world, self.interp, self.plans = checked, world, interp, plans
+    def __init__(self, checked, world, state: CycleState, plans, target: CompiledPlan, has_sequences: bool,
+                 recursive: set):
+        self.checked, self.world, self.state, self.plans = checked, world, state, plans
         self.target, self.layout = target, checked.layouts[target.name]
         self.has_sequences, self.recursive = has_sequences, recursive
 
@@ -89,20 +90,20 @@ class _PlanCompiler:
         whose depth the program bounds (they call ``callee.run`` directly)."""
         if (self.target.name, callee.name) not in self.recursive:
             return None
-        interp = self.interp
+        state = self.state
 
         def counted(child):
-            interp.depth += 1
+            state.depth += 1
             try:
-                if interp.depth > interp.max_depth:
-                    raise self.error(f"recursion deeper than {interp.max_depth} plans", child.parent, span)
+                if state.depth > state.max_depth:
+                    raise self.error(f"recursion deeper than {state.max_depth} plans", child.parent, span)
                 return callee.run(child)
             finally:
-                interp.depth -= 1
+                state.depth -= 1
         return counted
 
     def error(self, message: str, frame: Frame, span: n.Span):
-        return self.interp.error(message, frame, span)
+        return runtime_error(message, frame, span)
 
     # -- the plan ------------------------------------------------------------
 
@@ -167,8 +168,8 @@ class _PlanCompiler:
         self.target.point = point
         if len(sites) == 1:  # one option is no choice: no chooser, no candidates
             return self.statement(plan.means.options[0])
-        choose = _commit(point, sites, runners, self.interp) if point.commit else \
-            _investigate(point, sites, runners, self.interp, self.has_sequences)
+        choose = _commit(point, sites, runners, self.state) if point.commit else \
+            _investigate(point, sites, runners, self.state, self.has_sequences)
         return choose
 
     def option(self, option, site: OptionSite, kind: str):
@@ -269,7 +270,7 @@ class _PlanCompiler:
             if kind in ("plan", "action", "fact"):
                 return self.expr(stmt)
             if kind == "sensor" and self.checked.vocabulary.sensors[stmt.name].returns == "boolean":
-                sensor, cache, name = self.expr(stmt), self.interp.sensor_cache, stmt.name
+                sensor, cache, name = self.expr(stmt), self.state.sensor_cache, stmt.name
                 if stmt.args:
                     return lambda fr: sensor(fr) is True
 
@@ -314,7 +315,7 @@ class _PlanCompiler:
         # A primitive action as a step is done once it has been returned for a
         # cycle; any other step holds the sequence until it evaluates to True.
         once = tuple(isinstance(s, n.Call) and self.checked.kind_of(s.name) == "action" for s in stmt.steps)
-        interp, node_id, last = self.interp, id(stmt), len(stmt.steps)
+        state, node_id, last = self.state, id(stmt), len(stmt.steps)
 
         def sequence(fr):
             path, frame = [node_id], fr
@@ -322,9 +323,9 @@ class _PlanCompiler:
                 path.append(id(frame.site))
                 frame = frame.parent
             key = tuple(path)
-            entry = interp.sequences.get(key)
-            position, seen = entry if entry is not None else interp.new_sequence(key, stmt, fr)
-            if seen != interp.cycle - 1 and seen != interp.cycle:
+            entry = state.sequences.get(key)
+            position, seen = entry if entry is not None else state.new_sequence(key, stmt, fr)
+            if seen != state.cycle - 1 and seen != state.cycle:
                 position = 0  # not evaluated last cycle: start again from the first step
             while position < last:
                 value = steps[position](fr)
@@ -332,11 +333,11 @@ class _PlanCompiler:
                     position += 1
                     continue
                 if value is False:
-                    interp.pending_sequences.append((key, 0))
+                    state.pending_sequences.append((key, 0))
                     return False
-                interp.pending_sequences.append((key, position + 1 if once[position] else position))
+                state.pending_sequences.append((key, position + 1 if once[position] else position))
                 return value
-            interp.pending_sequences.append((key, 0))
+            state.pending_sequences.append((key, 0))
             return True
         return sequence
 
@@ -490,7 +491,7 @@ class _PlanCompiler:
 
     def sensor(self, call: n.Call):
         spec = self.checked.vocabulary.sensors[call.name]
-        function, cache, name = self.world.sensor_functions[call.name], self.interp.sensor_cache, call.name
+        function, cache, name = self.world.sensor_functions[call.name], self.state.sensor_cache, call.name
         fast, convert = _FAST_TYPES[spec.returns], _CONVERT.get(spec.returns)
         checks = bool(fast)  # object and any sensors accept every value
 
@@ -552,7 +553,7 @@ class _PlanCompiler:
         binds = self.layout.fact_binds[id(call)]
         slots = tuple(self.layout.var_slots[id(a)] if b else None for a, b in zip(call.args, binds))
         tests = tuple(None if b else self.expr(a) for a, b in zip(call.args, binds))
-        function, cache = self.world.fact_functions[name], self.interp.sensor_cache
+        function, cache = self.world.fact_functions[name], self.state.sensor_cache
         key = ("facts", name)
         first = {}
         repeats = []  # (position, earlier position) for a variable bound twice by this pattern
@@ -640,12 +641,12 @@ def _plan_runner(objective, requires, means, output_params=()):
     return run
 
 
-def _investigate(point: ChoicePoint, sites, runners, interp, has_sequences: bool):
+def _investigate(point: ChoicePoint, sites, runners, state, has_sequences: bool):
     """Evaluate every option; the chooser picks among those that return an action."""
     options = tuple((site, args, run) for site, (args, run) in zip(sites, runners))
     make = tuple.__new__  # a Candidate without the Python-level NamedTuple constructor
     if has_sequences:
-        return _investigate_with_sequences(point, options, interp, make)
+        return _investigate_with_sequences(point, options, state, make)
 
     def investigate(fr):
         found, done = [], False
@@ -660,18 +661,18 @@ def _investigate(point: ChoicePoint, sites, runners, interp, has_sequences: bool
             found.append(make(Candidate, (site, values, value, callee)))
         if not found:
             return done
-        pick = found[0] if len(found) == 1 else interp.chooser.choose(point, fr, found)
+        pick = found[0] if len(found) == 1 else state.chooser.choose(point, fr, found)
         fr.choice, fr.candidates = pick, found
         return pick.value
     return investigate
 
 
-def _investigate_with_sequences(point: ChoicePoint, options, interp, make):
+def _investigate_with_sequences(point: ChoicePoint, options, state, make):
     """As investigate, but a rejected option's sequence positions are dropped, not committed."""
 
     def investigate(fr):
         found, done = [], False
-        pending = interp.pending_sequences
+        pending = state.pending_sequences
         spans = []  # per candidate, its slice of pending sequence positions
         for site, args, run in options:
             start = len(pending)
@@ -687,7 +688,7 @@ def _investigate_with_sequences(point: ChoicePoint, options, interp, make):
             spans.append((start, len(pending)))
         if not found:
             return done
-        pick = found[0] if len(found) == 1 else interp.chooser.choose(point, fr, found)
+        pick = found[0] if len(found) == 1 else state.chooser.choose(point, fr, found)
         for candidate, (start, end) in reversed(list(zip(found, spans))):
             if candidate is not pick:
                 del pending[start:end]
@@ -696,14 +697,14 @@ def _investigate_with_sequences(point: ChoicePoint, options, interp, make):
     return investigate
 
 
-def _commit(point: ChoicePoint, sites, runners, interp):
+def _commit(point: ChoicePoint, sites, runners, state):
     """Order the options by the chooser before investigating; take the first that applies."""
     options = tuple(zip(sites, runners))
     run_of = {site: run for site, (_, run) in options}
 
     def commit(fr):
         candidates = [Candidate(site, args(fr)) for site, (args, _) in options]
-        ordered = interp.chooser.rank(point, fr, candidates) if len(candidates) > 1 else candidates
+        ordered = state.chooser.rank(point, fr, candidates) if len(candidates) > 1 else candidates
         tried = []
         for candidate in ordered:
             value, callee = run_of[candidate.site](fr, candidate.args)

@@ -10,31 +10,31 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from . import nodes as n
+from .runtime import Outcome
 
-T, F, A = "T", "F", "A"
-ALL = frozenset({T, F, A})
+TRUE, FALSE, ACTION = Outcome.TRUE, Outcome.FALSE, Outcome.ACTION
 
 
 def statement_outcomes(stmt, plans: dict[str, frozenset], kind_of: Callable) -> frozenset:
     if isinstance(stmt, n.Boolean):
-        return frozenset({T if stmt.value else F})
+        return frozenset({TRUE if stmt.value else FALSE})
     if isinstance(stmt, n.Not):
         inner = statement_outcomes(stmt.operand, plans, kind_of)
-        return frozenset({T: F, F: T, A: A}[v] for v in inner)
+        return frozenset({TRUE: FALSE, FALSE: TRUE, ACTION: ACTION}[v] for v in inner)
     if isinstance(stmt, n.Sequence):
         steps = set()
         for step in stmt.steps:
             steps |= statement_outcomes(step, plans, kind_of)
-        return frozenset({T, F} | ({A} & steps))
+        return frozenset({TRUE, FALSE} | ({ACTION} & steps))
     if isinstance(stmt, n.Compare) and isinstance(stmt.left, n.Number) and isinstance(stmt.right, n.Number):
-        return frozenset({T if _compare(stmt.op, stmt.left.value, stmt.right.value) else F})
+        return frozenset({TRUE if _compare(stmt.op, stmt.left.value, stmt.right.value) else FALSE})
     if isinstance(stmt, n.Call):
         kind = kind_of(stmt.name)
         if kind == "plan":
             return plans[stmt.name]
         if kind == "action":
-            return frozenset({A})
-    return frozenset({T, F})
+            return frozenset({ACTION})
+    return frozenset({TRUE, FALSE})
 
 
 def _compare(op: str, left: float, right: float) -> bool:
@@ -51,14 +51,14 @@ def plan_outcomes(plan: n.Plan, plans: dict[str, frozenset], kind_of: Callable, 
     go_on = plan.objective is None  # a missing objective is False: go on to :requires
     for index, clause in enumerate(plan.objective or ()):
         values = statement_outcomes(clause, plans, kind_of)
-        result |= values & {A}
-        go_on = go_on or F in values
-        if T not in values:
+        result |= values & {ACTION}
+        go_on = go_on or FALSE in values
+        if TRUE not in values:
             _unreachable(notes, plan.objective[index + 1:], clause, values)
             break
     else:
         if plan.objective is not None:
-            result.add(T)
+            result.add(TRUE)
     if not go_on:
         if notes is not None and (plan.requires or plan.means):
             notes.append(("warning", f"the :requires and :means of {plan.name} are never reached",
@@ -66,26 +66,26 @@ def plan_outcomes(plan: n.Plan, plans: dict[str, frozenset], kind_of: Callable, 
         return frozenset(result)
     for index, clause in enumerate(plan.requires or ()):
         values = statement_outcomes(clause, plans, kind_of)
-        result |= values & {A, F}
-        if T not in values:
+        result |= values & {ACTION, FALSE}
+        if TRUE not in values:
             _unreachable(notes, plan.requires[index + 1:], clause, values)
             if notes is not None and plan.means and not plan.requires[index + 1:]:
                 notes.append(("warning", f"the :means of {plan.name} is never reached", plan.means.span,
                               "the last requirement never evaluates to True"))
             return frozenset(result)
     if plan.means is None or not plan.means.options:
-        result.add(F)
+        result.add(FALSE)
         return frozenset(result)
     every_false = True
     for option in plan.means.options:
         values = statement_outcomes(option, plans, kind_of)
-        result |= values & {A, T}
-        every_false = every_false and F in values
-        if notes is not None and A not in values:
-            what = "can never apply" if T not in values else "never returns an action"
+        result |= values & {ACTION, TRUE}
+        every_false = every_false and FALSE in values
+        if notes is not None and ACTION not in values:
+            what = "can never apply" if TRUE not in values else "never returns an action"
             notes.append(("warning", f"this option of {plan.name} {what}", _head(option), ""))
     if every_false:
-        result.add(F)
+        result.add(FALSE)
     return frozenset(result)
 
 
@@ -95,16 +95,16 @@ def _head(stmt) -> n.Span:
 
 def _unreachable(notes, rest, clause, values) -> None:
     if notes is not None and rest:
-        why = "returns an action" if values == {A} else "never evaluates to True"
+        why = "returns an action" if values == {ACTION} else "never evaluates to True"
         notes.append(("warning", "this statement is never reached", rest[0].span,
-                      f"the statement before it (line {clause.span.line}) always {why}" if values == {A}
+                      f"the statement before it (line {clause.span.line}) always {why}" if values == {ACTION}
                       else f"the statement before it (line {clause.span.line}) {why}"))
 
 
 def reachability(plans: dict[str, n.Plan], top: str, kind_of: Callable) -> list[tuple]:
     """Warnings about what no cycle can reach, and the top plan's possible results."""
     # A worklist: a plan is evaluated again only when a plan it calls changed. Values only grow
-    # in the lattice of subsets of {T, F, A}, so each plan changes at most three times.
+    # in the lattice of subsets of {TRUE, FALSE, ACTION}, so each plan changes at most three times.
     values = {name: frozenset() for name in plans}
     callers: dict[str, set[str]] = {name: set() for name in plans}
     for name, plan in plans.items():
@@ -124,7 +124,7 @@ def reachability(plans: dict[str, n.Plan], top: str, kind_of: Callable) -> list[
     notes: list[tuple] = []
     for plan in plans.values():
         plan_outcomes(plan, values, kind_of, notes)
-    if A not in values[top]:
+    if ACTION not in values[top]:
         notes.append(("warning", f"the top plan {top} can never return an action", plans[top].name_span, ""))
     called = _called_from(top, plans, kind_of)
     for name, plan in plans.items():

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import nodes as n
 from .builtins import BUILTINS
-from .choice import Candidate, ChoicePoint, FirstChooser, OptionSite
+from .choice import Candidate, ChoicePoint, FirstChooser, OptionSite, choice_point
 from .outcomes import recursive_calls
 from .runtime import UNBOUND, Action, CallSite, CompiledPlan, Decision, Frame, runtime_error
 
@@ -41,7 +41,8 @@ class Reference:
         self.recursive = recursive_calls(program.plans)
         self.sites: dict[int, object] = {}  # id(call node) -> its site: frames and sequences are keyed by sites
         for plan in self.plans.values():
-            plan.point = self._choice_point(plan.node)
+            if plan.node.means is not None and plan.node.means.options:
+                plan.point = choice_point(plan.node, program.kind_of, self.plans)
         self.cycle = 0
         self.sequences: dict[tuple, tuple[int, int]] = {}  # calling path -> (position, last cycle evaluated)
 
@@ -144,7 +145,6 @@ class Reference:
 
     def option_arguments(self, site: OptionSite, option, fr: Frame) -> tuple:
         return () if site.kind == "statement" else self.arguments(option, fr)
-
     def option(self, site: OptionSite, option, args: tuple, fr: Frame):
         """(value, the callee's frame or the action) of one option, given its argument values."""
         if site.kind == "statement":
@@ -366,26 +366,7 @@ class Reference:
             any(self.program.layouts[fr.plan.name].fact_binds[id(stmt)])
 
     def site(self, call: n.Call) -> CallSite:
-        if id(call) not in self.sites:
-            self.sites[id(call)] = CallSite(call.span, call.name)
-        return self.sites[id(call)]
-
-    def _choice_point(self, plan: n.Plan) -> ChoicePoint | None:
-        if plan.means is None or not plan.means.options:
-            return None
-        point = ChoicePoint(plan.name, plan.means.commit, plan.means.span)
-        sites = []
-        for index, option in enumerate(plan.means.options):
-            kind = self.kind(option) if isinstance(option, n.Call) else None
-            kind = kind if kind in ("plan", "action") else "statement"
-            if kind == "plan":
-                params = self.plans[option.name].params
-            else:
-                params = tuple(f"arg{i + 1}" for i in range(len(option.args))) if kind == "action" else ()
-            sites.append(OptionSite(point, index, option.name if kind != "statement" else None, kind, params,
-                                    option.span, self.plans.get(option.name) if kind == "plan" else None))
-        object.__setattr__(point, "options", tuple(sites))
-        return point
+        return self.sites.setdefault(id(call), CallSite(call.span, call.name))
 
 
 def _typed(value, returns: str):

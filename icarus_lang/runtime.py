@@ -1,19 +1,19 @@
-"""What a cycle is made of: frames, actions, the decision, and the unbound marker.
+"""What a cycle is made of: frames, actions, the decision, the unbound marker, and the state compiled code keeps.
 
 Data only: the compiler builds these as it evaluates, the interpreter
-returns them, choosers and learners read them.
+returns them, choosers and learners read them. Nothing here imports the
+compiler or the interpreter.
 """
 
 from __future__ import annotations
 
+from enum import Enum
 from typing import TYPE_CHECKING, NamedTuple
 
 from .errors import IcarusRuntimeError
 
 if TYPE_CHECKING:
     from . import nodes as n
-    from .check import Layout
-    from .choice import ChoicePoint
 
 
 class _Unbound:
@@ -49,10 +49,13 @@ class CompiledPlan:
     """A plan ready to run: ``run(frame)`` returns True, False or an Action.
 
     Here, not in the compiler, because frames, choosers and learners read its
-    shape (names, slots) without needing to know how it runs.
+    shape (names, slots) without needing to know how it runs. ``layout`` is
+    the checker's ``check.Layout`` for the plan; neither it nor ``point`` (a
+    ``choice.ChoicePoint``) is imported here, so that this module, which
+    they and the checker's analysis read, imports none of them.
     """
 
-    def __init__(self, plan: n.Plan, layout: Layout):
+    def __init__(self, plan: n.Plan, layout):
         self.name = plan.name
         self.node = plan
         self.params = tuple(p.name for p in plan.params)
@@ -62,8 +65,62 @@ class CompiledPlan:
         self.numeric_slots = tuple(s for s in layout.frame_slots
                                    if layout.slot_kinds.get(s, "any") in ("number", "boolean", "any"))
         self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))
-        self.point: ChoicePoint | None = None
+        self.point = None  # the plan's choice point, if its :means offers one
         self.run = None  # set by the compiler once every plan exists (plans call each other)
+
+
+class CycleState:
+    """What compiled code reads and writes as it evaluates: the cycle's number, its sensor values and
+    recursion depth, the chooser, and the sequence positions, the one memory that crosses cycles.
+
+    The interpreter owns one and starts each cycle on it; compiled closures hold it, never the interpreter.
+    """
+
+    __slots__ = ("chooser", "max_depth", "cycle", "depth", "sensor_cache", "sequences", "pending_sequences",
+                 "sequence_names", "restored_sequences")
+
+    def __init__(self, chooser, max_depth: int):
+        self.chooser = chooser
+        self.max_depth = max_depth
+        self.cycle = 0
+        self.depth = 0  # nesting of recursive plan calls in the current cycle
+        self.sensor_cache: dict = {}  # sensor and fact values measured this cycle
+        self.sequences: dict = {}  # key -> (position, last cycle evaluated)
+        self.pending_sequences: list = []  # (key, position) written this cycle, in order
+        self.sequence_names: dict = {}  # key (object ids) -> a name that holds across processes
+        self.restored_sequences: dict = {}  # name -> (position, cycle) from a checkpoint, until seen
+
+    def start(self) -> None:
+        """A new cycle: nothing measured, nothing nested, no sequence moved yet."""
+        self.cycle += 1
+        self.sensor_cache.clear()
+        self.depth = 0
+        self.pending_sequences.clear()
+
+    def commit_sequences(self) -> None:
+        """The cycle is over: the positions its sequences reached hold for the next."""
+        # Options rejected at a choice point have already removed their entries (compiler._investigate):
+        # investigating an option must not advance it.
+        for key, position in self.pending_sequences:
+            self.sequences[key] = (position, self.cycle)
+        self.pending_sequences.clear()
+
+    def new_sequence(self, key: tuple, statement, frame: Frame) -> tuple[int, int]:
+        """A sequence's first evaluation at this calling path: name its key, which is made of object
+        ids, so that a checkpoint can hold its position; (position, last cycle evaluated)."""
+        labels = [f"sequence@{statement.span.line}:{statement.span.column}"]
+        while frame is not None:
+            site = frame.site
+            labels.append(frame.plan.name if site is None else
+                          f"{site.callee or 'statement'}@{site.span.line}:{site.span.column}")
+            frame = frame.parent
+        name = "<".join(labels)
+        self.sequence_names[key] = name
+        entry = self.restored_sequences.pop(name, None)
+        if entry is None:
+            return 0, -1
+        self.sequences[key] = entry
+        return entry
 
 
 class Frame:
@@ -153,11 +210,39 @@ class Action:
         return f"{self.name}({', '.join(map(literal, self.args))})"
 
 
+class Outcome(Enum):
+    """Which of the three values a statement, a plan or a cycle came to (docs/language.md, "Three values").
+
+    At run time the values themselves are Python's True and False and :class:`Action` objects: a
+    comparison makes a bool at no cost, and choosers and learners read the action. Outcome names the
+    three where code reasons about them: the load-time analysis of what each plan can return
+    (outcomes.py), and :meth:`of` for any value.
+    """
+
+    TRUE = "True"
+    FALSE = "False"
+    ACTION = "Action"
+
+    @classmethod
+    def of(cls, value) -> Outcome:
+        if value is True:
+            return cls.TRUE
+        if value is False:
+            return cls.FALSE
+        if isinstance(value, Action):
+            return cls.ACTION
+        raise TypeError(f"{value!r} is not an outcome: True, False or an Action")
+
+
 class Decision(NamedTuple):
     """What one cycle produced: the top plan's value, and the action if it is one."""
 
     value: object  # True, False or an Action
     cycle: int
+
+    @property
+    def outcome(self) -> Outcome:
+        return Outcome.of(self.value)
 
     @property
     def action(self) -> Action | None:

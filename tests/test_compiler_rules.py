@@ -193,7 +193,7 @@ def test_a_recursive_plan_call_counts_depth_and_still_returns_its_outputs():
     world = world_with()
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world)
     assert repr(interpreter.decide().value) == "go(42)"
-    assert interpreter.depth == 0  # every counted call gave its level back
+    assert interpreter.cycle_state.depth == 0  # every counted call gave its level back
 
 
 def test_a_sensor_is_measured_once_per_cycle_per_argument():

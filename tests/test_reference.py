@@ -24,6 +24,7 @@ from icarus_lang.choice import OptionSite
 from icarus_lang.freeway.params import Freeway
 from icarus_lang.freeway.world import FreewayWorld
 from icarus_lang.reference import Reference
+from icarus_lang.runtime import Outcome
 
 DRIVE = Path(__file__).resolve().parent.parent / "plans" / "drive.icarus"
 
@@ -284,3 +285,13 @@ def test_compiled_closures_equal_the_reference_on_the_freeway(density):
         world.execute(action)
         world.advance()
     assert {"cruise", "accelerate", "decelerate", "change-left"} <= actions  # several situations met
+
+
+def test_outcome_names_each_of_the_three_values_and_nothing_else():
+    world = make_world({"d": 20.0}, ("brake",))
+    reference = Reference(icarus_lang.loads("P () :requires [ d() < 50 ] :means [ brake() ]", world.vocabulary),
+                          world)
+    assert reference.decide().outcome is Outcome.ACTION
+    assert [Outcome.of(v) for v in (True, False)] == [Outcome.TRUE, Outcome.FALSE]
+    with pytest.raises(TypeError):
+        Outcome.of(1)  # 1 == True, but a number is not an outcome
