@@ -1,4 +1,4 @@
-"""Checked syntax tree to closures, once per (program, world, interpreter).
+"""Checked syntax tree to closures, once per (program, world, cycle state).
 
 Every statement and expression becomes a function of the current
 :class:`Frame`; variables are list slots fixed by the checker. Evaluation
@@ -16,40 +16,18 @@ import operator
 from numbers import Real
 from operator import itemgetter
 
-import numpy as np
-
 from . import nodes as n
 from .builtins import BUILTINS
 from .check import CheckedProgram
-from .choice import Candidate, ChoicePoint, OptionSite
+from .compiled_means import ChoicePoints
+from .compiled_sensors import _MISSING, WorldReads
 from .outcomes import recursive_calls
 from .runtime import UNBOUND, Action, CallSite, CompiledPlan, CycleState, Frame, runtime_error
 from .stack import make_room, restore
 
-_MISSING = object()
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
 _COMPARE = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
             "==": operator.eq, "!=": operator.ne}
-# Types accepted as they are, per declared sensor return kind; others go through _CONVERT.
-_FAST_TYPES = {"number": (float, int), "boolean": (bool,), "string": (str,), "object": (), "any": ()}
-
-
-def _as_number(value):
-    """A numpy or other Real number as a Python float, so comparisons give Python bools; else None."""
-    if isinstance(value, Real) and not isinstance(value, (bool, np.bool_)):
-        return float(value)
-    return None
-
-
-def _as_boolean(value):
-    return bool(value) if isinstance(value, np.bool_) else None
-
-
-def _as_string(value):
-    return None
-
-
-_CONVERT = {"number": _as_number, "boolean": _as_boolean, "string": _as_string}
 
 
 def compile_program(checked: CheckedProgram, world, state: CycleState) -> dict[str, CompiledPlan]:
@@ -78,7 +56,9 @@ def _has_sequence(plan: n.Plan) -> bool:
     return False
 
 
-class _PlanCompiler:
+class _PlanCompiler(ChoicePoints, WorldReads):
+    """Compiles one plan; its :means and its sensor and fact calls are compiled by the two mixins."""
+
     def __init__(self, checked, world, state: CycleState, plans, target: CompiledPlan, has_sequences: bool,
                  recursive: set):
         self.checked, self.world, self.state, self.plans = checked, world, state, plans
@@ -144,61 +124,6 @@ class _PlanCompiler:
     def _is_binding_fact(self, stmt) -> bool:
         return (isinstance(stmt, n.Call) and self.checked.kind_of(stmt.name) == "fact"
                 and any(self.layout.fact_binds[id(stmt)]))
-
-    # -- the choice point ----------------------------------------------------
-
-    def means(self, plan: n.Plan):
-        point = ChoicePoint(plan.name, plan.means.commit, plan.means.span)
-        sites, runners = [], []
-        for index, option in enumerate(plan.means.options):
-            kind = self.checked.kind_of(option.name) if isinstance(option, n.Call) else None
-            kind = kind if kind in ("plan", "action") else "statement"
-            callee = option.name if kind != "statement" else None
-            if kind == "plan":
-                params = self.plans[callee].params
-            elif kind == "action":
-                params = tuple(f"arg{i + 1}" for i in range(len(option.args)))
-            else:
-                params = ()
-            site = OptionSite(point, index, callee, kind, params, option.span,
-                              self.plans[callee] if kind == "plan" else None)
-            sites.append(site)
-            runners.append(self.option(option, site, kind))
-        object.__setattr__(point, "options", tuple(sites))
-        self.target.point = point
-        if len(sites) == 1:  # one option is no choice: no chooser, no candidates
-            return self.statement(plan.means.options[0])
-        choose = _commit(point, sites, runners, self.state) if point.commit else \
-            _investigate(point, sites, runners, self.state, self.has_sequences)
-        return choose
-
-    def option(self, option, site: OptionSite, kind: str):
-        """(arguments(frame), run(frame, args) -> (value, callee frame)) for one option."""
-        if kind == "statement":
-            statement = self.statement(option)
-            return (lambda fr: ()), (lambda fr, args: (statement(fr), None))
-        args = self.arguments(option)
-        if kind == "action":
-            name = option.name
-
-            def act(fr, values):
-                action = Action(name, values, site, fr)
-                return action, action
-            return args, act
-        callee = self.plans[option.name]
-        out_slots = self._copy_back(option)
-        run = self.runner(callee, option.span)
-
-        def call(fr, values):
-            child = Frame(callee, site, values, fr)
-            value = run(child) if run else callee.run(child)
-            if value is not False:
-                env = fr.env
-                for i, slot in out_slots:
-                    if env[slot] is UNBOUND:
-                        env[slot] = child.env[i]
-            return value, child
-        return args, call
 
     def arguments(self, call: n.Call):
         outs = set(self.layout.out_args.get(id(call), ()))
@@ -489,104 +414,6 @@ class _PlanCompiler:
                 raise self.error(f"{call.name}{values!r} failed: {error}", fr, call.span) from None
         return builtin
 
-    def sensor(self, call: n.Call):
-        spec = self.checked.vocabulary.sensors[call.name]
-        function, cache, name = self.world.sensor_functions[call.name], self.state.sensor_cache, call.name
-        fast, convert = _FAST_TYPES[spec.returns], _CONVERT.get(spec.returns)
-        checks = bool(fast)  # object and any sensors accept every value
-
-        def measure(fr, key, values):
-            try:
-                value = raw = function(*values)
-            except Exception as error:  # a sensor is user code: any failure is reported as an Icarus error
-                raise self.error(f"sensor {name} raised {type(error).__name__}: {error}", fr, call.span) from error
-            if checks and value is not None and type(value) not in fast:
-                value = convert(value)
-                if value is None:
-                    raise self.error(f"sensor {name} returned {raw!r}, expected a {spec.returns}", fr, call.span)
-            if key is not None:
-                cache[key] = value
-            return value
-
-        if not call.args:
-            def sensor0(fr):  # the hot path: measure() inlined, one dict lookup once cached
-                value = cache.get(name, _MISSING)
-                if value is not _MISSING:
-                    return value
-                try:
-                    value = raw = function()
-                except Exception as error:  # a sensor is user code: any failure is reported as an Icarus error
-                    raise self.error(f"sensor {name} raised {type(error).__name__}: {error}", fr, call.span) from error
-                if checks and value is not None and type(value) not in fast:
-                    value = convert(value)
-                    if value is None:
-                        raise self.error(f"sensor {name} returned {raw!r}, expected a {spec.returns}", fr, call.span)
-                cache[name] = value
-                return value
-            return sensor0
-        slot = self._plain_slot(call.args[0]) if len(call.args) == 1 else None
-        if slot is not None:
-            def sensor1(fr):  # ``velocity(?c)``: one argument read straight from its slot
-                arg = fr.env[slot]
-                key = (name, arg)
-                try:
-                    value = cache.get(key, _MISSING)
-                except TypeError:
-                    return measure(fr, None, (arg,))
-                return measure(fr, key, (arg,)) if value is _MISSING else value
-            return sensor1
-        args = self.arguments(call)
-
-        def sensor(fr):
-            values = args(fr)
-            key = (name, *values)
-            try:
-                value = cache.get(key, _MISSING)
-            except TypeError:  # an unhashable argument: measure without caching
-                return measure(fr, None, values)
-            return measure(fr, key, values) if value is _MISSING else value
-        return sensor
-
-    def fact_solutions(self, call: n.Call):
-        """A generator function: for each matching fact, bind the pattern's variables and yield."""
-        name, arity = call.name, len(call.args)
-        binds = self.layout.fact_binds[id(call)]
-        slots = tuple(self.layout.var_slots[id(a)] if b else None for a, b in zip(call.args, binds))
-        tests = tuple(None if b else self.expr(a) for a, b in zip(call.args, binds))
-        function, cache = self.world.fact_functions[name], self.state.sensor_cache
-        key = ("facts", name)
-        first = {}
-        repeats = []  # (position, earlier position) for a variable bound twice by this pattern
-        for i, slot in enumerate(slots):
-            if slot is not None:
-                if slot in first:
-                    repeats.append((i, first[slot]))
-                else:
-                    first[slot] = i
-
-        def solutions(fr):
-            facts = cache.get(key)
-            if facts is None:
-                try:
-                    facts = cache[key] = [tuple(f) for f in function()]
-                except Exception as error:
-                    raise self.error(f"facts {name} raised {type(error).__name__}: {error}", fr, call.span) from error
-            wanted = [t(fr) if t else None for t in tests]
-            env = fr.env
-            for fact in facts:
-                if len(fact) != arity:
-                    raise self.error(f"fact {name}{fact!r} has {len(fact)} fields, expected {arity}", fr, call.span)
-                if all(t is None or fact[i] == wanted[i] for i, t in enumerate(tests)) and \
-                        all(fact[i] == fact[j] for i, j in repeats):
-                    for i, slot in enumerate(slots):
-                        if slot is not None:
-                            env[slot] = fact[i]
-                    yield True
-            for slot in slots:
-                if slot is not None:
-                    env[slot] = UNBOUND
-        return solutions
-
 
 def _plan_runner(objective, requires, means, output_params=()):
     """The paper's evaluation order: objective, then requires, then means.
@@ -639,80 +466,3 @@ def _plan_runner(objective, requires, means, output_params=()):
             return value
         return True  # every objective clause holds: nothing to do
     return run
-
-
-def _investigate(point: ChoicePoint, sites, runners, state, has_sequences: bool):
-    """Evaluate every option; the chooser picks among those that return an action."""
-    options = tuple((site, args, run) for site, (args, run) in zip(sites, runners))
-    make = tuple.__new__  # a Candidate without the Python-level NamedTuple constructor
-    if has_sequences:
-        return _investigate_with_sequences(point, options, state, make)
-
-    def investigate(fr):
-        found, done = [], False
-        for site, args, run in options:
-            values = args(fr)
-            value, callee = run(fr, values)
-            if value is False:
-                continue
-            if value is True:
-                done = True
-                continue
-            found.append(make(Candidate, (site, values, value, callee)))
-        if not found:
-            return done
-        pick = found[0] if len(found) == 1 else state.chooser.choose(point, fr, found)
-        fr.choice, fr.candidates = pick, found
-        return pick.value
-    return investigate
-
-
-def _investigate_with_sequences(point: ChoicePoint, options, state, make):
-    """As investigate, but a rejected option's sequence positions are dropped, not committed."""
-
-    def investigate(fr):
-        found, done = [], False
-        pending = state.pending_sequences
-        spans = []  # per candidate, its slice of pending sequence positions
-        for site, args, run in options:
-            start = len(pending)
-            values = args(fr)
-            value, callee = run(fr, values)
-            if value is False:
-                del pending[start:]
-                continue
-            if value is True:
-                done = True
-                continue
-            found.append(make(Candidate, (site, values, value, callee)))
-            spans.append((start, len(pending)))
-        if not found:
-            return done
-        pick = found[0] if len(found) == 1 else state.chooser.choose(point, fr, found)
-        for candidate, (start, end) in reversed(list(zip(found, spans))):
-            if candidate is not pick:
-                del pending[start:end]
-        fr.choice, fr.candidates = pick, found
-        return pick.value
-    return investigate
-
-
-def _commit(point: ChoicePoint, sites, runners, state):
-    """Order the options by the chooser before investigating; take the first that applies."""
-    options = tuple(zip(sites, runners))
-    run_of = {site: run for site, (_, run) in options}
-
-    def commit(fr):
-        candidates = [Candidate(site, args(fr)) for site, (args, _) in options]
-        ordered = state.chooser.rank(point, fr, candidates) if len(candidates) > 1 else candidates
-        tried = []
-        for candidate in ordered:
-            value, callee = run_of[candidate.site](fr, candidate.args)
-            candidate = candidate._replace(value=value, frame=callee)
-            tried.append(candidate)
-            if candidate.value is not False:
-                fr.choice, fr.candidates = candidate, tuple(tried)
-                return candidate.value
-        fr.candidates = tuple(tried)
-        return False
-    return commit
