@@ -21,7 +21,7 @@ from .builtins import BUILTINS
 from .check import CheckedProgram
 from .compiled_means import ChoicePoints
 from .compiled_plans import PlanFields
-from .compiled_sensors import _MISSING, WorldReads
+from .compiled_sensors import WorldReads
 from .outcomes import recursive_calls
 from .runtime import UNBOUND, Action, CallSite, CompiledPlan, CycleState, Frame, runtime_error
 from .stack import make_room, restore
@@ -139,14 +139,8 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
             if kind in ("plan", "action", "fact"):
                 return self.expr(stmt)
             if kind == "sensor" and self.checked.vocabulary.sensors[stmt.name].returns == "boolean":
-                sensor, cache, name = self.expr(stmt), self.state.sensor_cache, stmt.name
-                if stmt.args:
-                    return lambda fr: sensor(fr) is True
-
-                def condition(fr):  # a boolean sensor as a statement; None (missing) is False
-                    value = cache.get(name, _MISSING)
-                    return (sensor(fr) if value is _MISSING else value) is True
-                return condition
+                sensor = self.expr(stmt)
+                return lambda fr: sensor(fr) is True
         return self.truth(stmt)
 
     def truth(self, stmt):
