@@ -59,7 +59,7 @@ def _investigate(point: ChoicePoint, sites, runners, state, has_sequences: bool)
     """Evaluate every option; the chooser picks among those that return an action."""
     options = tuple((site, args, run) for site, (args, run) in zip(sites, runners))
     make = tuple.__new__  # a Candidate without the Python-level NamedTuple constructor
-    if has_sequences:
+    if has_sequences:  # only then is there a sequence position to drop: a fast path, 7,765 (3.6%)
         return _investigate_with_sequences(point, options, state, make)
 
     def investigate(fr):

@@ -60,7 +60,7 @@ class WorldReads:
             return value
 
         if not call.args:
-            def sensor0(fr):  # the hot path: one dict lookup once measured this cycle
+            def sensor0(fr):  # the hot path, one dict lookup once measured this cycle: 20,896 (9.6%)
                 value = cache.get(name, _MISSING)
                 return measure(fr, name, ()) if value is _MISSING else value
             return sensor0

@@ -7,7 +7,11 @@ thousands of cycles per second possible in Python.
 
 Values: True, False and :class:`Action` are a statement's results; None is a
 missing value (an absent car), which makes ``bind`` and comparisons False
-and arithmetic None.
+and arithmetic None. ``reference.py`` says what each form means; this is
+the same meaning made fast, and tests/test_reference_evaluator.py holds the
+two equal. A form compiled two ways (a "fast path") stays only where
+benchmarks/instructions.py showed it pays: each says what it saves, in
+instructions per decide of a training cycle (218,068 with all of them).
 """
 
 from __future__ import annotations
@@ -72,7 +76,7 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
     def arguments(self, call: n.Call):
         outs = set(self.layout.out_args.get(id(call), ()))
         slots = [self._plain_slot(a) for a in call.args]
-        if call.args and not outs and None not in slots:
+        if call.args and not outs and None not in slots:  # fast path: 3,084 (1.4%)
             if len(slots) == 1:
                 (only,) = slots
                 return lambda fr: (fr.env[only],)
@@ -81,7 +85,7 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
         fns = tuple((lambda fr: UNBOUND) if i in outs else self.expr(a) for i, a in enumerate(call.args))
         if not fns:
             return lambda fr: ()
-        if len(fns) == 1:
+        if len(fns) == 1:  # unrolled by arity, a fast path: 5,894 (2.7%)
             (a,) = fns
             return lambda fr: (a(fr),)
         if len(fns) == 2:
@@ -107,18 +111,6 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
             return self.bind(stmt)
         if isinstance(stmt, n.Not):
             inner = self.statement(stmt.operand)
-            if getattr(inner, "direct_plan", None):
-                callee, site, args = inner.direct_plan
-
-                def not_plan(fr):  # ``*not* (Plan())``, four of Drive's five goals, in one closure
-                    value = callee.run(Frame(callee, site, args(fr), fr))
-                    if value is True:
-                        return False
-                    if value is False:
-                        return True
-                    return value
-                return not_plan
-
             def negation(fr):
                 value = inner(fr)
                 if value is True:
@@ -264,7 +256,8 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
             return self.error(f"cannot compare {a!r} {expr.op} {b!r}", fr, expr.span)
 
         if slot is not None and isinstance(expr.right, n.Number):
-            constant = expr.right.value  # the common ``?tti < 2.5``: no closure call per operand
+            # The common ``?tti < 2.5``: no closure call per operand. With the next, a fast path: 3,286 (1.5%).
+            constant = expr.right.value
 
             def compare_constant(fr):
                 a = fr.env[slot]
