@@ -60,13 +60,26 @@ class WorldReads:
             return value
 
         if not call.args:
-            def sensor0(fr):  # the hot path, one dict lookup once measured this cycle: 20,896 (9.6%)
+            # The hot path, measure() inlined: most sensors are read once or twice a cycle, so the first read,
+            # which measures, is as common as the cached ones. A fast path: 20,896 (9.6%).
+            def sensor0(fr):
                 value = cache.get(name, _MISSING)
-                return measure(fr, name, ()) if value is _MISSING else value
+                if value is not _MISSING:
+                    return value
+                try:
+                    value = raw = function()
+                except Exception as error:  # a sensor is user code: any failure is reported as an Icarus error
+                    raise self.error(f"sensor {name} raised {type(error).__name__}: {error}", fr, call.span) from error
+                if checks and value is not None and type(value) not in fast:
+                    value = convert(value)
+                    if value is None:
+                        raise self.error(f"sensor {name} returned {raw!r}, expected a {spec.returns}", fr, call.span)
+                cache[name] = value
+                return value
             return sensor0
         slot = self._plain_slot(call.args[0]) if len(call.args) == 1 else None
         if slot is not None:
-            def sensor1(fr):  # ``velocity(?c)``: one argument read straight from its slot
+            def sensor1(fr):  # ``velocity(?c)``: one argument read straight from its slot; 1,027 (0.5%)
                 arg = fr.env[slot]
                 key = (name, arg)
                 try:
