@@ -1,4 +1,4 @@
-"""Checked syntax tree to closures, once per (program, world, interpreter).
+"""Checked syntax tree to closures, once per (program, world, cycle state).
 
 Every statement and expression becomes a function of the current
 :class:`Frame`; variables are list slots fixed by the checker. Evaluation
@@ -7,7 +7,11 @@ thousands of cycles per second possible in Python.
 
 Values: True, False and :class:`Action` are a statement's results; None is a
 missing value (an absent car), which makes ``bind`` and comparisons False
-and arithmetic None.
+and arithmetic None. ``reference.py`` says what each form means; this is
+the same meaning made fast, and tests/test_reference_evaluator.py holds the
+two equal. A form compiled two ways (a "fast path") stays only where
+benchmarks/instructions.py showed it pays: each says what it saves, in
+instructions per decide of a training cycle (218,068 with all of them).
 """
 
 from __future__ import annotations
@@ -17,19 +21,20 @@ import sys
 from numbers import Real
 from operator import itemgetter
 
-import numpy as np
-
 from . import collector
 from . import nodes as n
 from .builtins import BUILTINS
-from .check import CheckedProgram, Layout
-from .choice import Candidate, ChoicePoint, OptionSite
-from .outcomes import calls_in
-from .runtime import UNBOUND, Action, Frame
+from .check import CheckedProgram
+from .compiled_means import ChoicePoints
+from .compiled_plans import PlanFields
+from .compiled_sensors import WorldReads
+from .outcomes import recursive_calls
+from .runtime import UNBOUND, Action, CallSite, CompiledPlan, CycleState, Frame, runtime_error
 from .stack import make_room, restore
 
-_MISSING = object()
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
+
+
 def _short(value) -> str:
     """A number for a message: a 300-digit integer shown as 1e+299, not in full."""
     if isinstance(value, int) and abs(value) > 10**15:
@@ -41,82 +46,21 @@ def _short(value) -> str:
 
 _COMPARE = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
             "==": operator.eq, "!=": operator.ne}
-# Types accepted as they are, per declared sensor return kind; others go through _CONVERT.
-_FAST_TYPES = {"number": (float, int), "boolean": (bool,), "string": (str,), "object": (), "any": ()}
 
 
-def _as_number(value):
-    """A numpy or other Real number as a Python float, so comparisons give Python bools; else None."""
-    if isinstance(value, Real) and not isinstance(value, (bool, np.bool_)):
-        return float(value)
-    return None
-
-
-def _as_boolean(value):
-    return bool(value) if isinstance(value, np.bool_) else None
-
-
-def _as_string(value):
-    return None
-
-
-_CONVERT = {"number": _as_number, "boolean": _as_boolean, "string": _as_string}
-
-
-class CallSite:
-    """A call of a plan or action that is not a choice-point option."""
-
-    __slots__ = ("span", "callee")
-
-    def __init__(self, span: n.Span, callee: str):
-        self.span, self.callee = span, callee
-
-
-class CompiledPlan:
-    """A plan ready to run: ``run(frame)`` returns True, False or an Action."""
-
-    def __init__(self, plan: n.Plan, layout: Layout):
-        self.name = plan.name
-        self.node = plan
-        self.params = tuple(p.name for p in plan.params)
-        self.slot_names = layout.slot_names
-        self.frame_slots = tuple(layout.frame_slots)
-        # Bindings that can be numbers: the features a learner values this plan's frames by.
-        self.numeric_slots = tuple(s for s in layout.frame_slots
-                                   if layout.slot_kinds.get(s, "any") in ("number", "boolean", "any"))
-        self.blank = (UNBOUND,) * (len(layout.slot_names) - len(plan.params))
-        self.point: ChoicePoint | None = None
-        self.run = None  # set by the compiler once every plan exists (plans call each other)
-
-
-def compile_program(checked: CheckedProgram, world, interp) -> dict[str, CompiledPlan]:
+def compile_program(checked: CheckedProgram, world, state: CycleState) -> dict[str, CompiledPlan]:
     # Compiling recurses once per level of a statement, never from one plan into another.
     previous = make_room(checked.frames_per_plan())
     try:
         with collector.paused():
             plans = {name: CompiledPlan(plan, checked.layouts[name]) for name, plan in checked.plans.items()}
             has_sequences = any(_has_sequence(p) for p in checked.plans.values())
-            recursive = _recursive_calls(checked)
+            recursive = recursive_calls(checked.plans)
             for name, plan in checked.plans.items():
-                _PlanCompiler(checked, world, interp, plans, plans[name], has_sequences, recursive).compile(plan)
+                _PlanCompiler(checked, world, state, plans, plans[name], has_sequences, recursive).compile(plan)
             return plans
     finally:
         restore(previous)
-
-
-def _recursive_calls(checked: CheckedProgram) -> set[tuple[str, str]]:
-    """(caller, callee) pairs on a cycle of the call graph: only these calls count depth."""
-    graph = {name: {c.name for c in calls_in(plan) if c.name in checked.plans} for name, plan in checked.plans.items()}
-    reach = {}
-    for start in graph:
-        seen, todo = set(), [start]
-        while todo:
-            for callee in graph[todo.pop()]:
-                if callee not in seen:
-                    seen.add(callee)
-                    todo.append(callee)
-        reach[start] = seen
-    return {(a, b) for a, callees in graph.items() for b in callees if a in reach[b]}
 
 
 def _has_sequence(plan: n.Plan) -> bool:
@@ -131,131 +75,22 @@ def _has_sequence(plan: n.Plan) -> bool:
     return False
 
 
-class _PlanCompiler:
-    def __init__(self, checked, world, interp, plans, target: CompiledPlan, has_sequences: bool, recursive: set):
-        self.checked, self.world, self.interp, self.plans = checked, world, interp, plans
+class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
+    """Compiles one plan: statements and expressions here, the rest in the three mixins."""
+
+    def __init__(self, checked, world, state: CycleState, plans, target: CompiledPlan, has_sequences: bool,
+                 recursive: set):
+        self.checked, self.world, self.state, self.plans = checked, world, state, plans
         self.target, self.layout = target, checked.layouts[target.name]
         self.has_sequences, self.recursive = has_sequences, recursive
 
-    def runner(self, callee: CompiledPlan, span: n.Span):
-        """A depth-counting ``callee.run`` for a call that can recurse; None for the others,
-        whose depth the program bounds (they call ``callee.run`` directly)."""
-        if (self.target.name, callee.name) not in self.recursive:
-            return None
-        interp = self.interp
-
-        def counted(child):
-            interp.depth += 1
-            try:
-                if interp.depth > interp.max_depth:
-                    raise self.error(f"recursion deeper than {interp.max_depth} plans", child.parent, span)
-                return callee.run(child)
-            finally:
-                interp.depth -= 1
-        return counted
-
     def error(self, message: str, frame: Frame, span: n.Span):
-        return self.interp.error(message, frame, span)
-
-    # -- the plan ------------------------------------------------------------
-
-    def compile(self, plan: n.Plan) -> None:
-        objective = tuple(self.statement(s) for s in plan.objective) if plan.objective is not None else None
-        requires = self.requires(plan.requires or ())
-        means = self.means(plan) if plan.means and plan.means.options else None
-        self.target.run = _plan_runner(objective, requires, means, self.layout.output_params)
-
-    def requires(self, clauses):
-        facts = [i for i, c in enumerate(clauses) if self._is_binding_fact(c)]
-        if not facts:
-            return tuple(self.statement(c) for c in clauses)
-        # A fact pattern that binds may match several facts: if a later
-        # requirement fails, try the next match (Prolog-style backtracking).
-        steps = [(self.fact_solutions(c) if i in facts else self.statement(c), i in facts)
-                 for i, c in enumerate(clauses)]
-
-        def conjunction(fr, at=0):
-            while at < len(steps):
-                step, alternatives = steps[at]
-                if alternatives:
-                    for _ in step(fr):
-                        saved = fr.env[:]  # later requirements' bindings must not survive a retry
-                        value = conjunction(fr, at + 1)
-                        if value is not False:
-                            return value
-                        fr.env[:] = saved
-                    return False
-                value = step(fr)
-                if value is not True:
-                    return value
-                at += 1
-            return True
-
-        return (conjunction,)
-
-    def _is_binding_fact(self, stmt) -> bool:
-        return (isinstance(stmt, n.Call) and self.checked.kind_of(stmt.name) == "fact"
-                and any(self.layout.fact_binds[id(stmt)]))
-
-    # -- the choice point ----------------------------------------------------
-
-    def means(self, plan: n.Plan):
-        point = ChoicePoint(plan.name, plan.means.commit, plan.means.span)
-        sites, runners = [], []
-        for index, option in enumerate(plan.means.options):
-            kind = self.checked.kind_of(option.name) if isinstance(option, n.Call) else None
-            kind = kind if kind in ("plan", "action") else "statement"
-            callee = option.name if kind != "statement" else None
-            if kind == "plan":
-                params = self.plans[callee].params
-            elif kind == "action":
-                params = tuple(f"arg{i + 1}" for i in range(len(option.args)))
-            else:
-                params = ()
-            site = OptionSite(point, index, callee, kind, params, option.span,
-                              self.plans[callee] if kind == "plan" else None)
-            sites.append(site)
-            runners.append(self.option(option, site, kind))
-        object.__setattr__(point, "options", tuple(sites))
-        self.target.point = point
-        if len(sites) == 1:  # one option is no choice: no chooser, no candidates
-            return self.statement(plan.means.options[0])
-        choose = _commit(point, sites, runners, self.interp) if point.commit else \
-            _investigate(point, sites, runners, self.interp, self.has_sequences)
-        return choose
-
-    def option(self, option, site: OptionSite, kind: str):
-        """(arguments(frame), run(frame, args) -> (value, callee frame)) for one option."""
-        if kind == "statement":
-            statement = self.statement(option)
-            return (lambda fr: ()), (lambda fr, args: (statement(fr), None))
-        args = self.arguments(option)
-        if kind == "action":
-            name = option.name
-
-            def act(fr, values):
-                action = Action(name, values, site, fr)
-                return action, action
-            return args, act
-        callee = self.plans[option.name]
-        out_slots = self._copy_back(option)
-        run = self.runner(callee, option.span)
-
-        def call(fr, values):
-            child = Frame(callee, site, values, fr)
-            value = run(child) if run else callee.run(child)
-            if value is not False:
-                env = fr.env
-                for i, slot in out_slots:
-                    if env[slot] is UNBOUND:
-                        env[slot] = child.env[i]
-            return value, child
-        return args, call
+        return runtime_error(message, frame, span)
 
     def arguments(self, call: n.Call):
         outs = set(self.layout.out_args.get(id(call), ()))
         slots = [self._plain_slot(a) for a in call.args]
-        if call.args and not outs and None not in slots:
+        if call.args and not outs and None not in slots:  # fast path: 3,084 (1.4%)
             if len(slots) == 1:
                 (only,) = slots
                 return lambda fr: (fr.env[only],)
@@ -264,7 +99,7 @@ class _PlanCompiler:
         fns = tuple((lambda fr: UNBOUND) if i in outs else self.expr(a) for i, a in enumerate(call.args))
         if not fns:
             return lambda fr: ()
-        if len(fns) == 1:
+        if len(fns) == 1:  # unrolled by arity, a fast path: 5,894 (2.7%)
             (a,) = fns
             return lambda fr: (a(fr),)
         if len(fns) == 2:
@@ -290,18 +125,6 @@ class _PlanCompiler:
             return self.bind(stmt)
         if isinstance(stmt, n.Not):
             inner = self.statement(stmt.operand)
-            if getattr(inner, "direct_plan", None):
-                callee, site, args = inner.direct_plan
-
-                def not_plan(fr):  # ``*not* (Plan())``, four of Drive's five goals, in one closure
-                    value = callee.run(Frame(callee, site, args(fr), fr))
-                    if value is True:
-                        return False
-                    if value is False:
-                        return True
-                    return value
-                return not_plan
-
             def negation(fr):
                 value = inner(fr)
                 if value is True:
@@ -322,14 +145,8 @@ class _PlanCompiler:
             if kind in ("plan", "action", "fact"):
                 return self.expr(stmt)
             if kind == "sensor" and self.checked.vocabulary.sensors[stmt.name].returns == "boolean":
-                sensor, cache, name = self.expr(stmt), self.interp.sensor_cache, stmt.name
-                if stmt.args:
-                    return lambda fr: sensor(fr) is True
-
-                def condition(fr):  # a boolean sensor as a statement; None (missing) is False
-                    value = cache.get(name, _MISSING)
-                    return (sensor(fr) if value is _MISSING else value) is True
-                return condition
+                sensor = self.expr(stmt)
+                return lambda fr: sensor(fr) is True
         return self.truth(stmt)
 
     def truth(self, stmt):
@@ -367,7 +184,7 @@ class _PlanCompiler:
         # A primitive action as a step is done once it has been returned for a
         # cycle; any other step holds the sequence until it evaluates to True.
         once = tuple(isinstance(s, n.Call) and self.checked.kind_of(s.name) == "action" for s in stmt.steps)
-        interp, node_id, last = self.interp, id(stmt), len(stmt.steps)
+        state, node_id, last = self.state, id(stmt), len(stmt.steps)
 
         def sequence(fr):
             path, frame = [node_id], fr
@@ -375,9 +192,9 @@ class _PlanCompiler:
                 path.append(id(frame.site))
                 frame = frame.parent
             key = tuple(path)
-            entry = interp.sequences.get(key)
-            position, seen = entry if entry is not None else interp.new_sequence(key, stmt, fr)
-            if seen != interp.cycle - 1 and seen != interp.cycle:
+            entry = state.sequences.get(key)
+            position, seen = entry if entry is not None else state.new_sequence(key, stmt, fr)
+            if seen != state.cycle - 1 and seen != state.cycle:
                 position = 0  # not evaluated last cycle: start again from the first step
             while position < last:
                 value = steps[position](fr)
@@ -385,11 +202,11 @@ class _PlanCompiler:
                     position += 1
                     continue
                 if value is False:
-                    interp.pending_sequences.append((key, 0))
+                    state.pending_sequences.append((key, 0))
                     return False
-                interp.pending_sequences.append((key, position + 1 if once[position] else position))
+                state.pending_sequences.append((key, position + 1 if once[position] else position))
                 return value
-            interp.pending_sequences.append((key, 0))
+            state.pending_sequences.append((key, 0))
             return True
         return sequence
 
@@ -471,7 +288,8 @@ class _PlanCompiler:
             return self.error(f"cannot compare {a!r} {expr.op} {b!r}", fr, expr.span)
 
         if slot is not None and isinstance(expr.right, n.Number):
-            constant = expr.right.value  # the common ``?tti < 2.5``: no closure call per operand
+            # The common ``?tti < 2.5``: no closure call per operand. With the next, a fast path: 3,286 (1.5%).
+            constant = expr.right.value
 
             def compare_constant(fr):
                 a = fr.env[slot]
@@ -520,32 +338,6 @@ class _PlanCompiler:
             return self.builtin(call)
         return self.sensor(call)
 
-    def plan_call(self, call: n.Call):
-        callee, args, site = self.plans[call.name], self.arguments(call), CallSite(call.span, call.name)
-        out_slots = self._copy_back(call)
-        if (self.target.name, callee.name) not in self.recursive and not out_slots:
-            def plan_call(fr):  # the common case, kept free of depth counting and output copying
-                return callee.run(Frame(callee, site, args(fr), fr))
-            plan_call.direct_plan = (callee, site, args)
-            return plan_call
-        run = self.runner(callee, call.span)
-
-        def plan_call(fr):
-            child = Frame(callee, site, args(fr), fr)
-            value = run(child) if run else callee.run(child)
-            if out_slots and value is not False:
-                env = fr.env
-                for i, slot in out_slots:
-                    if env[slot] is UNBOUND:
-                        env[slot] = child.env[i]
-            return value
-        return plan_call
-
-    def _copy_back(self, call: n.Call) -> tuple[tuple[int, int], ...]:
-        """(argument position, caller slot) for the values a plan call may return through its arguments."""
-        positions = (*self.layout.out_args.get(id(call), ()), *self.layout.relay_args.get(id(call), ()))
-        return tuple((i, self.layout.var_slots[id(call.args[i])]) for i in positions)
-
     def builtin(self, call: n.Call):
         function, args = BUILTINS[call.name][0], self.arguments(call)
 
@@ -558,231 +350,3 @@ class _PlanCompiler:
             except (ValueError, TypeError, OverflowError) as error:
                 raise self.error(f"{call.name}{values!r} failed: {error}", fr, call.span) from None
         return builtin
-
-    def sensor(self, call: n.Call):
-        spec = self.checked.vocabulary.sensors[call.name]
-        function, cache, name = self.world.sensor_functions[call.name], self.interp.sensor_cache, call.name
-        fast, convert = _FAST_TYPES[spec.returns], _CONVERT.get(spec.returns)
-        checks = bool(fast)  # object and any sensors accept every value
-
-        def measure(fr, key, values):
-            try:
-                value = raw = function(*values)
-            except Exception as error:  # a sensor is user code: any failure is reported as an Icarus error
-                raise self.error(f"sensor {name} raised {type(error).__name__}: {error}", fr, call.span) from error
-            if checks and value is not None and type(value) not in fast:
-                value = convert(value)
-                if value is None:
-                    raise self.error(f"sensor {name} returned {raw!r}, expected a {spec.returns}", fr, call.span)
-            if key is not None:
-                cache[key] = value
-            return value
-
-        if not call.args:
-            def sensor0(fr):  # the hot path: measure() inlined, one dict lookup once cached
-                value = cache.get(name, _MISSING)
-                if value is not _MISSING:
-                    return value
-                try:
-                    value = raw = function()
-                except Exception as error:  # a sensor is user code: any failure is reported as an Icarus error
-                    raise self.error(f"sensor {name} raised {type(error).__name__}: {error}", fr, call.span) from error
-                if checks and value is not None and type(value) not in fast:
-                    value = convert(value)
-                    if value is None:
-                        raise self.error(f"sensor {name} returned {raw!r}, expected a {spec.returns}", fr, call.span)
-                cache[name] = value
-                return value
-            return sensor0
-        slot = self._plain_slot(call.args[0]) if len(call.args) == 1 else None
-        if slot is not None:
-            def sensor1(fr):  # ``velocity(?c)``: one argument read straight from its slot
-                arg = fr.env[slot]
-                key = (name, arg)
-                try:
-                    value = cache.get(key, _MISSING)
-                except TypeError:
-                    return measure(fr, None, (arg,))
-                return measure(fr, key, (arg,)) if value is _MISSING else value
-            return sensor1
-        args = self.arguments(call)
-
-        def sensor(fr):
-            values = args(fr)
-            key = (name, *values)
-            try:
-                value = cache.get(key, _MISSING)
-            except TypeError:  # an unhashable argument: measure without caching
-                return measure(fr, None, values)
-            return measure(fr, key, values) if value is _MISSING else value
-        return sensor
-
-    def fact_solutions(self, call: n.Call):
-        """A generator function: for each matching fact, bind the pattern's variables and yield."""
-        name, arity = call.name, len(call.args)
-        binds = self.layout.fact_binds[id(call)]
-        slots = tuple(self.layout.var_slots[id(a)] if b else None for a, b in zip(call.args, binds))
-        tests = tuple(None if b else self.expr(a) for a, b in zip(call.args, binds))
-        function, cache = self.world.fact_functions[name], self.interp.sensor_cache
-        key = ("facts", name)
-        first = {}
-        repeats = []  # (position, earlier position) for a variable bound twice by this pattern
-        for i, slot in enumerate(slots):
-            if slot is not None:
-                if slot in first:
-                    repeats.append((i, first[slot]))
-                else:
-                    first[slot] = i
-
-        def solutions(fr):
-            facts = cache.get(key)
-            if facts is None:
-                try:
-                    facts = cache[key] = [tuple(f) for f in function()]
-                except Exception as error:
-                    raise self.error(f"facts {name} raised {type(error).__name__}: {error}", fr, call.span) from error
-            wanted = [t(fr) if t else None for t in tests]
-            env = fr.env
-            for fact in facts:
-                if len(fact) != arity:
-                    raise self.error(f"fact {name}{fact!r} has {len(fact)} fields, expected {arity}", fr, call.span)
-                if all(t is None or fact[i] == wanted[i] for i, t in enumerate(tests)) and \
-                        all(fact[i] == fact[j] for i, j in repeats):
-                    for i, slot in enumerate(slots):
-                        if slot is not None:
-                            env[slot] = fact[i]
-                    yield True
-            for slot in slots:
-                if slot is not None:
-                    env[slot] = UNBOUND
-        return solutions
-
-
-def _plan_runner(objective, requires, means, output_params=()):
-    """The paper's evaluation order: objective, then requires, then means.
-
-    Most plans have no :objective; they get a runner without that loop. An
-    output parameter that arrived unbound and was bound by an objective that
-    then failed is unbound again before :requires (the objective's bindings
-    do not reach it).
-    """
-    if means is None:
-        def means(fr):
-            return False
-
-    def run_requires(fr):
-        for clause in requires:
-            value = clause(fr)
-            if value is not True:
-                return value
-        return means(fr)
-
-    if objective is None:
-        return run_requires
-    if output_params:
-        plain = _plan_runner(objective, requires, means)
-
-        def run_resetting(fr):
-            env = fr.env
-            unbound = [i for i in output_params if env[i] is UNBOUND]
-            if not unbound:
-                return plain(fr)
-            for clause in objective:
-                value = clause(fr)
-                if value is True:
-                    continue
-                if value is False:
-                    for i in unbound:
-                        env[i] = UNBOUND
-                    return run_requires(fr)
-                return value
-            return True
-        return run_resetting
-
-    def run(fr):
-        for clause in objective:
-            value = clause(fr)
-            if value is True:
-                continue
-            if value is False:
-                return run_requires(fr)
-            return value
-        return True  # every objective clause holds: nothing to do
-    return run
-
-
-def _investigate(point: ChoicePoint, sites, runners, interp, has_sequences: bool):
-    """Evaluate every option; the chooser picks among those that return an action."""
-    options = tuple((site, args, run) for site, (args, run) in zip(sites, runners))
-    make = tuple.__new__  # a Candidate without the Python-level NamedTuple constructor
-    if has_sequences:
-        return _investigate_with_sequences(point, options, interp, make)
-
-    def investigate(fr):
-        found, done = [], False
-        for site, args, run in options:
-            values = args(fr)
-            value, callee = run(fr, values)
-            if value is False:
-                continue
-            if value is True:
-                done = True
-                continue
-            found.append(make(Candidate, (site, values, value, callee)))
-        if not found:
-            return done
-        pick = found[0] if len(found) == 1 else interp.chooser.choose(point, fr, found)
-        fr.choice, fr.candidates = pick, found
-        return pick.value
-    return investigate
-
-
-def _investigate_with_sequences(point: ChoicePoint, options, interp, make):
-    """As investigate, but a rejected option's sequence positions are dropped, not committed."""
-
-    def investigate(fr):
-        found, done = [], False
-        pending = interp.pending_sequences
-        spans = []  # per candidate, its slice of pending sequence positions
-        for site, args, run in options:
-            start = len(pending)
-            values = args(fr)
-            value, callee = run(fr, values)
-            if value is False:
-                del pending[start:]
-                continue
-            if value is True:
-                done = True
-                continue
-            found.append(make(Candidate, (site, values, value, callee)))
-            spans.append((start, len(pending)))
-        if not found:
-            return done
-        pick = found[0] if len(found) == 1 else interp.chooser.choose(point, fr, found)
-        for candidate, (start, end) in reversed(list(zip(found, spans))):
-            if candidate is not pick:
-                del pending[start:end]
-        fr.choice, fr.candidates = pick, found
-        return pick.value
-    return investigate
-
-
-def _commit(point: ChoicePoint, sites, runners, interp):
-    """Order the options by the chooser before investigating; take the first that applies."""
-    options = tuple(zip(sites, runners))
-    run_of = {site: run for site, (_, run) in options}
-
-    def commit(fr):
-        candidates = [Candidate(site, args(fr)) for site, (args, _) in options]
-        ordered = interp.chooser.rank(point, fr, candidates) if len(candidates) > 1 else candidates
-        tried = []
-        for candidate in ordered:
-            value, callee = run_of[candidate.site](fr, candidate.args)
-            candidate = candidate._replace(value=value, frame=callee)
-            tried.append(candidate)
-            if candidate.value is not False:
-                fr.choice, fr.candidates = candidate, tuple(tried)
-                return candidate.value
-        fr.candidates = tuple(tried)
-        return False
-    return commit
