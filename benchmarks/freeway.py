@@ -10,12 +10,12 @@ Run:  python benchmarks/freeway.py [--cycles N] [--repeats R]
 
 from __future__ import annotations
 
-import argparse
 import math
-import statistics
 import time
 from dataclasses import replace
 from pathlib import Path
+
+from spread import cycles_and_repeats, spread  # benchmarks/spread.py: the script's folder is on the path
 
 import icarus_lang
 from icarus_lang.freeway.params import FreewaySettings
@@ -58,18 +58,15 @@ def whole_loop(settings: FreewaySettings, cycles: int, seed: int) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=20_000)
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args()
+    args = cycles_and_repeats(__doc__, cycles=20_000)
     print(f"whole loop, cycles/s over {args.repeats} runs of {args.cycles:,} cycles (seeds 1..{args.repeats})")
     print(f"{'density':<10}{'cars':>6}{'min':>10}{'median':>10}{'max':>10}{'interpreter':>14}{'world':>8}")
     for density in ("low", "high"):
         settings = FreewaySettings().with_density(density)
         rates = [whole_loop(settings, args.cycles, seed) for seed in range(1, args.repeats + 1)]
         decide, world, total = measure(settings, args.cycles // 2, 1)
-        print(f"{density:<10}{settings.traffic_cars:>6}{min(rates):>10,.0f}{statistics.median(rates):>10,.0f}"
-              f"{max(rates):>10,.0f}{decide / total:>13.0%}{world / total:>8.0%}")
+        print(f"{density:<10}{settings.traffic_cars:>6}{spread(rates)}"
+              f"{decide / total:>13.0%}{world / total:>8.0%}")
     print("\ncost per cycle as the ring grows (high density, 25 cars/mile/lane)")
     print(f"{'cars':>6}{'road (ft)':>11}{'us/cycle':>10}{'world us':>10}{'x cost':>8}{'x n':>6}{'x n log n':>11}")
     base = None

@@ -13,10 +13,10 @@ Run:  python benchmarks/interpreter.py [--cycles N] [--repeats R]
 
 from __future__ import annotations
 
-import argparse
-import statistics
 import time
 from pathlib import Path
+
+from spread import cycles_and_repeats, spread  # benchmarks/spread.py: the script's folder is on the path
 
 import icarus_lang
 from icarus_lang.freeway.vocabulary import ACTIONS, SENSORS
@@ -70,15 +70,12 @@ def cycles_per_second(scene: str, cycles: int, repeats: int) -> list[float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=50_000)
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args()
+    args = cycles_and_repeats(__doc__, cycles=50_000)
     print(f"cycles/s over {args.repeats} runs of {args.cycles:,} cycles each")
     print(f"{'scene':<16}{'min':>10}{'median':>10}{'max':>10}")
     for scene in ("open-road", "trouble-ahead", "trouble-behind"):
         rates = cycles_per_second(scene, args.cycles, args.repeats)
-        print(f"{scene:<16}{min(rates):>10,.0f}{statistics.median(rates):>10,.0f}{max(rates):>10,.0f}")
+        print(f"{scene:<16}{spread(rates)}")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,25 @@ from .app import abort, console, errors, main, warn_exploration
 from .progress import progress
 
 
+def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str, address_help: str):
+    """The options experiment and search share: the results folder and the processes or cluster the runs use."""
+    options = [
+        click.option("--out", "out_dir", default=out, show_default=True, type=click.Path(file_okay=False),
+                     help=out_help),
+        click.option("--workers", type=click.IntRange(1), help=workers_help),
+        click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+                     help=backend_help),
+        click.option("--address", help=address_help),
+    ]
+
+    def decorate(command):
+        for option in reversed(options):
+            command = option(command)
+        return command
+
+    return decorate
+
+
 @main.command(short_help="Run the paper's experiments and check its claims.")
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
               help="TOML file: an [experiment] table (drivers, runs, cycles, window, densities, plan, ...), "
@@ -29,12 +48,10 @@ from .progress import progress
               help="Also drive fixed policies on the same seeds, to check the learned policies against "
                    "(default: yes).")
 @click.option("--policies", help="Comma-separated fixed policies: first, random, prefer-K (default: first,random).")
-@click.option("--out", "out_dir", default="results", show_default=True, type=click.Path(file_okay=False),
-              help="Results folder; rerunning resumes, skipping the runs saved there.")
-@click.option("--workers", type=click.IntRange(1), help="Local processes (default: every core).")
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
-              help="Run on a local process pool, or on a Ray cluster (pip install 'icarus-lang[ray]').")
-@click.option("--address", help="With --backend ray: the cluster to join (default: start one here).")
+@where_it_runs("results", "Results folder; rerunning resumes, skipping the runs saved there.",
+               "Local processes (default: every core).",
+               "Run on a local process pool, or on a Ray cluster (pip install 'icarus-lang[ray]').",
+               "With --backend ray: the cluster to join (default: start one here).")
 def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage, fixed_policies, policies, out_dir,
                workers, backend, address) -> None:
     """Reproduce the paper's experiments: train every driver many times, summarise, check the claims."""
@@ -97,12 +114,10 @@ def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles per run.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1), help="Metrics window.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Seeds the sampler and the runs.")
-@click.option("--out", "out_dir", default="results/search", show_default=True, type=click.Path(file_okay=False),
-              help="Results folder; rerunning resumes the study stored there.")
-@click.option("--workers", type=click.IntRange(1), help="Trials evaluated at once (default: every core).")
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
-              help="Where trials run: local processes, or a Ray cluster (pip install 'icarus-lang[ray]').")
-@click.option("--address", help="With --backend ray: the cluster to join.")
+@where_it_runs("results/search", "Results folder; rerunning resumes the study stored there.",
+               "Trials evaluated at once (default: every core).",
+               "Where trials run: local processes, or a Ray cluster (pip install 'icarus-lang[ray]').",
+               "With --backend ray: the cluster to join.")
 def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, backend, address) -> None:
     """Search reward weights for a target behaviour (paper 3.5), with Optuna; write the best table as TOML.
 
