@@ -122,3 +122,14 @@ def test_an_unknown_name_far_from_any_known_gets_no_hint():
         loads("P () :means [ zzzzqqq() ]", VOCAB)
     (error,) = raised.value.diagnostics
     assert error.hint == "" and (error.span.column, error.span.end_column) == (15, 22)
+
+
+def test_the_arguments_of_an_unknown_call_are_still_checked():
+    # One misspelt name must not hide the unbound variable passed to it.
+    assert errors_of("P () :means [ og(?x) ]") == [(1, 15, "unknown plan or function og"),
+                                                   (1, 18, "variable ?x is used before it is bound")]
+
+
+def test_errors_are_listed_in_source_order_whichever_pass_found_them():
+    # The duplicate definition on line 2 is found while declaring, before the walk finds line 1's unknown name.
+    assert [line for line, _, _ in errors_of("P () :means [ og() ]\nP () :means [ go() ]")] == [1, 2]
