@@ -18,7 +18,7 @@ BETA = 0.05
 
 def centred_run(lam: float):
     settings = SharshaSettings(alpha=Schedule(ALPHA, ALPHA, shape="constant"), gamma=GAMMA, lam=lam, normalize=False,
-                       epsilon=Schedule(0.3, 0.3, shape="constant"), reward_centering=BETA)
+                               epsilon=Schedule(0.3, 0.3, shape="constant"), reward_centering=BETA)
     record: list = []
     _, learner, _ = train(CONTINUOUS, settings, 3000, seed=4, record=record)
     return learner, record
@@ -69,16 +69,7 @@ def test_centred_learning_is_plain_sarsa_lambda_on_the_reward_minus_its_running_
 
 def test_a_checkpointed_centring_learner_continues_exactly():
     settings = SharshaSettings(reward_centering=BETA, epsilon=Schedule(0.3, 0.3, shape="constant"))
-    world = Line()
-    program = icarus_lang.loads(CONTINUOUS, world.vocabulary)
-    learner = Learner(settings, seed=2)
-    interpreter = icarus_lang.Interpreter(program, world, learner)
-    reward = None
-    for _ in range(300):
-        decision = interpreter.decide()
-        learner.observe(decision.stack, reward)
-        world.execute(decision.action)
-        reward = world.reward()
+    _, learner, _ = train(CONTINUOUS, settings, 300, seed=2)
     copy = Learner(settings)
     copy.restore(json.loads(json.dumps(learner.state())))
     assert (copy.average_reward, copy._average_weight) == (learner.average_reward, learner._average_weight)
@@ -110,7 +101,7 @@ def picks(settings: SharshaSettings, cycles: int, commit: bool = False) -> list[
 def explore(epsilon: float, pick: str) -> SharshaSettings:
     # normalize stays on (its counts are what least-tried reads); alpha 0 keeps the values as set.
     return SharshaSettings(alpha=Schedule(0.0, 0.0, shape="constant"), epsilon=Schedule(epsilon, epsilon, shape="constant"),
-                   exploring_pick=pick)
+                           exploring_pick=pick)
 
 
 @pytest.mark.parametrize("commit", [False, True])
