@@ -201,7 +201,7 @@ def test_a_saved_run_is_run_again_once_a_file_it_read_has_changed(tmp_path):
         shutil.copy(ROOT / "rewards" / f"{driver}.toml", rewards)
     shutil.copytree(ROOT / "plans", tmp_path / "plans")
     protocol = ProtocolSettings(drivers=("airport", "safe"), runs=1, cycles=200, window=100, densities=("low",),
-                        road_rage=False, rewards="rewards", fixed_policies=False)
+                                road_rage=False, rewards="rewards", fixed_policies=False)
     first = run_jobs(protocol.jobs(), tmp_path / "out", str(tmp_path), workers=1)
     assert first.ran == 2 and not first.failures
     safe = rewards / "safe.toml"
@@ -339,7 +339,7 @@ def test_a_job_is_saved_as_the_plain_dict_saved_results_have_always_held():
     from icarus_lang.experiments.protocol import Job
 
     trained, fixed = ProtocolSettings(drivers=("safe",), runs=1, densities=("low",), road_rage=False,
-                              policies=("first",)).jobs()
+                                      policies=("first",)).jobs()
     assert list(trained.to_json().items()) == [
         ("study", "paper"), ("plan", "plans/drive.icarus"), ("reward", "rewards/safe.toml"), ("driver", "safe"),
         ("density", "low"), ("seed", 0), ("cycles", 32_000), ("window", 20_000), ("config", "")]

@@ -165,7 +165,7 @@ def test_epsilon_greedy_explores_at_the_rate_epsilon_says(commit, epsilon):
 
 def test_epsilon_follows_its_schedule_as_the_learner_counts_cycles():
     settings = SharshaSettings(exploration="epsilon-greedy", normalize=False, epsilon=Schedule(1.0, 0.0, cycles=2000),
-                       alpha=constant(0.0))
+                               alpha=constant(0.0))
     decisions, learner = run_choices(CHOOSE, settings, 4000)
     assert learner.cycle == 4000
     # epsilon falls linearly from 1 to 0 over the first 2,000 cycles: mean 0.5 there, 0 after
@@ -319,7 +319,7 @@ def test_commit_mode_on_a_one_level_plan_learns_exactly_what_sarsa_lambda_learns
     source = "Top () :requires [ bind (?a, x1()) bind (?b, x2()) ] :means commit [ left() right() ]"
     alpha, gamma = 0.3, 0.9
     settings = SharshaSettings(alpha=constant(alpha), gamma=gamma, lam=lam, traces=traces, normalize=False,
-                       exploration="epsilon-greedy", epsilon=constant(0.3))
+                               exploration="epsilon-greedy", epsilon=constant(0.3))
     world = Line()
     learner = Learner(settings, seed=2)
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)
@@ -428,7 +428,7 @@ def test_learner_settings_from_toml(tmp_path):
 
 def test_frozen_settings_learn_nothing_choose_greedily_and_keep_the_rest():
     settings = SharshaSettings(gamma=0.9, lam=0.5, exploration="softmax", epsilon=Schedule(0.3, 0.1, cycles=100),
-                       state_features=True)
+                               state_features=True)
     frozen = settings.frozen()
     assert (frozen.learn, frozen.exploration) == (False, "greedy")
     assert dataclasses.replace(frozen, learn=True, exploration="softmax") == settings
