@@ -82,24 +82,12 @@ class Interpreter:
         return decision
 
     def state(self) -> dict:
-        """The cycle and the positions of the sequences evaluated in it, as JSON values (checkpoint.py).
-
-        A position not evaluated in the last cycle restarts from the first step, so it is left out.
-        """
-        state = self.cycle_state
-        live = {name: list(entry) for name, entry in state.restored_sequences.items() if entry[1] == state.cycle}
-        for key, entry in state.sequences.items():
-            if entry[1] == state.cycle:
-                live[state.sequence_names[key]] = list(entry)
-        return {"cycle": state.cycle, "sequences": live}
+        """The cycle and the sequence positions, as JSON values (checkpoint.py): :meth:`CycleState.state`."""
+        return self.cycle_state.state()
 
     def restore(self, state: dict) -> None:
         """Continue from :meth:`state`: positions are matched by name as their sequences come round."""
-        memory = self.cycle_state
-        memory.cycle = int(state["cycle"])
-        memory.sequences.clear()
-        memory.sequence_names.clear()
-        memory.restored_sequences = {str(name): (int(p), int(c)) for name, (p, c) in state["sequences"].items()}
+        self.cycle_state.restore(state)
 
     def error(self, message: str, frame: Frame, span) -> IcarusRuntimeError:
         """The runtime error for ``frame``, with the Icarus calling stack above it."""

@@ -122,6 +122,24 @@ class CycleState:
         self.sequences[key] = entry
         return entry
 
+    def state(self) -> dict:
+        """The cycle and the positions of the sequences evaluated in it, as JSON values (checkpoint.py).
+
+        A position not evaluated in the last cycle restarts from the first step, so it is left out.
+        """
+        live = {name: list(entry) for name, entry in self.restored_sequences.items() if entry[1] == self.cycle}
+        for key, entry in self.sequences.items():
+            if entry[1] == self.cycle:
+                live[self.sequence_names[key]] = list(entry)
+        return {"cycle": self.cycle, "sequences": live}
+
+    def restore(self, state: dict) -> None:
+        """Continue from :meth:`state`: positions are matched by name as their sequences come round."""
+        self.cycle = int(state["cycle"])
+        self.sequences.clear()
+        self.sequence_names.clear()
+        self.restored_sequences = {str(name): (int(p), int(c)) for name, (p, c) in state["sequences"].items()}
+
 
 class Frame:
     """One plan call in one cycle: the plan, its arguments, its variables, its choice.
