@@ -124,15 +124,7 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
         if isinstance(stmt, n.Bind):
             return self.bind(stmt)
         if isinstance(stmt, n.Not):
-            inner = self.statement(stmt.operand)
-            def negation(fr):
-                value = inner(fr)
-                if value is True:
-                    return False
-                if value is False:
-                    return True
-                return value
-            return negation
+            return self.negation(stmt)
         if isinstance(stmt, n.Sequence):
             return self.sequence(stmt)
         if isinstance(stmt, n.Compare):
@@ -209,6 +201,16 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
             state.pending_sequences.append((key, 0))
             return True
         return sequence
+
+    def negation(self, stmt: n.Not):
+        inner = self.statement(stmt.operand)
+
+        def negation(fr):
+            value = inner(fr)
+            if value is True or value is False:
+                return not value
+            return value  # an Action, which *not* passes on
+        return negation
 
     # -- expressions -------------------------------------------------------
 
@@ -288,31 +290,17 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
             return self.error(f"cannot compare {a!r} {expr.op} {b!r}", fr, expr.span)
 
         if slot is not None and isinstance(expr.right, n.Number):
-            # The common ``?tti < 2.5``: no closure call per operand. With the next, a fast path: 3,286 (1.5%).
+            # The common ``?tti < 2.5``: no closure call per operand. A fast path: 2,667 (1.2%).
             constant = expr.right.value
 
             def compare_constant(fr):
                 a = fr.env[slot]
-                if a is None:
-                    return False
                 try:
-                    return op(a, constant)
+                    return a is not None and op(a, constant)  # a missing value compares false
                 except TypeError:
                     raise fail(fr, a, constant) from None
             return compare_constant
         left, right = self.expr(expr.left), self.expr(expr.right)
-        if isinstance(expr.right, n.Number):
-            constant = expr.right.value
-
-            def compare_to_constant(fr):
-                a = left(fr)
-                if a is None:
-                    return False
-                try:
-                    return op(a, constant)
-                except TypeError:
-                    raise fail(fr, a, constant) from None
-            return compare_to_constant
 
         def compare(fr):
             a, b = left(fr), right(fr)

@@ -24,6 +24,9 @@ FRAMES_PER_PLAN = 16  # one plan call evaluated by the interpreter, or walked by
 # then still becomes the project's own error (each pass catches it).
 _CEILING = 50_000
 _MARGIN = 200
+# The interpreter makes room every cycle, mostly from a shallow stack: there, one frame lookup in C bounds the
+# depth, where counting the frames one by one in Python cost about 5,000 instructions a decide (2%).
+_SHALLOW = 64
 
 
 def depth() -> int:
@@ -41,7 +44,12 @@ def make_room(frames: int) -> int | None:
     :func:`restore` once the pass is over: code outside the passes (tomllib,
     for one) relies on the usual limit to fail fast on deep input.
     """
-    wanted = min(depth() + frames + _MARGIN, _CEILING)
+    try:
+        sys._getframe(_SHALLOW)  # exists only if the stack is deeper than _SHALLOW frames
+        below = depth()
+    except ValueError:
+        below = _SHALLOW + 1  # at least depth() from here, which is the room that matters
+    wanted = min(below + frames + _MARGIN, _CEILING)
     previous = sys.getrecursionlimit()
     if wanted <= previous:
         return None
