@@ -30,9 +30,9 @@ MAX_SOURCE = 2**20
 # Counts tokens the way the grammar splits them, at the speed of re. It may count more than Lark
 # lexes (a comment is one) but never fewer before the first character Lark rejects: a name joins
 # parts with '-' only before a letter, as NAME does, so '1-1-1' and '-----' count every '-'
-# (tests/test_parser.py checks it against Lark's lexer).
-_ROUGH_TOKEN = re.compile(r';[^\n]*|"[^"\n]*"|\*not\*|[?:]?[A-Za-z_]\w*(?:-[A-Za-z_]\w*)*'
-                          r'|\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+|\S')
+# (tests/test_parser.py checks it against Lark's lexer). The language server indexes names with it.
+TOKEN_PATTERN = re.compile(r';[^\n]*|"[^"\n]*"|\*not\*|[?:]?[A-Za-z_]\w*(?:-[A-Za-z_]\w*)*'
+                           r'|\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+|\S')
 
 # Lark's deepest stack, when it first builds the parser from the grammar (about 150 measured).
 _PARSER_FRAMES = 400
@@ -74,7 +74,7 @@ def parse(source: str, file: str = "<string>") -> n.Program:
     too_long = (f"{len(source):,} characters, and plan files are at most {MAX_SOURCE:,}" if len(source) > MAX_SOURCE
                 else "")
     if not too_long:
-        tokens = _ROUGH_TOKEN.subn("", source)[1]
+        tokens = TOKEN_PATTERN.subn("", source)[1]
         if tokens > MAX_TOKENS:
             too_long = f"about {tokens:,} tokens, and plan files are at most {MAX_TOKENS:,}"
     if too_long:

@@ -197,9 +197,9 @@ def _lark_tokens_before_an_error(source: str) -> int:
 def test_the_token_limit_counts_at_least_what_lark_lexes(source):
     # The limit is checked with a regular expression before Lark runs; it must not let through
     # a file that Lark would lex into more tokens (a run of 870 KB of '-' once counted as one).
-    from icarus_lang.parser import _ROUGH_TOKEN
+    from icarus_lang.parser import TOKEN_PATTERN
 
-    assert _ROUGH_TOKEN.subn("", source)[1] >= _lark_tokens_before_an_error(source)
+    assert TOKEN_PATTERN.subn("", source)[1] >= _lark_tokens_before_an_error(source)
 
 
 def test_a_file_of_many_operators_is_too_long():
@@ -209,6 +209,6 @@ def test_a_file_of_many_operators_is_too_long():
 
 def test_the_driving_plan_is_far_below_the_token_limit():
     # The limit (docs/language.md) leaves a real plan file thirty times the room it needs.
-    from icarus_lang.parser import _ROUGH_TOKEN, MAX_TOKENS
+    from icarus_lang.parser import MAX_TOKENS, TOKEN_PATTERN
 
-    assert _ROUGH_TOKEN.subn("", DRIVE)[1] * 30 < MAX_TOKENS
+    assert TOKEN_PATTERN.subn("", DRIVE)[1] * 30 < MAX_TOKENS

@@ -3,7 +3,7 @@
 Each module adds its commands to the group :data:`main` of ``app.py``.
 """
 
-from . import drive, experiments, plans, train  # noqa: F401  (importing them adds their commands to main)
+from . import drive, experiments, lsp, plans, train  # noqa: F401  (importing them adds their commands to main)
 from .app import main
 
 __all__ = ["main"]
