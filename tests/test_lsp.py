@@ -15,7 +15,8 @@ import pytest
 
 pytest.importorskip("pygls")
 from lsprotocol import types as lsp  # noqa: E402
-from pygls.lsp.client import BaseLanguageClient  # noqa: E402
+
+from icarus_lang.lsp.client import Client, session  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DRIVE = (ROOT / "plans" / "drive.icarus").read_text()
@@ -23,7 +24,6 @@ URI = "file:///work/drive.icarus"
 # Half a name typed into the last plan's :means: the file no longer parses.
 head, cruise, tail = DRIVE.rpartition("  :means [ cruise() ]\n")
 TYPING = head + "  :means [ time-to\n" + tail
-TIMEOUT = 120  # seconds for any one answer: generous, the machine may be loaded
 
 
 def lines_of(text: str, needle: str) -> tuple[int, int]:
@@ -34,46 +34,8 @@ def lines_of(text: str, needle: str) -> tuple[int, int]:
     raise AssertionError(f"{needle!r} not in the text")
 
 
-class Client(BaseLanguageClient):
-    def __init__(self):
-        super().__init__("icarus-test", "1")
-        self.published: dict[int | None, list[lsp.Diagnostic]] = {}
-        self.arrived = asyncio.Event()
-
-        @self.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
-        def diagnostics(params: lsp.PublishDiagnosticsParams) -> None:
-            self.published[params.version] = list(params.diagnostics)
-            self.arrived.set()
-
-    async def diagnostics_of(self, version: int) -> list[lsp.Diagnostic]:
-        async def wait():
-            while version not in self.published:
-                self.arrived.clear()
-                await self.arrived.wait()
-            return self.published[version]
-        return await asyncio.wait_for(wait(), TIMEOUT)
-
-
 def at(line: int, character: int) -> dict:
     return {"text_document": lsp.TextDocumentIdentifier(URI), "position": lsp.Position(line, character)}
-
-
-async def session(*server_args: str, script) -> dict:
-    client = Client()
-    await client.start_io(sys.executable, "-m", "icarus_lang", "lsp", *server_args, cwd=str(ROOT))
-    try:
-        initialized = await asyncio.wait_for(client.initialize_async(lsp.InitializeParams(
-            capabilities=lsp.ClientCapabilities(), root_uri="file:///work")), TIMEOUT)
-        client.initialized(lsp.InitializedParams())
-        results = {"initialize": initialized}
-        await script(client, results)
-        await asyncio.wait_for(client.shutdown_async(None), TIMEOUT)
-        client.exit(None)
-        await asyncio.wait_for(client.stop(), TIMEOUT)
-        return results
-    finally:
-        if client._server is not None and client._server.returncode is None:
-            client._server.kill()
 
 
 async def freeway_script(client: Client, results: dict) -> None:
@@ -87,32 +49,29 @@ async def freeway_script(client: Client, results: dict) -> None:
         lsp.VersionedTextDocumentIdentifier(uri=URI, version=2), [lsp.TextDocumentContentChangePartial(lsp.Range(end, end), "e")]))
     results["fixed"] = await client.diagnostics_of(2)
 
-    async def ask(method, params):
-        return await asyncio.wait_for(method(params), TIMEOUT)
-
     hover_at = {name: lines_of(DRIVE, name) for name in
                 ("time-to-impact()", "Too-close()", "abs(?rt)", "change-left()", ":means [ hard-brake")}
-    results["hover"] = {name: await ask(client.text_document_hover_async, lsp.HoverParams(**at(*where)))
+    results["hover"] = {name: await client.ask(client.text_document_hover_async, lsp.HoverParams(**at(*where)))
                         for name, where in hover_at.items()}
-    results["definition"] = await ask(client.text_document_definition_async,
+    results["definition"] = await client.ask(client.text_document_definition_async,
                                       lsp.DefinitionParams(**at(*lines_of(DRIVE, "move-left (?art)"))))
-    results["references"] = await ask(client.text_document_references_async, lsp.ReferenceParams(
+    results["references"] = await client.ask(client.text_document_references_async, lsp.ReferenceParams(
         **at(*lines_of(DRIVE, "Too-close()")), context=lsp.ReferenceContext(include_declaration=True)))
-    results["symbols"] = await ask(client.text_document_document_symbol_async,
+    results["symbols"] = await client.ask(client.text_document_document_symbol_async,
                                    lsp.DocumentSymbolParams(lsp.TextDocumentIdentifier(URI)))
     client.text_document_did_change(lsp.DidChangeTextDocumentParams(
         lsp.VersionedTextDocumentIdentifier(uri=URI, version=3), [lsp.TextDocumentContentChangeWholeDocument(TYPING)]))
     results["typing"] = await client.diagnostics_of(3)
     typed = lines_of(TYPING, "[ time-to")
-    results["completion"] = await ask(client.text_document_completion_async,
+    results["completion"] = await client.ask(client.text_document_completion_async,
                                       lsp.CompletionParams(**at(typed[0], typed[1] + len("[ time-to"))))
-    results["hover while broken"] = await ask(client.text_document_hover_async,
+    results["hover while broken"] = await client.ask(client.text_document_hover_async,
                                               lsp.HoverParams(**at(*lines_of(DRIVE, "Emergency-brake ()"))))
 
 
 @pytest.fixture(scope="module")
 def freeway() -> dict:
-    return asyncio.run(session(script=freeway_script))
+    return asyncio.run(session([], freeway_script, str(ROOT)))
 
 
 def test_the_server_says_what_it_offers(freeway):
@@ -213,19 +172,17 @@ async def vocabulary_script(client: Client, results: dict) -> None:
     text = "Warm ()\n  :objective [ temperature() > 20 ]\n  :means [ heat() cruise() ]\n"
     client.text_document_did_open(lsp.DidOpenTextDocumentParams(lsp.TextDocumentItem(uri=URI, language_id="icarus", version=1, text=text)))
     results["opened"] = await client.diagnostics_of(1)
-    results["hover"] = await asyncio.wait_for(client.text_document_hover_async(
-        lsp.HoverParams(**at(1, text.splitlines()[1].index("temperature")))), TIMEOUT)
-    line = text.splitlines()[2]
-    results["fields"] = await asyncio.wait_for(client.text_document_completion_async(
-        lsp.CompletionParams(**at(2, 3))), TIMEOUT)
-    assert line.startswith("  :m")
+    results["hover"] = await client.ask(client.text_document_hover_async,
+                                        lsp.HoverParams(**at(1, text.splitlines()[1].index("temperature"))))
+    assert text.splitlines()[2].startswith("  :m")
+    results["fields"] = await client.ask(client.text_document_completion_async, lsp.CompletionParams(**at(2, 3)))
 
 
 def test_a_vocabulary_file_replaces_the_freeway(tmp_path):
     vocabulary = tmp_path / "room.toml"
     vocabulary.write_text('[sensors]\ntemperature = { arity = 0, doc = "the room (degrees C)" }\n'
                           '[actions]\nheat = { doc = "turn the heater on" }\n')
-    results = asyncio.run(session("--vocabulary", str(vocabulary), script=vocabulary_script))
+    results = asyncio.run(session(["--vocabulary", str(vocabulary)], vocabulary_script, str(ROOT)))
     [unknown] = results["opened"]
     assert unknown.message.startswith("unknown plan or function cruise")  # a freeway action, not in this world
     assert results["hover"].contents.value == "**temperature** sensor · 0 arguments · returns number\n\nthe room (degrees C)"
