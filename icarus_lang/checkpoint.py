@@ -35,7 +35,10 @@ if TYPE_CHECKING:
     from .learning.settings import SharshaSettings
     from .rewards import RewardTable
 
-FORMAT, VERSION = "icarus-training-state", 1
+FORMAT, VERSION = "icarus-training-state", 2
+# Version 1 holds the learner's value functions under the keys of icarus-model version 1 (by line and
+# column): a run cannot continue from one exactly, and resuming trains the model's values on instead.
+OLD_VERSIONS = (1,)
 
 
 def state_path(model_path: str | Path) -> Path:
@@ -93,11 +96,14 @@ def save_state(training, current: dict, path: str | Path) -> None:
 
 
 def load_state(path: str | Path) -> dict | None:
-    """Read a checkpoint; None if there is none at ``path``."""
+    """Read a checkpoint; None if there is none at ``path``, ``{"file": path, "old": True}`` if it is of an
+    older version (OLD_VERSIONS), which no run continues."""
     file, path = str(path), Path(path)
     if not path.exists():
         return None
-    data = read_versioned_json(path, "training checkpoint", FORMAT, VERSION)
+    data = read_versioned_json(path, "training checkpoint", FORMAT, (*OLD_VERSIONS, VERSION))
+    if data["version"] in OLD_VERSIONS:
+        return {"file": file, "old": True}
     for key, kind in (("identity", dict), ("cycles", int), ("world", dict), ("interpreter", dict),
                       ("learner", dict), ("drive", dict)):
         if not isinstance(data.get(key), kind):
@@ -127,6 +133,11 @@ def read_resume(model_file: str | Path, plan_file: str | Path) -> Resume:
     if state is None:
         return Resume(model, None, f"no checkpoint {path} beside the model: its values train on in a new run "
                                    "of the world, not as one uninterrupted run")
+    if state.get("old"):
+        if model is None:
+            raise ConfigError(str(path), "version", "a checkpoint of an older icarus, and no model beside it")
+        return Resume(model, None, f"the checkpoint {path} is of an older icarus (version 1): the model's values "
+                                   "train on in a new run of the world, not as one uninterrupted run")
     return Resume(model, state)
 
 

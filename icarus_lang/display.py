@@ -17,6 +17,7 @@ from . import collector
 from . import nodes as n
 from .check import CheckedProgram
 from .errors import Diagnostic
+from .learning.paths import option_label
 from .runtime import UNBOUND, Action, Decision, Frame
 from .stack import FRAMES_PER_PLAN, make_room, restore
 
@@ -248,9 +249,9 @@ def choice_functions(checked: CheckedProgram, functions: dict) -> list[tuple[str
     for plan in checked.plans.values():
         if not plan.means or len(plan.means.options) < 2:
             continue
-        for option in plan.means.options:
+        for index, option in enumerate(plan.means.options):
             callee = option.name if isinstance(option, n.Call) else "statement"
-            label = f"{callee}@{option.span.line}:{option.span.column}"
+            label = option_label(callee, index)
             for key, vf in sorted(functions.items()):
                 parts = key.split(">")
                 if len(parts) >= 2 and parts[-1] == label and parts[-2].split("@")[0] == plan.name:

@@ -3,7 +3,8 @@
 A model holds the value functions (coefficients and normalisation
 statistics), the learner's settings, the reward table, the world settings,
 the seed, the cycles trained, and the SHA-256 of the plan file it was
-trained on, which ``--resume`` and ``--model`` check.
+trained on (provenance: a model loads with an edited version of that file,
+and ``learning/paths.py`` says which of its value functions still fit).
 """
 
 from __future__ import annotations
@@ -21,7 +22,10 @@ from .errors import ConfigError
 from .learning.settings import SharshaSettings
 from .learning.values import ValueFunction
 
-FORMAT, VERSION = "icarus-model", 1
+FORMAT, VERSION = "icarus-model", 2
+# Version 1 named each value function by the line and column of every call on its path, which hold only in
+# the exact file it was trained on; version 2 by the plans' structure (learning/paths.py). A version 1 model
+# loads with that file, its keys converted.
 
 
 def file_sha256(path: str | Path) -> str:
@@ -123,8 +127,9 @@ def load_diagnostics(model_path: str | Path):
         raise ConfigError(str(paths[table]), "", f"malformed diagnostics: {message}") from None
 
 
-def read_versioned_json(path: str | Path, what: str, format: str, version: int) -> dict:
-    """A JSON file of ours: its ``format`` and ``version`` checked; any other content is a ConfigError."""
+def read_versioned_json(path: str | Path, what: str, format: str, version: int | tuple[int, ...]) -> dict:
+    """A JSON file of ours: its ``format`` and ``version`` (one of them, given several) checked; any other
+    content is a ConfigError."""
     file = str(path)
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
@@ -135,15 +140,17 @@ def read_versioned_json(path: str | Path, what: str, format: str, version: int) 
         raise ConfigError(file, "", f"cannot be read: {error.strerror or error}") from None
     if not isinstance(data, dict) or data.get("format") != format:
         raise ConfigError(file, "format", f"expected \"{format}\": not an icarus {what}")
-    if data.get("version") != version:
-        raise ConfigError(file, "version", f"expected {version}, found {data.get('version')!r}")
+    versions = version if isinstance(version, tuple) else (version,)
+    if data.get("version") not in versions:
+        raise ConfigError(file, "version", f"expected {' or '.join(map(str, versions))}, found {data.get('version')!r}")
     return data
 
 
 def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
-    """Read a model; with ``plan_file``, refuse it unless it was trained on that exact file."""
+    """Read a model to use with ``plan_file`` (an old-format model's keys are converted with it); which of
+    its value functions fit that file is ``learning.paths.carry_over``'s to say."""
     file = str(path)
-    data = read_versioned_json(path, "model", FORMAT, VERSION)
+    data = read_versioned_json(path, "model", FORMAT, (1, VERSION))
     try:
         plan = data["plan"]
         # Models saved before state features existed were trained without them.
@@ -154,11 +161,28 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
                       data.get("metrics", {}))
     except (KeyError, TypeError, ValueError) as error:
         raise ConfigError(file, "", f"malformed model: {error}") from None
-    if plan_file is not None:
-        actual = file_sha256(plan_file)
-        if actual != model.plan_sha256:
-            raise ConfigError(file, "plan.sha256",
-                              f"the model was trained on a different plan file ({model.plan_file}, "
-                              f"sha256 {model.plan_sha256[:12]}...) than {plan_file} (sha256 {actual[:12]}...); "
-                              "its values belong to that file's plans")
+    if data["version"] == 1 and plan_file is not None:
+        model.functions = _structural_keys(model, plan_file, file)
     return model
+
+
+def _structural_keys(model: Model, plan_file: str | Path, file: str) -> dict[str, ValueFunction]:
+    from .learning.paths import from_positions
+    from .parser import parse_file
+
+    actual = file_sha256(plan_file)
+    if actual != model.plan_sha256:
+        raise ConfigError(file, "version", f"an icarus-model of version 1, whose value functions are named by the "
+                                           f"line and column of each call, is read only with the plan file it was "
+                                           f"trained on ({model.plan_file}, sha256 {model.plan_sha256[:12]}...), "
+                                           f"and {plan_file} differs (sha256 {actual[:12]}...): resume it once with "
+                                           "that file (icarus train --resume), which saves it as version 2")
+    program = parse_file(plan_file)
+    functions = {}
+    for key, vf in model.functions.items():
+        converted = from_positions(key, program)
+        if converted is None:
+            raise ConfigError(file, f"value_functions.{key}", f"no such calling path in {plan_file}")
+        vf.key = converted
+        functions[converted] = vf
+    return functions

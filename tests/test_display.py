@@ -47,8 +47,7 @@ def test_the_coefficient_table_keeps_whole_names_at_80_columns():
               "  :means [ Move-into-the-left-lane(?time-to-impact-ahead) go() ]\n"
               "Move-into-the-left-lane (?t) :means [ go() ]\n")
     program = icarus_lang.loads(source, world.vocabulary)
-    option = program.plans["Avoid-trouble-ahead-of-the-car"].means.options[0]
-    key = f"Top>Avoid-trouble-ahead-of-the-car@2:1>Move-into-the-left-lane@{option.span.line}:{option.span.column}"
+    key = "Top>Avoid-trouble-ahead-of-the-car@means/0>Move-into-the-left-lane@means/0"
     feature = "Avoid-trouble-ahead-of-the-car.?time-to-impact-ahead"
     functions = {key: _Values(["bias", feature], [0.5, -1.25], [0.0, 4.5], [0.0, 2.0])}
     text = rendered(display.coefficients_table(program, functions))

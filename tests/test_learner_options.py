@@ -87,7 +87,7 @@ def picks(settings: SharshaSettings, cycles: int, commit: bool = False) -> list[
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)
     interpreter.decide()  # meets every calling path, creating its value function
     options = sorted((vf for vf in learner.functions.values() if vf.names == ["bias", "go.arg1"]),
-                     key=lambda vf: int(vf.key.rsplit(":", 1)[1]))  # go(1) .. go(4) by source column
+                     key=lambda vf: int(vf.key.rsplit("/", 1)[1]))  # go(1) .. go(4) by option position
     for value, vf in enumerate(options, 1):
         vf.weights = [float(value), 0.0]  # the bias: normalisation leaves it alone
     taken = []

@@ -208,10 +208,10 @@ def test_a_clearly_better_option_is_learned():
 def test_every_frame_of_the_stack_has_a_value_function():
     _, learner, _ = train(TWO_CHOICES, SharshaSettings(), 500)
     keys = set(learner.functions)
-    # Calling paths name each call site by callee, line and column (Go-left () :means [ left() ] is line 5).
-    assert keys == {"Top", "Top>Go-left@4:12", "Top>Go-right@4:22", "Top>Go-left@4:12>left@5:21",
-                    "Top>Go-right@4:22>right@6:22"}
-    assert learner.functions["Top>Go-right@4:22>right@6:22"].names == ["bias", "Top.?s"]
+    # Calling paths name each call site by callee and its place in the caller: an option by its position.
+    assert keys == {"Top", "Top>Go-left@means/0", "Top>Go-right@means/1", "Top>Go-left@means/0>left@means/0",
+                    "Top>Go-right@means/1>right@means/0"}
+    assert learner.functions["Top>Go-right@means/1>right@means/0"].names == ["bias", "Top.?s"]
 
 
 def test_same_seed_same_learning():

@@ -70,7 +70,7 @@ def test_run_and_show_a_trained_model(trained):
     assert shown.returncode == 0 and "value = " in shown.stdout and "visits" in shown.stdout
 
 
-def test_resume_continues_and_refuses_another_plan(trained, tmp_path):
+def test_resume_continues_an_edited_plan_and_refuses_another(trained, tmp_path):
     folder, model, _ = trained
     resumed = tmp_path / "more.json"
     result = icarus("train", str(DRIVE), "--reward", str(REWARDS / "airport.toml"), "--iterations", "3500",
@@ -79,12 +79,19 @@ def test_resume_continues_and_refuses_another_plan(trained, tmp_path):
     assert json.loads(resumed.read_text())["cycles"] == 3500
     edited = tmp_path / "drive.icarus"
     edited.write_text(DRIVE.read_text().replace("?tti < 2.5", "?tti < 3"))
-    result = icarus("train", str(edited), "--reward", str(REWARDS / "airport.toml"), "--iterations", "10",
-                    "--resume", str(model), cwd=tmp_path)
-    assert result.returncode == 1 and "Traceback" not in result.stderr
-    assert "trained on a different plan file" in result.stderr
+    functions = len(json.loads(model.read_text())["value_functions"])
+    result = icarus("train", str(edited), "--reward", str(REWARDS / "airport.toml"), "--iterations", "3010",
+                    "--resume", str(model), "--out", str(tmp_path / "edited.json"), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "changed since the model was trained" in result.stderr
+    assert f"{functions} of {functions} value functions carry over" in result.stderr
     result = icarus("run", str(edited), "--model", str(model), "--cycles", "5", cwd=tmp_path)
-    assert result.returncode == 1 and "different plan file" in result.stderr
+    assert result.returncode == 0 and f"{functions} of {functions} value functions carry over" in result.stderr
+    other = tmp_path / "other.icarus"
+    other.write_text("Wander () :means [ cruise() accelerate() ]\n")
+    result = icarus("run", str(other), "--model", str(model), "--cycles", "5", cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert f"none of its {functions} value functions fits" in result.stderr
 
 
 def test_a_corrupt_model_is_a_clean_error(tmp_path):

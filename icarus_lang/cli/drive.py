@@ -55,7 +55,11 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
         from icarus_lang.freeway.train import evaluation_learner
         from icarus_lang.models import load_model
 
-        learner = evaluation_learner(load_model(model_file, file), world, seed)
+        from .carried import fit_model
+
+        model = load_model(model_file, file)
+        fit_model(model, program, file, model_file)
+        learner = evaluation_learner(model, world, seed)
     drive = Drive(program, world, record_from=cycles - window if window else 0, learner=learner)
     try:
         if watch:

@@ -82,7 +82,10 @@ def show(file: Path, world: str, vocabulary_file: str | None, top: str | None, m
     if model_file:
         from icarus_lang.models import load_model
 
+        from .carried import fit_model
+
         model = load_model(model_file, file)
+        fit_model(model, program, file, model_file)
         functions = model.functions
     console.print(display.plan_tree(program, functions))
     if functions:

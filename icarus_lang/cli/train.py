@@ -14,6 +14,7 @@ from pathlib import Path
 import click
 from rich.markup import escape
 
+import icarus_lang
 from icarus_lang import display
 from icarus_lang.errors import IcarusError
 
@@ -46,7 +47,8 @@ from .progress import interrupts_between_cycles, progress
               help="Where to save the model (default: the --resume model, else models/<reward>-seed<seed>.json); "
                    "its checkpoint goes beside it as MODEL.state.json.")
 @click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="MODEL",
-              help="Continue training a saved model (same plan file) to --iterations cycles in all: exactly as "
+              help="Continue training a saved model (of this plan file, or an earlier version of it: what carries over "
+                   "is printed) to --iterations cycles in all: exactly as "
                    "one uninterrupted run, from its checkpoint, if the settings are the same; otherwise its "
                    "values in a new run of the world.")
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
@@ -74,6 +76,12 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     settings = load_settings(config, ("freeway", "learner"))
     freeway = settings.freeway_at(parse_density(density))
     resume = checkpoints.read_resume(resume_file, file) if resume_file else None
+    if resume and resume.model:
+        from icarus_lang.freeway.vocabulary import freeway_vocabulary
+
+        from .carried import fit_model
+
+        fit_model(resume.model, icarus_lang.load(file, freeway_vocabulary()), file, resume_file)
     learner = settings.learner_over(checkpoints.resumed_learner(resume)) if resume else settings.learner
     warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
     out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")

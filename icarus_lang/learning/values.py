@@ -6,8 +6,9 @@ says why), the numeric bindings of every plan above it (the implicit
 context, outermost first), and its own numeric bindings (a plan's
 parameters and the variables its :objective and :requires bound; an
 action's arguments). Non-numbers (a car, a missing value) count 0. Each
-distinct *calling path* (the chain of call sites from the top plan) has its
-own value function, so its feature layout is fixed.
+distinct *calling path* (the chain of call sites from the top plan, named by
+the plans' structure: ``paths.py``) has its own value function, so its
+feature layout is fixed.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..runtime import Action
+from .paths import step_label
 
 
 def _number(value) -> float:
@@ -36,12 +38,6 @@ def _own(frame) -> list[float]:
         return [a if type(a) is float else _number(a) for a in frame.args]
     env = frame.env
     return [env[s] if type(env[s]) is float else _number(env[s]) for s in frame.plan.numeric_slots]
-
-
-def site_label(site) -> str:
-    """A call site as ``callee@line:column``: stable while the plan file is unchanged."""
-    span = site.span
-    return f"{site.callee or 'statement'}@{span.line}:{span.column}"
 
 
 REFRESH = 32  # observations between refreshes of the mean and scale used to normalise
@@ -270,7 +266,7 @@ class Encoder:
         chain.reverse()
         labels.append(chain[0].plan.name)
         for node in chain[1:]:
-            labels.append(site_label(node.site))
+            labels.append(step_label(node.site, node.parent.plan.node))
         for node in chain:
             if isinstance(node, Action):
                 names += [f"{node.name}.arg{i + 1}" for i in range(len(node.args))]

@@ -1,0 +1,39 @@
+"""What of a trained model fits the plan file it is used with, said once for ``train --resume``, ``show
+--model`` and ``run --model``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.markup import escape
+
+from .app import abort, errors
+
+SHOWN = 4  # vanished value functions named in the note; the rest are counted
+
+
+def fit_model(model, program, plan_file: str | Path, model_file: str | Path) -> None:
+    """Keep the model's value functions that fit ``program`` (the checked ``plan_file``); when the file changed
+    since training or some vanished, say on stderr what carried over; abort if none of them fits."""
+    from icarus_lang.learning.paths import carry_over
+    from icarus_lang.models import file_sha256
+
+    carried = carry_over(model.functions, program)
+    actual = file_sha256(plan_file)
+    if actual == model.plan_sha256 and not carried.vanished:
+        return
+    total = len(model.functions)
+    if total and not carried.kept:
+        abort(f"{model_file}: none of its {total:,} value functions fits {plan_file} (trained on {model.plan_file}, "
+              f"sha256 {model.plan_sha256[:12]}...): no calling path of its plans is left")
+    model.functions = carried.kept
+    changed = (f"{plan_file} changed since the model was trained (sha256 {model.plan_sha256[:12]}... then, "
+               f"{actual[:12]}... now): " if actual != model.plan_sha256 else "")
+    lines = [f"{changed}{len(carried.kept):,} of {total:,} value functions carry over; calling paths new to the "
+             "file start at zero"]
+    if carried.vanished:
+        lines.append(f"{len(carried.vanished):,} vanished:")
+        lines += [f"  {key} ({why})" for key, why in carried.vanished[:SHOWN]]
+        if len(carried.vanished) > SHOWN:
+            lines.append(f"  ... and {len(carried.vanished) - SHOWN:,} more")
+    errors.print("[cyan]note:[/] " + escape("\n".join(lines)), highlight=False, soft_wrap=True)
