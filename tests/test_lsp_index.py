@@ -51,3 +51,11 @@ def test_hover_and_completion_of_variables_are_the_enclosing_plans():
 def test_arities_read_as_english():
     assert [arity_text(a) for a in ((0,), (1,), (0, 1), (2, 3, 4), (1, 3))] == [
         "0 arguments", "1 argument", "0 or 1 arguments", "2 to 4 arguments", "1 or 3 arguments"]
+
+
+def test_nothing_is_offered_inside_a_comment_or_a_string():
+    source = 'A () :requires [ bind (?s, "lane") ] ; a comment\n'
+    analysis = analyse(source, "x", freeway_vocabulary())
+    offered = [len(completions(analysis, freeway_vocabulary(), 0, c)) for c in
+               (source.index('"') + 2, source.index(";") + 3, source.index("bind") + 2, source.index('")') + 1)]
+    assert offered[:2] == [0, 0] and offered[2] > 20 and offered[3] > 20  # after the closing quote: code again

@@ -148,7 +148,12 @@ _PREFIX = re.compile(r"[?:*]?[A-Za-z0-9_-]*\*?$")
 
 
 def completions(analysis: Analysis, vocabulary: Vocabulary, line: int, character: int) -> list[Completion]:
-    """What may be typed at the cursor: fields after ':', the plan's variables after '?', else names."""
+    """What may be typed at the cursor: fields after ':', the plan's variables after '?', else names; nothing
+    inside a comment or a string."""
+    for token in analysis.index.tokens:
+        if token.kind in ("comment", "string") and token.line == line and token.start < character <= token.end:
+            if token.kind == "comment" or character < token.end:
+                return []
     text = analysis.index.lines[line][:character] if line < len(analysis.index.lines) else ""
     prefix = _PREFIX.search(text).group()
     start = character - len(prefix)
