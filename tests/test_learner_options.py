@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -144,3 +145,22 @@ def test_a_model_saved_before_these_settings_loads_with_the_old_behaviour(tmp_pa
     path.write_text(json.dumps(data))
     learner = load_model(path).learner
     assert (learner.reward_centering, learner.exploring_pick) == (0.0, "uniform")
+
+
+@pytest.mark.parametrize("commit", [False, True])
+def test_greedy_choice_keeps_the_first_option_until_a_better_one_has_enough_updates(commit):
+    # go(v) is valued v; exploring picks (epsilon 1 -> 0 over 800 cycles) give each option about 100 takes.
+    settings = dataclasses.replace(explore(0.0, "uniform"), epsilon=Schedule(1.0, 0.0, cycles=800))
+    untrusting = picks(dataclasses.replace(settings, trust_updates=50), 1000, commit)
+    assert set(untrusting[800:]) == {4}  # go(4) was taken more than 50 times while exploring
+    never = picks(dataclasses.replace(settings, trust_updates=10_000), 1000, commit)
+    assert set(never[800:]) == {1}  # no option is trusted: the first applicable one, the skill's own order
+    greedy_from_start = picks(dataclasses.replace(explore(0.0, "uniform"), trust_updates=50), 200, commit)
+    assert set(greedy_from_start) == {1}  # untried options never beat the baseline
+    assert set(picks(explore(0.0, "uniform"), 200, commit)) == {4}  # off: the highest value, as always
+
+
+def test_trust_updates_is_a_count_over_the_normalisation():
+    assert SharshaSettings(trust_updates=-1).check() == "trust_updates must be a non-negative whole number"
+    assert SharshaSettings(trust_updates=1.5).check() == "trust_updates must be a non-negative whole number"
+    assert "normalize" in SharshaSettings(trust_updates=100, normalize=False).check()

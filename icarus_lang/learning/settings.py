@@ -59,6 +59,10 @@ class SharshaSettings:
     # values far from their returns; least-tried ("balanced wandering", Kearns & Singh 2002) spends the
     # exploring picks on them (docs/learning.md, "Balanced exploration").
     exploring_pick: str = "uniform"  #: epsilon-greedy's exploring pick: uniform, or least-tried (the option taken fewest times, ties uniform)
+    # SPIBB (Laroche, Trichelair & Tachet des Combes 2019): where the data are too few to trust, keep the
+    # baseline's choice. The skill's baseline is its first applicable option; one horizon, 1 / (1 - gamma)
+    # updates, is the natural unit (docs/learning.md, "Trusting only what was tried").
+    trust_updates: int = 0  #: the greedy choice prefers an option over the first applicable one only once its value has this many updates; 0: off
     temperature: Schedule = field(default_factory=lambda: Schedule(1.0, 0.05))  #: softmax: temperature, in units of value
     # Additive values let a rarely taken option start from its callers' estimate instead of zero;
     # measured at five design seeds they did not beat separate ones (docs/learning.md).
@@ -94,6 +98,10 @@ class SharshaSettings:
             return "epsilon must lie in [0, 1]"
         if not 0 <= self.reward_centering <= 1:
             return "reward_centering must lie in [0, 1]"
+        if isinstance(self.trust_updates, bool) or not isinstance(self.trust_updates, int) or self.trust_updates < 0:
+            return "trust_updates must be a non-negative whole number"
+        if self.trust_updates and not self.normalize:
+            return "trust_updates counts the options' observations, which need normalize on"
         if self.clip <= 0:
             return "clip must be positive"
         return None

@@ -153,16 +153,25 @@ class Learner:
             top = max(values)
             weights = [math.exp((v - top) / parameter) for v in values]
             return self.random.choices(candidates, weights)[0]
+        if self.settings.trust_updates:
+            values = self._trusted(values, [encode(c.value if c.frame is None else c.frame).vf.count for c in candidates])
         best = max(range(len(values)), key=values.__getitem__)
         return candidates[best]
 
+    def _trusted(self, values: list[float], updates: list[int]) -> list[float]:
+        """The values greedy choice goes by under ``trust_updates``: an option updated fewer times is
+        valued at most as the first option, which therefore wins the tie."""
+        first, enough = values[0], self.settings.trust_updates
+        return [v if i == 0 or v <= first or updates[i] >= enough else first for i, v in enumerate(values)]
+
     def rank(self, point, frame, candidates):
         """Commit mode: order by the value of each option's callee given only its arguments."""
-        taken = []  # least-tried: times each option's frame was in a calling stack
+        taken = []  # least-tried and trust_updates: times each option's frame was in a calling stack
         values = [self._commit_value(frame, c, taken) for c in candidates]
         self.last_values[id(frame)] = list(zip(candidates, values))
         mode, parameter = self._explore()
-        order = sorted(range(len(candidates)), key=lambda i: -values[i])
+        greedy = self._trusted(values, taken) if self.settings.trust_updates else values
+        order = sorted(range(len(candidates)), key=lambda i: -greedy[i])  # stable: ties in the skill's order
         if mode == "epsilon-greedy" and self.random.random() < parameter:
             self.random.shuffle(order)
             if self._balanced:  # the least tried first, ties in the shuffled order
