@@ -10,6 +10,12 @@ Typical embedding::
     program = load("thermostat.icarus", world.vocabulary)
     interpreter = Interpreter(program, world)
     decision = interpreter.step()   # decision.action, decision.stack
+
+Learning in it (the world also declares reward features)::
+
+    agent = Agent("thermostat.icarus", world, reward={"comfort": 1.0})
+    agent.train(5_000)
+    agent.greedy().run(1_000)       # evaluation: learned choices, nothing learned
 """
 
 from __future__ import annotations
@@ -17,11 +23,14 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+from .agent import Agent, Step, Summary
 from .check import CheckedProgram, check
 from .choice import Candidate, ChoicePoint, Chooser, FirstChooser, OptionSite
 from .errors import ConfigError, Diagnostic, IcarusCheckError, IcarusError, IcarusRuntimeError, IcarusSyntaxError
 from .interpreter import UNBOUND, Action, Decision, Frame, Interpreter
+from .learning import SharshaSettings
 from .parser import parse, parse_file
+from .rewards import RewardTable
 from .world import Vocabulary, World
 
 try:
@@ -42,8 +51,8 @@ def load(path: str | Path, vocabulary: Vocabulary | None = None, top: str | None
 
 
 __all__ = [
-    "Action", "Candidate", "CheckedProgram", "ChoicePoint", "Chooser", "ConfigError", "Decision", "Diagnostic",
+    "Action", "Agent", "Candidate", "CheckedProgram", "ChoicePoint", "Chooser", "ConfigError", "Decision", "Diagnostic",
     "FirstChooser", "Frame", "IcarusCheckError", "IcarusError", "IcarusRuntimeError", "IcarusSyntaxError",
-    "Interpreter", "OptionSite", "UNBOUND", "Vocabulary", "World", "check", "load", "loads", "parse",
-    "parse_file",
+    "Interpreter", "OptionSite", "RewardTable", "SharshaSettings", "Step", "Summary", "UNBOUND", "Vocabulary",
+    "World", "check", "load", "loads", "parse", "parse_file",
 ]

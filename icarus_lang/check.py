@@ -316,6 +316,7 @@ class _Walk:
 
     def _arity(self, call: n.Call, kind: str) -> None:
         vocabulary = self.checker.vocabulary
+        source = ""
         if kind == "plan":
             arities = (len(self.checker.plans[call.name].params),)
         elif kind == "fact":
@@ -323,11 +324,12 @@ class _Walk:
         elif kind == "builtin":
             arities = BUILTINS[call.name][1]
         else:
-            arities = (vocabulary.actions if kind == "action" else vocabulary.sensors)[call.name].arities
+            spec = (vocabulary.actions if kind == "action" else vocabulary.sensors)[call.name]
+            arities, source = spec.arities, spec.source
         if len(call.args) not in arities:
             wanted = _one_of([str(a) for a in arities])
             self.report(f"{kind} {call.name} takes {wanted} argument{'s' * (arities != (1,))}, "
-                        f"not {len(call.args)}", call.span)
+                        f"not {len(call.args)}", call.span, _arity_hint(kind, source))
 
     def _unknown(self, call: n.Call) -> None:
         cache = self.checker.close_names
@@ -346,6 +348,14 @@ class _Walk:
         end = call.span.column + len(call.name)
         span = n.Span(call.span.file, call.span.line, call.span.column, call.span.line, end)
         self.report(f"unknown plan or function {call.name}", span, hint)
+
+
+def _arity_hint(kind: str, source: str) -> str:
+    """Where a world's sensor or action got the arity a call disagrees with."""
+    if source.startswith("the Python function"):
+        return (f"the world took the {kind}'s arity from {source}: give the function a parameter per argument "
+                "(defaults for optional ones), or declare arity= when registering it")
+    return f"the {kind}'s arity was {source}" if source else ""
 
 
 def _one_of(items: list[str]) -> str:

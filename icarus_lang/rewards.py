@@ -50,9 +50,18 @@ def load_reward(path: str | Path, features: dict[str, str]) -> RewardTable:
             raise ConfigError(file, key, "unknown key; expected name, description and a [weights] table")
     if "weights" not in data:
         raise ConfigError(file, "weights", f"missing: add a [weights] table over the features {valid}")
-    weights = data["weights"]
+    checked = check_weights(data["weights"], features, file)
+    for key in ("name", "description"):
+        if key in data and not isinstance(data[key], str):
+            raise ConfigError(file, key, "expected a string")
+    return RewardTable(str(data.get("name", path.stem)), str(data.get("description", "")), checked, file)
+
+
+def check_weights(weights, features: dict[str, str], file: str = "reward", key: str = "weights") -> dict[str, float]:
+    """``weights`` (feature name -> number) checked against a world's ``features`` (name -> description)."""
+    valid = ", ".join(sorted(features)) or "(none: the world declares no reward features)"
     if not isinstance(weights, dict):
-        raise ConfigError(file, "weights", "expected a table of feature = weight")
+        raise ConfigError(file, key, "expected a table of feature = weight")
     checked = {}
     for name, weight in weights.items():
         bad_value = "" if is_finite_number(weight) else f"expected a finite number, not {shown(weight)}"
@@ -60,16 +69,23 @@ def load_reward(path: str | Path, features: dict[str, str]) -> RewardTable:
             close = _close_feature(name, features)
             hint = f"; did you mean {close}?" if close else ""
             also = f" (and its value: {bad_value})" if bad_value else ""
-            raise ConfigError(file, f"weights.{name}", f"unknown reward feature; the features are {valid}{hint}{also}")
+            raise ConfigError(file, f"{key}.{name}", f"unknown reward feature; the features are {valid}{hint}{also}")
         if bad_value:
-            raise ConfigError(file, f"weights.{name}", bad_value)
+            raise ConfigError(file, f"{key}.{name}", bad_value)
         checked[name] = float(weight)
     if not checked:
-        raise ConfigError(file, "weights", f"the table is empty; weight some of the features {valid}")
-    for key in ("name", "description"):
-        if key in data and not isinstance(data[key], str):
-            raise ConfigError(file, key, "expected a string")
-    return RewardTable(str(data.get("name", path.stem)), str(data.get("description", "")), checked, file)
+        raise ConfigError(file, key, f"the table is empty; weight some of the features {valid}")
+    return checked
+
+
+def reward_table(weights, features: dict[str, str], name: str = "reward", description: str = "",
+                 file: str = "reward") -> RewardTable:
+    """A reward table from a dict of weights (``{"comfort": 1.0}``), checked against a world's features;
+    a RewardTable is checked and returned as it is. ``file`` names the weights' origin in errors."""
+    if isinstance(weights, RewardTable):
+        check_weights(weights.weights, features, weights.file or weights.name)
+        return weights
+    return RewardTable(name, description, check_weights(dict(weights), features, file), file if file != "reward" else "")
 
 
 def _close_feature(name: str, features) -> str | None:

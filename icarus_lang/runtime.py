@@ -105,6 +105,11 @@ class CycleState:
             self.sequences[key] = (position, self.cycle)
         self.pending_sequences.clear()
 
+    def forget_sequences(self) -> None:
+        """A new episode: every sequence starts again from its first step."""
+        self.sequences.clear()
+        self.restored_sequences.clear()
+
     def new_sequence(self, key: tuple, statement, frame: Frame) -> tuple[int, int]:
         """A sequence's first evaluation at this calling path: name its key, which is made of object
         ids, so that a checkpoint can hold its position; (position, last cycle evaluated)."""

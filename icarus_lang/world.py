@@ -13,10 +13,22 @@ what the interpreter needs. A program registers its own with decorators::
     @world.action()
     def heat():
         room.heater = True
+
+    @world.feature()
+    def comfort():  # its docstring, if any, describes it to reward tables
+        return -abs(room.temperature - 20)
+
+A sensor's or action's arity (how many arguments a plan passes) is taken
+from its function's parameters unless declared. Reward features are what
+reward tables weight (``rewards.py``). A generic training loop
+(``agent.py``) drives the lifecycle each cycle: :meth:`World.execute` the
+action, :meth:`World.advance` one cycle, then :meth:`World.episode_over`
+and, if over, :meth:`World.reset`.
 """
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +49,7 @@ class SensorSpec:
     arities: tuple[int, ...]
     returns: Returns = "number"
     doc: str = ""
+    source: str = field(default="", compare=False)  #: where the arity came from, for the checker's hint
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,6 +59,7 @@ class ActionSpec:
     name: str
     arities: tuple[int, ...]
     doc: str = ""
+    source: str = field(default="", compare=False)  #: where the arity came from, for the checker's hint
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,13 +93,63 @@ def _arities(arity: int | Iterable[int]) -> tuple[int, ...]:
     return (arity,) if isinstance(arity, int) else tuple(sorted(set(arity)))
 
 
+def signature_arities(function: Callable, what: str) -> tuple[tuple[int, ...], str]:
+    """The argument counts ``function`` accepts, from its signature, and where that was read (for hints).
+
+    Required positional parameters give the least count, those with defaults the
+    range above it. ``*args``, a required keyword-only parameter or a function
+    without a signature (some built-ins) cannot say: ``arity=`` must.
+    """
+    described = describe_function(function)
+    try:
+        parameters = inspect.signature(function).parameters.values()
+    except (TypeError, ValueError):
+        raise TypeError(f"{what}: the signature of {described} cannot be read; declare arity= "
+                        "(how many arguments a plan passes it)") from None
+    required = optional = 0
+    for parameter in parameters:
+        if parameter.kind is parameter.VAR_POSITIONAL:
+            raise TypeError(f"{what}: {described} takes *{parameter.name}, so its arity is not fixed; "
+                            "declare arity= (a number, or the numbers of arguments a plan may pass)")
+        if parameter.kind is parameter.KEYWORD_ONLY and parameter.default is parameter.empty:
+            raise TypeError(f"{what}: {described} has a required keyword-only parameter {parameter.name}, "
+                            "which a plan cannot pass; give it a default")
+        if parameter.kind in (parameter.POSITIONAL_ONLY, parameter.POSITIONAL_OR_KEYWORD):
+            if parameter.default is parameter.empty:
+                required += 1
+            else:
+                optional += 1
+    return tuple(range(required, required + optional + 1)), f"the Python function {described}"
+
+
+def describe_function(function: Callable) -> str:
+    """``temperature()`` at thermostat.py:12, or as near as the function lets us say."""
+    name = getattr(function, "__qualname__", None) or getattr(function, "__name__", None) or repr(function)
+    code = getattr(inspect.unwrap(function), "__code__", None)
+    where = f" at {Path(code.co_filename).name}:{code.co_firstlineno}" if code is not None else ""
+    return f"{name}(){where}"
+
+
+def _declared(function: Callable | None, arity, what: str) -> tuple[tuple[int, ...], str]:
+    if arity is not None:
+        return _arities(arity), "declared with arity= when the world registered it"
+    if function is None:
+        return (0,), ""
+    return signature_arities(function, what)
+
+
 class World:
-    """Sensors, facts and actions backed by Python functions.
+    """Sensors, facts, actions and reward features backed by Python functions.
 
     Sensor functions take the call's argument values and return a value or
     None (missing: ``bind`` of None is False). Fact functions return an
     iterable of tuples, one per fact. Action functions are called by
-    :meth:`execute` with the Action's argument values.
+    :meth:`execute` with the Action's argument values. Feature functions
+    take nothing and return a number: the reward tables' terms.
+
+    The lifecycle methods (:meth:`advance`, :meth:`episode_over`,
+    :meth:`reset`, :meth:`feature_values`) may be overridden by a subclass
+    or assigned on an instance (``world.episode_over = lambda: ...``).
     """
 
     def __init__(self) -> None:
@@ -93,24 +157,44 @@ class World:
         self.sensor_functions: dict[str, Callable] = {}
         self.fact_functions: dict[str, Callable[[], Iterable[tuple]]] = {}
         self.action_functions: dict[str, Callable] = {}
+        self.feature_functions: dict[str, Callable[[], float]] = {}
+        self.reward_features: dict[str, str] = {}  # name -> doc: what reward tables are checked against
+        self.conditions: set[str] = set()  # features of the state the agent is in, not events of its last action
 
-    def add_sensor(self, name: str, function: Callable, arity: int | Iterable[int] = 0,
+    def add_sensor(self, name: str, function: Callable, arity: int | Iterable[int] | None = None,
                    returns: Returns = "number", doc: str = "") -> None:
+        """``arity`` (a count or the counts allowed) defaults to what the function's signature accepts."""
         if returns not in RETURNS:
             raise ValueError(f"sensor {name!r}: returns must be one of {', '.join(RETURNS)}")
-        self.vocabulary.add(SensorSpec(name, _arities(arity), returns, doc))
+        arities, source = _declared(function, arity, f"sensor {name!r}")
+        self.vocabulary.add(SensorSpec(name, arities, returns, doc, source))
         self.sensor_functions[name] = function
 
     def add_action(self, name: str, function: Callable | None = None,
-                   arity: int | Iterable[int] = 0, doc: str = "") -> None:
-        self.vocabulary.add(ActionSpec(name, _arities(arity), doc))
+                   arity: int | Iterable[int] | None = None, doc: str = "") -> None:
+        """An action without a function does nothing when executed; its arity defaults to 0."""
+        arities, source = _declared(function, arity, f"action {name!r}")
+        self.vocabulary.add(ActionSpec(name, arities, doc, source))
         self.action_functions[name] = function or (lambda *args: None)
 
     def add_facts(self, name: str, function: Callable[[], Iterable[tuple]], arity: int, doc: str = "") -> None:
         self.vocabulary.add(FactSpec(name, arity, doc))
         self.fact_functions[name] = function
 
-    def sensor(self, name: str | None = None, *, arity: int | Iterable[int] = 0,
+    def add_feature(self, name: str, function: Callable[[], float], doc: str = "", condition: bool = False) -> None:
+        """A reward feature: ``function()`` is its value in the current state (after :meth:`advance`).
+
+        ``condition``: it describes the state the agent is in, which lasts from cycle to cycle, rather
+        than an event of its last action; with the learner's ``state_features`` value functions see it.
+        """
+        if name in self.reward_features:
+            raise ValueError(f"reward feature {name!r} is declared twice")
+        self.feature_functions[name] = function
+        self.reward_features[name] = doc
+        if condition:
+            self.conditions.add(name)
+
+    def sensor(self, name: str | None = None, *, arity: int | Iterable[int] | None = None,
                returns: Returns = "number"):
         """Decorator: register a sensor; the name defaults to the function's, ``_`` as ``-``."""
         def register(function):
@@ -118,7 +202,7 @@ class World:
             return function
         return register
 
-    def action(self, name: str | None = None, *, arity: int | Iterable[int] = 0):
+    def action(self, name: str | None = None, *, arity: int | Iterable[int] | None = None):
         """Decorator: register a primitive action."""
         def register(function):
             self.add_action(name or _icarus_name(function), function, arity, function.__doc__ or "")
@@ -132,9 +216,34 @@ class World:
             return function
         return register
 
+    def feature(self, name: str | None = None, *, condition: bool = False):
+        """Decorator: register a reward feature; its docstring is its description."""
+        def register(function):
+            self.add_feature(name or _icarus_name(function), function, (function.__doc__ or "").strip(), condition)
+            return function
+        return register
+
+    # -- the lifecycle a training loop drives ------------------------------------------
+
     def execute(self, action) -> None:
-        """Carry out a primitive action chosen by the interpreter."""
-        self.action_functions[action.name](*action.args)
+        """Carry out a primitive action chosen by the interpreter; None (no action this cycle) does nothing."""
+        if action is not None:
+            self.action_functions[action.name](*action.args)
+
+    def advance(self) -> None:
+        """Move the world on one cycle, after the action is executed. By default nothing: time moves
+        inside the action functions."""
+
+    def feature_values(self) -> dict[str, float]:
+        """Every reward feature's value in the current state."""
+        return {name: float(function()) for name, function in self.feature_functions.items()}
+
+    def episode_over(self) -> bool:
+        """Whether the cycle just advanced ended an episode. By default never: one endless episode."""
+        return False
+
+    def reset(self) -> None:
+        """Start a new episode (after :meth:`episode_over`). By default nothing."""
 
 
 def _icarus_name(function: Callable) -> str:

@@ -85,6 +85,7 @@ class FreewayWorld(World):
         self.observe()
         self.features = self._features()
         self._register()
+        self.reward_features, self.conditions = features.FEATURES, set(features.CONDITIONS)
 
     @classmethod
     def from_scene(cls, cars: list[tuple[int, float, float]], agent: tuple[int, float, float],
@@ -234,6 +235,9 @@ class FreewayWorld(World):
         self.observe()
         self.features = self._features()
         return self.features
+
+    def feature_values(self) -> dict[str, float]:
+        return self.features  # of the state the last step led to, measured once by advance()
 
     def observe(self) -> None:
         """Find the agent's neighbours for the state after the step."""

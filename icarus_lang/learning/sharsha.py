@@ -219,8 +219,21 @@ class Learner:
         encoder.cache.clear()
         self.shown_values, self.last_values = self.last_values, {}
 
-    def update(self, previous: list[Encoding], reward: float, next_primitive: Encoding) -> None:
-        """One SHARSHA step for the transition previous stack -> reward -> next primitive action."""
+    def end_episode(self, reward: float | None) -> None:
+        """``reward`` followed the last action and ended the episode: the last stack moves toward it
+        alone (nothing follows to bootstrap from), every trace is cut, and the next :meth:`observe`
+        starts afresh, with no update across the boundary."""
+        if self.settings.learn:
+            if self._previous is not None and reward is not None:
+                self.update(self._previous, reward, None)
+            self._rescale()  # the traces' earnings folded in, then the traces dropped
+            for vf in self.functions.values():
+                vf.trace = None
+        self._previous = None
+
+    def update(self, previous: list[Encoding], reward: float, next_primitive: Encoding | None) -> None:
+        """One SHARSHA step for the transition previous stack -> reward -> next primitive action
+        (None: the episode ended, the target is the reward alone)."""
         s = self.settings
         alpha = s.alpha.at(self.cycle)
         beta = s.reward_centering
@@ -228,7 +241,7 @@ class Learner:
             self._average_weight += beta * (1.0 - self._average_weight)
             self.average_reward += beta / self._average_weight * (reward - self.average_reward)
             reward -= self.average_reward
-        target = reward + s.gamma * self.value(next_primitive)
+        target = reward + s.gamma * self.value(next_primitive) if next_primitive is not None else reward
         if self._additive:
             # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
             # Sarsa(lambda) over the frames' features side by side (docs/learning.md).

@@ -1,0 +1,269 @@
+"""Training and evaluating a skill in any world: a program, a world, a reward and a learner in one object.
+
+One cycle of :meth:`Agent.step` is the generic loop every world runs:
+
+    decide      the interpreter evaluates the top plan against the world's sensors
+    learn       the learner sees the new calling stack and the reward that followed the last action
+    execute     the world carries out the action (None: no action this cycle)
+    advance     the world moves on one cycle (by default nothing: time moves in the action functions)
+    reward      the reward table weighs the world's reward features in the state reached
+    episode     if the world says the episode is over: a terminal update, the traces cut, the world reset
+
+The freeway's ``Drive`` (``freeway/run.py``) is this loop with its behaviour metrics added.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .check import CheckedProgram, check
+from .choice import FirstChooser
+from .errors import ConfigError
+from .interpreter import Decision, Interpreter
+from .learning import Divergence, Learner, SharshaSettings
+from .learning.values import ValueFunction
+from .models import Model, file_sha256, load_model, save_model
+from .parser import parse_file
+from .rewards import RewardTable, load_reward, reward_table
+from .world import World
+
+EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the world's
+PROGRESS_EVERY = 500  # cycles between two calls of a progress function
+
+
+@dataclass
+class Step:
+    """What one cycle produced, for traces, views and learners."""
+
+    cycle: int  #: cycles run so far, this one included
+    decision: Decision  #: the action and the calling stack
+    features: dict[str, float]  #: the reward features of the state the action led to
+    reward: float | None = None  #: the reward table's value of them (None without a reward)
+    episode_over: bool = False  #: this cycle ended an episode (the world has been reset since)
+
+
+@dataclass
+class Summary:
+    """What a run of :meth:`Agent.train` or :meth:`Agent.run` did."""
+
+    cycles: int  #: cycles run
+    reward_sum: float  #: sum of the rewards over them
+    episodes: int  #: episodes completed
+    returns: list[float] = field(default_factory=list)  #: each completed episode's sum of rewards
+
+    @property
+    def mean_reward(self) -> float:
+        """Reward per cycle."""
+        return self.reward_sum / self.cycles if self.cycles else 0.0
+
+    @property
+    def mean_return(self) -> float | None:
+        """Reward per completed episode; None if none was completed."""
+        return sum(self.returns) / len(self.returns) if self.returns else None
+
+
+class Agent:
+    """A program acting in a world; with a reward, learning its choices with SHARSHA.
+
+    ``program``: a checked program, or the path of a ``.icarus`` file checked against the world's
+    vocabulary (``top`` names its top plan). ``reward``: a :class:`RewardTable`, a dict of weights
+    over the world's reward features, or the path of a TOML table; without one nothing is learned
+    and the first applicable option is taken. ``learner``: SHARSHA's settings (the defaults without),
+    or a :class:`Learner` built elsewhere. ``seed`` fixes the learner's exploration; the world's own
+    randomness is the world's. ``functions`` and ``cycle`` continue trained values (see :meth:`load`).
+    """
+
+    def __init__(self, program: CheckedProgram | str | Path, world: World, *,
+                 reward: RewardTable | Mapping[str, float] | str | Path | None = None,
+                 learner: SharshaSettings | Learner | None = None, seed: int = 0, top: str | None = None,
+                 chooser=None, functions: dict[str, ValueFunction] | None = None, cycle: int = 0):
+        if not isinstance(world, World):
+            raise TypeError(f"an Agent needs a World, not {type(world).__name__}")
+        self.plan_file, self.plan_sha256, self.program = _program(program, world, top)
+        self.world, self.seed = world, seed
+        if reward is None or isinstance(reward, (RewardTable, Mapping)):
+            self.reward_table = None if reward is None else reward_table(reward, world.reward_features)
+        else:
+            self.reward_table = load_reward(reward, world.reward_features)
+        self.features = world.feature_values()
+        if isinstance(learner, Learner):
+            self.learner: Learner | None = learner
+        elif self.reward_table is not None:
+            self.learner = self._learner(learner or SharshaSettings(), functions, cycle)
+        else:
+            self.learner = None
+        self.interpreter = Interpreter(self.program, world, self.learner or chooser or FirstChooser())
+        self.diagnostics = None
+        self.cycle = 0  # cycles run by this agent
+        self.reward: float | None = None  # what the learner gets with the next stack: None after an episode end
+        self.reward_sum = 0.0
+        self.episodes, self.episode_return, self.returns = 0, 0.0, []
+
+    def _learner(self, settings: SharshaSettings, functions, cycle: int) -> Learner:
+        state = {}
+        if settings.state_features:  # the reward's conditions, as this agent last measured them
+            names = tuple(name for name in self.reward_table.weights if name in self.world.conditions)
+            state = {"state": names, "read_state": lambda: [self.features[name] for name in names]}
+        return Learner(settings, seed=self.seed + EXPLORATION_SEED, functions=functions if functions is not None else {},
+                       cycle=cycle, **state)
+
+    # -- the loop -------------------------------------------------------------------------
+
+    def step(self) -> Step:
+        """One cycle of the loop in the module's docstring."""
+        decision = self.interpreter.decide()
+        learner = self.learner
+        if learner is not None:
+            learner.observe(decision.stack, self.reward)
+        world = self.world
+        world.execute(decision.action)
+        world.advance()
+        features = self.features = world.feature_values()
+        reward = None
+        if self.reward_table is not None:
+            reward = self.reward_table.reward(features)
+            self.reward_sum += reward
+            self.episode_return += reward
+        self.reward = reward
+        self.cycle += 1
+        if self.diagnostics is not None:
+            self.diagnostics.end_cycle(reward)
+        over = world.episode_over()
+        if over:
+            self._end_episode(reward)
+        return Step(self.cycle, decision, features, reward, over)
+
+    def _end_episode(self, reward: float | None) -> None:
+        self.episodes += 1
+        self.returns.append(self.episode_return)
+        self.episode_return = 0.0
+        if self.learner is not None:
+            self.learner.end_episode(reward)
+        self.reward = None  # nothing carries over into the next episode
+        self.world.reset()
+        self.interpreter.cycle_state.forget_sequences()
+        self.features = self.world.feature_values()
+
+    def train(self, cycles: int, progress: Callable[[int, int], None] | None = None) -> Summary:
+        """Run ``cycles`` cycles, learning if this agent learns; ``progress(done, cycles)`` is called
+        every 500 cycles and at the end."""
+        reward_sum, episodes = self.reward_sum, self.episodes
+        for done in range(1, cycles + 1):
+            self.step()
+            if progress is not None and (done % PROGRESS_EVERY == 0 or done == cycles):
+                progress(done, cycles)
+        return Summary(cycles, self.reward_sum - reward_sum, self.episodes - episodes, self.returns[episodes:])
+
+    def run(self, cycles: int, progress: Callable[[int, int], None] | None = None) -> Summary:
+        """The same loop as :meth:`train`, named for evaluating a :meth:`greedy` copy."""
+        return self.train(cycles, progress)
+
+    def record_diagnostics(self, settings=None, window_from: int = 0):
+        """From now on record what the learner met and chose, and its learning curve
+        (``learning/diagnostics.py``); :meth:`report` gives them. ``window_from``: the cycle of this
+        run where the final window starts."""
+        from .learning.diagnostics import Diagnostics
+
+        if self.learner is None:
+            raise ValueError("an agent without a reward learns nothing: there are no diagnostics to record")
+        interpreter = self.interpreter
+        self.diagnostics = Diagnostics(self.learner, interpreter.choice_points.values(), window_from, settings)
+        interpreter.chooser = self.diagnostics  # it passes every choice on to the learner
+        return self.diagnostics
+
+    def report(self):
+        """The diagnostics recorded so far (a ``learning.diagnostics.Report``), or None."""
+        return self.diagnostics.report() if self.diagnostics is not None else None
+
+    # -- evaluation and models --------------------------------------------------------------
+
+    def trained_functions(self) -> dict[str, ValueFunction]:
+        """A copy of the learned values, traces folded in; Divergence if one is not finite.
+
+        Folding changes the learner's arithmetic from then on (rescaled traces), so the learner is
+        put back as it was: an agent copied or saved along the way trains the same values as one never.
+        """
+        learner = self.learner
+        if learner is None:
+            return {}
+        before = learner.state()
+        try:
+            if not learner.finite():
+                raise Divergence(f"cycle {learner.cycle}: a value estimate is not a finite number")
+            return {key: ValueFunction.from_json(key, vf.to_json()) for key, vf in learner.functions.items()}
+        finally:
+            learner.restore(before)
+
+    def greedy(self, world: World | None = None) -> Agent:
+        """A frozen copy for evaluation: the option of highest learned value at every choice point, nothing
+        learned. It acts in ``world`` (default: this agent's own, which it moves on). A fresh agent's copy
+        is the untrained skill: every value is 0, so it takes the first applicable option."""
+        world = world if world is not None else self.world
+        if self.learner is None:
+            return Agent(self.program, world, reward=self.reward_table, seed=self.seed)
+        copy = Agent(self.program, world, reward=self.reward_table, seed=self.seed,
+                     learner=self.learner.settings.frozen(), functions=self.trained_functions(),
+                     cycle=self.learner.cycle)
+        copy.plan_file, copy.plan_sha256 = self.plan_file, self.plan_sha256
+        return copy
+
+    def model(self, world: dict | None = None, metrics: dict | None = None) -> Model:
+        """What :meth:`save` writes: the values, settings, reward and plan; ``world`` describes the world
+        (default: its class), ``metrics`` what the training measured (default: its rewards)."""
+        if self.learner is None or self.reward_table is None:
+            raise ValueError("an agent without a reward has learned nothing to save")
+        if metrics is None:
+            summary = Summary(self.cycle, self.reward_sum, self.episodes, self.returns)
+            metrics = {"cycles": self.cycle, "mean_reward": summary.mean_reward, "episodes": self.episodes,
+                       "mean_return": summary.mean_return}
+        kind = type(self.world)
+        return Model(self.plan_file, self.plan_sha256, self.learner.settings, self.trained_functions(),
+                     self.reward_table.to_json(), world or {"class": f"{kind.__module__}.{kind.__qualname__}"},
+                     self.seed, self.learner.cycle, metrics)
+
+    def save(self, path: str | Path) -> None:
+        """Write the model as JSON, atomically (``models.py``)."""
+        save_model(self.model(), path)
+
+    @classmethod
+    def load(cls, path: str | Path, world: World, program: CheckedProgram | str | Path | None = None,
+             top: str | None = None) -> Agent:
+        """An agent continuing a saved model in ``world``; its plan file is read again (or ``program``
+        given) and must be the one it was trained on. ``.greedy()`` of it evaluates the model."""
+        model = load_model(path)
+        if program is None:
+            program = Path(model.plan_file)
+            if not program.is_file() and (Path(path).parent / program.name).is_file():
+                program = Path(path).parent / program.name  # moved together with its model
+        agent = cls(program, world, reward=_saved_reward(model, world, str(path)), learner=model.learner,
+                    seed=model.seed, top=top, functions=model.functions, cycle=model.cycles)
+        if agent.plan_sha256 != model.plan_sha256:
+            raise ConfigError(str(path), "plan.sha256",
+                              f"the model was trained on a different plan ({model.plan_file}, sha256 "
+                              f"{model.plan_sha256[:12]}...) than {agent.plan_file} (sha256 {agent.plan_sha256[:12]}...); "
+                              "its values belong to that plan")
+        return agent
+
+
+def _program(program, world: World, top: str | None) -> tuple[str, str, CheckedProgram]:
+    """The plan's file, its SHA-256 (what a model is checked against) and the checked program."""
+    if isinstance(program, CheckedProgram):
+        file, source = program.program.file, program.program.source
+        if Path(file).is_file():
+            return file, file_sha256(file), program
+        return file, hashlib.sha256(source.encode("utf-8")).hexdigest(), program
+    path = Path(program)
+    checked = check(parse_file(path), world.vocabulary, top)
+    return str(path), file_sha256(path), checked
+
+
+def _saved_reward(model: Model, world: World, file: str) -> RewardTable:
+    saved = model.reward
+    try:
+        return reward_table(saved["weights"], world.reward_features, str(saved.get("name", "reward")),
+                            str(saved.get("description", "")), file)
+    except (KeyError, TypeError):
+        raise ConfigError(file, "reward", "malformed model: no reward weights") from None
