@@ -65,6 +65,56 @@ class Summary:
         return sum(self.returns) / len(self.returns) if self.returns else None
 
 
+class Tally:
+    """Behaviour in any world, over the cycles recorded: each action's share of them, each reward feature's
+    mean, and the reward per cycle and per episode (what a world without metrics of its own reports)."""
+
+    def __init__(self, features: dict[str, str]):
+        self.features = features  # name -> description
+        self.cycles, self.episodes = 0, 0
+        self.sums = dict.fromkeys(features, 0.0)
+        self.actions: dict[str, int] = {}
+        self.reward_sum, self.rewarded = 0.0, 0
+        self.returns: list[float] = []  # of the episodes begun and ended while recording
+        self._return: float | None = None  # None until an episode begins while recording
+
+    def record(self, step: Step) -> None:
+        self.cycles += 1
+        action = step.decision.action
+        name = "(none)" if action is None else action.name
+        self.actions[name] = self.actions.get(name, 0) + 1
+        for feature in self.sums:
+            self.sums[feature] += step.features[feature]
+        if step.reward is not None:
+            self.reward_sum += step.reward
+            self.rewarded += 1
+            if self._return is not None:
+                self._return += step.reward
+        if step.episode_over:
+            self.episodes += 1
+            if self._return is not None:
+                self.returns.append(self._return)
+            self._return = 0.0
+
+    def summary(self) -> dict[str, float | int | None]:
+        n = max(self.cycles, 1)
+        summary: dict[str, float | int | None] = {"cycles": self.cycles, "episodes": self.episodes}
+        if self.rewarded:
+            summary["reward"] = self.reward_sum / self.rewarded
+            summary["return"] = sum(self.returns) / len(self.returns) if self.returns else None
+        summary.update({f"action:{name}": count / n for name, count in sorted(self.actions.items())})
+        summary.update({f"mean:{name}": total / n for name, total in self.sums.items()})
+        return summary
+
+    def definitions(self) -> dict[str, str]:
+        """What each entry of :meth:`summary` means."""
+        return {"cycles": "cycles recorded", "episodes": "episodes that ended in them",
+                "reward": "mean reward per cycle", "return": "mean reward sum of the episodes begun and ended in them",
+                **{f"action:{name}": f"fraction of cycles whose action was {name}" for name in self.actions},
+                **{f"mean:{name}": f"mean per cycle of: {doc}" if doc else "mean per cycle"
+                   for name, doc in self.features.items()}}
+
+
 class Agent:
     """A program acting in a world; with a reward, learning its choices with SHARSHA.
 

@@ -23,7 +23,6 @@ from icarus_lang.errors import IcarusError
 console = Console()
 errors = Console(stderr=True)
 
-WORLDS = ("freeway", "none")
 PIPED_WIDTH = 1000  # columns of output to a file or pipe: tables at their natural width (COLUMNS still wins)
 
 

@@ -11,11 +11,13 @@ import click
 import icarus_lang
 from icarus_lang import display
 
+from . import user_world
 from .app import abort, console, errors, main, plan_file, print_warnings
 from .progress import progress
+from .user_world import is_freeway, refuse_freeway_options, world_option
 
 
-@main.command(short_help="Drive the freeway with a plan (or a trained model).")
+@main.command(short_help="Drive the freeway (or your world) with a plan (or a trained model).")
 @plan_file
 @click.option("--density", default="low", show_default=True, metavar="low|high|N",
               help="Traffic density: a named scenario or cars per mile per lane.")
@@ -31,13 +33,23 @@ from .progress import progress
               help="With --watch: simulated seconds per second.")
 @click.option("--model", "model_file", type=click.Path(exists=True, dir_okay=False),
               help="Drive with a trained model: greedy choices by learned value, learning off.")
+@world_option
+@click.option("--reward", "reward_file", type=click.Path(exists=True, dir_okay=False),
+              help="With --world MODULE:FACTORY: also report this reward table's reward per cycle and per episode.")
 def run(file: Path, density: str, cycles: int, seed: int, window: int | None, config: str | None,
-        trace: bool, watch: bool, speed: float, model_file: str | None) -> None:
-    """Drive the freeway with a plan file and report behaviour.
+        trace: bool, watch: bool, speed: float, model_file: str | None, world: str, reward_file: str | None) -> None:
+    """Drive the freeway (or a world of yours, --world) with a plan file and report behaviour.
 
     Without --model the first applicable option is taken at every choice
-    point; with one, the option of highest learned value.
+    point; with one, the option of highest learned value. A world of yours
+    reports each action's share of the cycles and each reward feature's mean.
     """
+    if not is_freeway(world):
+        refuse_freeway_options(world, ("density", "config", "watch", "speed"))
+        return user_world.run(file, world, cycles, seed, window, trace, model_file, reward_file)
+    if reward_file:
+        abort("--reward: the freeway reports its behaviour metrics; a reward table is for --world MODULE:FACTORY "
+              "(or icarus train)", 2)
     from icarus_lang.freeway.features import METRICS
     from icarus_lang.freeway.run import Drive, parse_density
     from icarus_lang.freeway.world import FreewayWorld

@@ -52,9 +52,15 @@ def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str,
                "Local processes (default: every core).",
                "Run on a local process pool, or on a Ray cluster (pip install 'icarus-lang[ray]').",
                "With --backend ray: the cluster to join (default: start one here).")
+@click.option("--world", default="freeway", show_default=True, metavar="freeway",
+              help="Experiments are freeway-only for now.")
 def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage, fixed_policies, policies, out_dir,
-               workers, backend, address) -> None:
+               workers, backend, address, world) -> None:
     """Reproduce the paper's experiments: train every driver many times, summarise, check the claims."""
+    if world != "freeway":
+        abort(f"--world {world}: experiments are freeway-only for now (their protocol, metrics and claims are the "
+              "paper's); train a skill in your world with icarus train PLAN --world MODULE:FACTORY --seed N, "
+              "once per seed", 2)
     from icarus_lang.experiments import tables
     from icarus_lang.experiments.report import write_report
     from icarus_lang.experiments.runner import run_jobs

@@ -12,7 +12,6 @@ import icarus_lang
 from icarus_lang import display
 
 from .app import (
-    WORLDS,
     console,
     main,
     min_met,
@@ -23,9 +22,10 @@ from .app import (
     warn,
 )
 
-world_option = click.option("--world", type=click.Choice(WORLDS), default="freeway", show_default=True,
+world_option = click.option("--world", default="freeway", show_default=True, metavar="freeway|none|MODULE:FACTORY",
                             help="Check names against this world's sensors and actions ('none': plans and built-ins "
-                                 "only).")
+                                 "only; MODULE:FACTORY or path/to/file.py:FACTORY: a Python callable returning a "
+                                 "World of yours).")
 vocabulary_option = click.option("--vocabulary", "vocabulary_file", type=click.Path(exists=True, dir_okay=False),
                                  help="Check against sensors and actions declared in a TOML file instead.")
 top_option = click.option("--top", metavar="PLAN",
@@ -42,7 +42,11 @@ def vocabulary(world: str, vocabulary_file: str | None):
         from icarus_lang.freeway.vocabulary import freeway_vocabulary
 
         return freeway_vocabulary()
-    return None
+    if world == "none":
+        return None
+    from icarus_lang.world_loader import load_world
+
+    return load_world(world).vocabulary
 
 
 @main.command(short_help="Check a plan file; exit 1 with diagnostics.")

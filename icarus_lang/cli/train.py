@@ -17,6 +17,7 @@ from rich.markup import escape
 from icarus_lang import display
 from icarus_lang.errors import IcarusError
 
+from . import user_world
 from .app import (
     abort,
     console,
@@ -30,9 +31,10 @@ from .app import (
     warn_exploration,
 )
 from .progress import interrupts_between_cycles, progress
+from .user_world import is_freeway, model_path, refuse_freeway_options, world_option
 
 
-@main.command(short_help="Train a driver from a reward table.")
+@main.command(short_help="Train a driver (or a skill in your world) from a reward table.")
 @plan_file
 @click.option("--reward", "reward_file", required=True, type=click.Path(exists=True, dir_okay=False),
               help="The agent: a reward weight table (rewards/*.toml).")
@@ -50,17 +52,24 @@ from .progress import interrupts_between_cycles, progress
                    "one uninterrupted run, from its checkpoint, if the settings are the same; otherwise its "
                    "values in a new run of the world.")
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
-              help="TOML file with [freeway] and [learner] settings.")
+              help="TOML file with [freeway] and [learner] settings ([learner] only with --world MODULE:FACTORY).")
 @click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
               help="Save the model and its checkpoint every N cycles (0: only at the end).")
 @min_met
+@world_option
 def train(file: Path, reward_file: str, iterations: int, density: str, seed: int, window: int,
-          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
-    """Train a driver with SHARSHA from a reward table, save the model, report what it learned.
+          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
+          world: str) -> None:
+    """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
+    report what it learned.
 
     Beside the model go its training diagnostics (docs/learning.md, "Diagnostics"):
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
+    if not is_freeway(world):
+        refuse_freeway_options(world, ("density",))
+        return user_world.train(file, world, reward_file, iterations, seed, window, out_file, resume_file, config,
+                                checkpoint, min_met)
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.run import parse_density
@@ -76,13 +85,7 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     resume = checkpoints.read_resume(resume_file, file) if resume_file else None
     learner = settings.learner_over(checkpoints.resumed_learner(resume)) if resume else settings.learner
     warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
-    out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
-    try:  # find out now, not after the training, that the model cannot be written there
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
-    if out.is_dir():
-        abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
+    out = model_path(out_file, resume_file, reward_file, seed)
     checkpoints.remove_leftovers(out)
     identity = checkpoints.identity(file, reward, freeway, learner, seed)
     base, state = None, None  # the model resumed, and the checkpoint it continues exactly
@@ -116,7 +119,7 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
         report = training.report()
         save_diagnostics(report, out)
         if picture:
-            save_diagnostics(report, out, _diagnostics_picture(report, title()))
+            save_diagnostics(report, out, user_world.diagnostics_picture(report, title()))
         return model, report, title()
 
     try:
@@ -146,7 +149,7 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
         at = saved[0] if saved else resumed_here
         kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"
         if saved:  # the checkpoint's diagnostics are beside it already: draw them too
-            save_diagnostics(saved[1], out, _diagnostics_picture(saved[1], saved[2]))
+            save_diagnostics(saved[1], out, user_world.diagnostics_picture(saved[1], saved[2]))
         what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {training.cycle:,}"
         abort(f"{what}: {error}; {kept}")
     program = training.drive.interpreter.program
@@ -159,7 +162,3 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
                   highlight=False)
 
 
-def _diagnostics_picture(report, title: str) -> bytes:
-    from icarus_lang.learning.diagnostics_report import picture
-
-    return picture(report, title)

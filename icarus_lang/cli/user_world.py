@@ -1,0 +1,184 @@
+"""``icarus run`` and ``icarus train`` in a user's world (``--world module:factory``) instead of the freeway.
+
+The agent loop is the library's (``icarus_lang/agent.py``); models, progress, the
+coefficients table and the training diagnostics are the freeway's. What
+differs: the behaviour table is the world-independent :class:`~icarus_lang.agent.Tally`
+(each action's share, each reward feature's mean, reward per cycle and per
+episode) instead of the freeway's metrics, and there are no checkpoints of
+the world's state (a user world has no ``state()``), so ``--resume``
+continues a model's values in a new run of the world.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+from rich.markup import escape
+
+from icarus_lang import display
+from icarus_lang.errors import IcarusError
+
+from .app import abort, console, errors, print_diagnostics_report, print_warnings, warn, warn_exploration
+from .progress import interrupts_between_cycles, progress
+
+FREEWAY = "freeway"
+WORLD_HELP = ("The world: the built-in freeway, or yours: a Python callable returning an icarus_lang.World, as "
+              "module:factory (importable, the current folder first) or path/to/file.py:factory (given seed= if it "
+              "takes one).")
+world_option = click.option("--world", default=FREEWAY, show_default=True, metavar="freeway|MODULE:FACTORY",
+                            help=WORLD_HELP)
+
+
+def is_freeway(world: str) -> bool:
+    return world == FREEWAY
+
+
+def refuse_freeway_options(world: str, names: tuple[str, ...]) -> None:
+    """A freeway option given for a user world is a mistake worth saying, not ignoring."""
+    ctx = click.get_current_context()
+    for name in names:
+        if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT:
+            option = "--" + name.replace("_", "-")
+            abort(f"{option} sets up the freeway; the world {world} is set up by its factory", 2)
+
+
+def model_path(out_file: str | None, resume_file: str | None, reward_file: str, seed: int) -> Path:
+    """Where ``icarus train`` saves the model, checked writable before training starts."""
+    out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
+    try:  # find out now, not after the training, that the model cannot be written there
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
+    if out.is_dir():
+        abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
+    return out
+
+
+def behaviour(tally, title: str):
+    return display.metrics_table(tally.summary(), tally.definitions(), title)
+
+
+def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None, trace: bool,
+        model_file: str | None, reward_file: str | None) -> None:
+    from icarus_lang.agent import Agent, Tally
+    from icarus_lang.world_loader import load_world
+
+    world = load_world(world_spec, seed)
+    if model_file:
+        agent = Agent.load(model_file, world, program=file).greedy()
+    else:  # a fresh agent's greedy copy: the first applicable option, its reward measured
+        agent = Agent(file, world, reward=reward_file).greedy()
+    print_warnings(agent.program)
+    tally, record_from = Tally(world.reward_features), cycles - window if window else 0
+    try:
+        if trace:
+            console.print(display.TRACE_LEGEND, style="dim", highlight=False)
+        with progress() as shown:
+            task = shown.add_task("running", total=cycles, rate="") if not trace else None
+            for cycle in range(cycles):
+                step = agent.step()
+                if cycle >= record_from:
+                    tally.record(step)
+                if trace:
+                    values = agent.learner.shown_values if agent.learner else None
+                    console.print(display.stack_line(step.decision, values), soft_wrap=True, highlight=False)
+                elif cycle % 500 == 499:
+                    shown.update(task, completed=cycle + 1)
+    except KeyboardInterrupt:
+        errors.print(f"[yellow]interrupted after {agent.cycle} cycles[/]")
+        console.print(behaviour(tally, f"behaviour over {tally.cycles:,} cycles"))
+        sys.exit(130)
+    console.print(behaviour(tally, f"{file.name} in {world_spec}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
+
+
+def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
+          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
+    from icarus_lang.agent import Agent, Tally
+    from icarus_lang.learning import Divergence
+    from icarus_lang.learning.diagnostics import DiagnosticsSettings
+    from icarus_lang.models import load_model, save_diagnostics, save_model
+    from icarus_lang.rewards import load_reward
+    from icarus_lang.settings import load_settings
+    from icarus_lang.world_loader import load_world
+
+    settings = load_settings(config, ("learner",))
+    world = load_world(world_spec, seed)
+    reward = load_reward(reward_file, world.reward_features)
+    out = model_path(out_file, resume_file, reward_file, seed)
+    functions, start, learner = None, 0, settings.learner
+    if resume_file:
+        resumed = load_model(resume_file, file)
+        functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
+        warn(f"a user world has no checkpoint of its state: {resume_file}'s values train on in a new run of "
+             f"{world_spec}, not as one uninterrupted run")
+        if resumed.reward.get("weights") != reward.weights:
+            warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
+    if start >= iterations:
+        abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
+              "--iterations is the number of cycles to train to, theirs included")
+    warn_exploration(learner, iterations, window)
+    agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
+    print_warnings(agent.program)
+    cycles = iterations - start
+    window = min(window, cycles)
+    agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
+    tally = Tally(world.reward_features)
+    described = {"factory": world_spec, "seed": seed}
+    saved = None  # (cycle, diagnostics, title) of the last model saved along the way
+
+    def title() -> str:
+        return f"{reward.name} in {world_spec}, seed {seed}: {agent.learner.cycle:,} cycles"
+
+    def save(picture: bool = False):
+        model = agent.model(described, tally.summary())
+        save_model(model, out)
+        report = agent.report()
+        save_diagnostics(report, out, diagnostics_picture(report, title()) if picture else None)
+        return model, report, title()
+
+    try:
+        with progress() as shown, interrupts_between_cycles() as interrupted:
+            task = shown.add_task(f"training {reward.name}", total=iterations, completed=start, rate="")
+            started, recent = time.perf_counter(), []
+            for done in range(1, cycles + 1):
+                step = agent.step()
+                recent.append(step.reward)
+                if done > cycles - window:
+                    tally.record(step)
+                cycle = start + done
+                if done % 500 == 0:
+                    rate = done / (time.perf_counter() - started)
+                    mean = sum(recent) / len(recent)
+                    recent.clear()
+                    shown.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
+                if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
+                    saved = (cycle, *save()[1:])
+                if interrupted:
+                    raise KeyboardInterrupt
+            model, report, _ = save(picture=True)
+    except KeyboardInterrupt:
+        save(picture=True)
+        errors.print(f"[yellow]interrupted after {agent.learner.cycle:,} cycles: model saved to {escape(str(out))}; "
+                     f"rerun with --resume {escape(str(out))} to train its values on[/]")
+        sys.exit(130)
+    except IcarusError as error:  # divergence or a runtime error of the plan
+        kept = f"the model saved at cycle {saved[0]:,} is kept in {out}" if saved else "no model was saved"
+        if saved:
+            save_diagnostics(saved[1], out, diagnostics_picture(saved[1], saved[2]))
+        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {agent.learner.cycle:,}"
+        abort(f"{what}: {error}; {kept}")
+    console.print(display.coefficients_table(agent.program, model.functions, top=6))
+    console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
+    print_diagnostics_report(report, min_met)
+    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
+                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
+                  highlight=False)
+
+
+def diagnostics_picture(report, title: str) -> bytes:
+    from icarus_lang.learning.diagnostics_report import picture
+
+    return picture(report, title)

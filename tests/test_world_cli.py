@@ -1,0 +1,139 @@
+"""``icarus check/run/train PLAN --world module:factory``: a user's world from the command line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from test_cli import ROOT, icarus
+
+from icarus_lang.world_loader import load_world
+
+ROOM = ROOT / "examples" / "room"
+PLAN, WORLD = str(ROOM / "thermostat.icarus"), f"{ROOM / 'room.py'}:Room"
+THRIFTY, LEARNER = str(ROOM / "thrifty.toml"), str(ROOM / "learner.toml")
+
+
+def test_check_reads_the_names_of_the_users_world(tmp_path):
+    result = icarus("check", PLAN, "--world", WORLD, cwd=tmp_path)
+    assert result.returncode == 0 and "ok" in result.stdout and "1 choice point" in result.stdout, result.stderr
+    misspelt = tmp_path / "cold.icarus"
+    misspelt.write_text("Top ()\n  :requires [ temprature() < 18 ]\n  :means [ burner() ]\n")
+    result = icarus("check", str(misspelt), "--world", WORLD, cwd=tmp_path)
+    assert result.returncode == 1 and "unknown" in result.stderr and "temperature" in result.stderr
+
+
+def test_a_factory_module_is_imported_from_the_current_folder(tmp_path):
+    (tmp_path / "mine.py").write_text("import icarus_lang\n\ndef world():\n    w = icarus_lang.World()\n"
+                                      "    w.add_sensor('light', lambda: 1.0)\n    w.add_action('blink')\n    return w\n")
+    (tmp_path / "blink.icarus").write_text("Top ()\n  :requires [ light() > 0 ]\n  :means [ blink() ]\n")
+    result = icarus("check", "blink.icarus", "--world", "mine:world", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    result = icarus("run", "blink.icarus", "--world", "mine:world", "--cycles", "3", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "action:blink" in result.stdout and "episodes" in result.stdout
+
+
+BROKEN = {
+    "syntax.py": "def world(:\n",
+    "raises.py": "import icarus_lang\n\ndef world():\n    return {}['sensors']\n",
+    "imports.py": "import no_such_package_here\n",
+    "notaworld.py": "def world():\n    return 42\n\nvalue = 3\n",
+}
+
+
+@pytest.mark.parametrize("spec, says", [
+    ("no_such_module:world", "--world: no module named no_such_module"),
+    ("{tmp}/missing.py:world", "missing.py: no such file"),
+    ("{tmp}/notaworld.py:wrold", "notaworld.py has no wrold; did you mean world?"),
+    ("{tmp}/notaworld.py:value", "notaworld.py:value is a int, not a function returning a World"),
+    ("{tmp}/notaworld.py:world", "notaworld.py:world() returned int, not an icarus_lang.World"),
+    ("{tmp}/raises.py:world", "raises.py:world() failed: KeyError: 'sensors' (at raises.py:4)"),
+    ("{tmp}/syntax.py:world", "importing {tmp}/syntax.py failed: SyntaxError:"),
+    ("{tmp}/imports.py:world", "failed: ModuleNotFoundError: No module named 'no_such_package_here' (at imports.py:1)"),
+    ("thermostat", "expected module:factory or file.py:factory, not 'thermostat'"),
+])
+def test_a_bad_world_is_a_clear_error_without_a_traceback(tmp_path, spec, says):
+    for name, text in BROKEN.items():
+        (tmp_path / name).write_text(text)
+    spec, says = spec.format(tmp=tmp_path), says.format(tmp=tmp_path)
+    for command in (("check", PLAN), ("run", PLAN, "--cycles", "2"), ("train", PLAN, "--reward", THRIFTY)):
+        result = icarus(*command, "--world", spec, cwd=tmp_path)
+        assert result.returncode == 1, (command, result.stdout)
+        assert says in result.stderr and "Traceback" not in result.stderr, (command, result.stderr)
+
+
+def test_load_world_passes_the_seed_to_a_factory_that_takes_one():
+    first, again, other = (load_world(f"{ROOM / 'room.py'}:Room", seed) for seed in (3, 3, 4))
+    assert first.temperature == again.temperature != other.temperature
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("room")
+    result = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "6000", "--window", "2000",
+                    "--config", LEARNER, "--checkpoint", "2000", cwd=folder)
+    return folder, folder / "models" / "thrifty-seed0.json", result
+
+
+def test_train_in_a_users_world_saves_a_model_diagnostics_and_reports_behaviour(trained):
+    folder, model, result = trained
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "learned values" in out and "Too-cold › pump" in out
+    assert "thrifty, behaviour over the last 2,000 cycles" in out and "action:pump" in out and "mean:energy" in out
+    assert "model saved to models/thrifty-seed0.json (6,000 cycles trained)" in out
+    data = json.loads(model.read_text())
+    assert data["world"] == {"factory": WORLD, "seed": 0} and data["cycles"] == 6000
+    assert data["reward"]["weights"] == {"comfort": 1.0, "energy": -5.0}
+    assert data["learner"]["epsilon"]["cycles"] == 4000  # from the --config file's [learner] table
+    assert 0.6 < data["metrics"]["action:pump"] and data["metrics"]["episodes"] == 34  # ending at cycles 4,020, 4,080, ... 6,000
+    for suffix in (".choices.csv", ".curve.csv", ".flips.csv", ".diagnostics.png"):
+        assert (folder / "models" / f"thrifty-seed0{suffix}").is_file()
+    assert not (folder / "models" / "thrifty-seed0.state.json").exists()  # no checkpoint of a user world's state
+
+
+def test_run_with_the_model_prefers_the_pump_that_the_untrained_skill_never_takes(trained, tmp_path):
+    folder, model, _ = trained
+    untrained = icarus("run", PLAN, "--world", WORLD, "--cycles", "1200", "--seed", "99", "--reward", THRIFTY,
+                       cwd=tmp_path)
+    learned = icarus("run", PLAN, "--world", WORLD, "--cycles", "1200", "--seed", "99", "--model", str(model),
+                     cwd=tmp_path)
+    assert untrained.returncode == learned.returncode == 0, untrained.stderr + learned.stderr
+
+    def shares(out):
+        rows = [line.split("│")[1:3] for line in out.splitlines() if line.startswith("│ ")]
+        return {name.strip(): value.strip() for name, value in rows}
+
+    before, after = shares(untrained.stdout), shares(learned.stdout)
+    assert "action:pump" not in before and before["episodes"] == after["episodes"] == "20"
+    assert float(after["action:pump"]) > 0.6 and float(after["return"]) > float(before["return"]) + 20
+
+
+def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):
+    _, model, _ = trained
+    out = tmp_path / "more.json"
+    result = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "6500", "--resume",
+                    str(model), "--out", str(out), "--config", LEARNER, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "no checkpoint of its state" in result.stderr and json.loads(out.read_text())["cycles"] == 6500
+    again = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "6000", "--resume",
+                   str(model), "--out", str(out), cwd=tmp_path)
+    assert again.returncode == 1 and "has trained 6,000 cycles already" in again.stderr
+
+
+@pytest.mark.parametrize("command, says", [
+    (("run", PLAN, "--density", "high"), "--density sets up the freeway"),
+    (("run", PLAN, "--watch"), "--watch sets up the freeway"),
+    (("train", PLAN, "--reward", THRIFTY, "--density", "low"), "--density sets up the freeway"),
+    (("experiment",), "experiments are freeway-only for now"),
+])
+def test_freeway_options_are_refused_for_a_users_world(tmp_path, command, says):
+    result = icarus(*command, "--world", WORLD, cwd=tmp_path)
+    assert result.returncode == 2 and says in result.stderr, result.stderr
+
+
+def test_a_freeway_reward_table_is_checked_against_the_users_features(tmp_path):
+    result = icarus("train", PLAN, "--world", WORLD, "--reward", str(ROOT / "rewards" / "safe.toml"), cwd=tmp_path)
+    assert result.returncode == 1
+    assert "unknown reward feature; the features are comfort, energy" in result.stderr
