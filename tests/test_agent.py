@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -171,3 +172,25 @@ def test_state_features_read_the_reward_conditions_of_the_state_reached():
                  learner=settings)
     trip.train(20)
     assert all(vf.names[:2] == ["bias", "state.arrived"] for vf in trip.learner.functions.values())
+
+
+def test_an_agent_on_the_freeway_trains_what_icarus_train_trains():
+    from icarus_lang.freeway.features import FEATURES
+    from icarus_lang.freeway.params import FreewaySettings
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.freeway.world import FreewayWorld
+    from icarus_lang.rewards import load_reward
+
+    root = Path(__file__).resolve().parent.parent
+    reward = load_reward(root / "rewards" / "airport.toml", FEATURES)
+    freeway = FreewaySettings().with_density("high")
+    training = Training(root / "plans" / "drive.icarus", reward=reward, freeway=freeway, seed=4, cycles=400,
+                        diagnostics=None)
+    for _ in range(400):
+        training.step()
+    agent = Agent(root / "plans" / "drive.icarus", FreewayWorld(freeway, 4), reward=root / "rewards" / "airport.toml",
+                  seed=4)
+    summary = agent.train(400)
+    assert summary.episodes == 0 and summary.reward_sum == training.drive.reward_sum
+    assert {k: vf.to_json() for k, vf in agent.trained_functions().items()} == \
+           {k: vf.to_json() for k, vf in training.model().functions.items()}

@@ -16,14 +16,34 @@ def block_after(marker: str, language: str) -> str:
     return match.group(1)
 
 
-def test_embedding_example_runs_and_prints_what_the_readme_shows(tmp_path):
-    code = block_after("<!-- embedding-example -->", "python")
-    printed = block_after("It prints:", "")
-    script = tmp_path / "thermostat.py"
-    script.write_text(code)
-    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+def printed_by(marker: str, folder: Path, timeout: float) -> str:
+    """What the README's python block after ``marker`` prints, run as a script in ``folder``."""
+    script = folder / "example.py"
+    script.write_text(block_after(marker, "python"))
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=timeout)
     assert result.returncode == 0, result.stderr
-    assert result.stdout == printed
+    return result.stdout
+
+
+def test_embedding_example_runs_and_prints_what_the_readme_shows(tmp_path):
+    assert printed_by("<!-- embedding-example -->", tmp_path, 60) == block_after("It prints:", "")
+
+
+def test_learning_example_runs_and_prints_the_numbers_the_readme_shows(tmp_path):
+    printed = block_after("<!-- learning-output -->", "")
+    # Trained by the test: a change in learning changes the numbers, and fails here.
+    assert printed_by("<!-- learning-example -->", tmp_path, 300) == printed
+    rows = {tuple(line.split()[:2]): line.split()[2:] for line in printed.splitlines()[1:]}
+    assert rows["thrifty", "untrained"][0] == "0%" and int(rows["thrifty", "trained"][0].rstrip("%")) > 50
+
+
+def test_the_learning_examples_world_and_skill_are_the_ones_shipped_for_the_command_line():
+    code = block_after("<!-- learning-example -->", "python")
+    world = re.search(r"^class Room\(.*?(?=^\S)", code, re.S | re.M).group(0)
+    room = Path(__file__).resolve().parent.parent / "examples" / "room"
+    assert world.strip() in (room / "room.py").read_text(encoding="utf-8")
+    skill = re.search(r'^SKILL = """\n(.*?)"""', code, re.S | re.M).group(1)
+    assert skill.strip() in (room / "thermostat.icarus").read_text(encoding="utf-8")
 
 
 def test_ci_runs_the_readme_test_command():

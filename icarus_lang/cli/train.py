@@ -7,21 +7,16 @@ Ctrl-C at the end of a cycle, and what is printed.
 
 from __future__ import annotations
 
-import sys
-import time
 from pathlib import Path
 
 import click
-from rich.markup import escape
 
 from icarus_lang import display
-from icarus_lang.errors import IcarusError
 
 from . import user_world
 from .app import (
     abort,
     console,
-    errors,
     main,
     min_met,
     plan_file,
@@ -30,7 +25,7 @@ from .app import (
     warn,
     warn_exploration,
 )
-from .progress import interrupts_between_cycles, progress
+from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, world_option
 
 
@@ -74,7 +69,6 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.run import parse_density
     from icarus_lang.freeway.train import Training
-    from icarus_lang.learning import Divergence
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -104,7 +98,6 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     print_warnings(training.drive.interpreter.program)
-    saved = None  # (cycle, diagnostics, title) of the last checkpoint written
     resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
 
     def title() -> str:
@@ -119,46 +112,17 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
         report = training.report()
         save_diagnostics(report, out)
         if picture:
-            save_diagnostics(report, out, user_world.diagnostics_picture(report, title()))
+            save_diagnostics(report, out, diagnostics_picture(report, title()))
         return model, report, title()
 
-    try:
-        with progress() as shown, interrupts_between_cycles() as interrupted:
-            task = shown.add_task(f"training {reward.name}", total=iterations, completed=start, rate="")
-            started, recent = time.perf_counter(), []
-            while training.cycle < iterations:
-                training.step()
-                cycle = training.cycle
-                recent.append(training.drive.reward)
-                if cycle % 500 == 0:
-                    rate = (cycle - start) / (time.perf_counter() - started)
-                    mean = sum(recent) / len(recent)
-                    recent.clear()
-                    shown.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
-                if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
-                    saved = (cycle, *save()[1:])
-                if interrupted:
-                    raise KeyboardInterrupt
-            model, report, _ = save(picture=True)
-    except KeyboardInterrupt:
-        save(picture=True)
-        errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}; "
-                     f"rerun with --resume {escape(str(out))} to continue the run[/]")
-        sys.exit(130)
-    except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
-        at = saved[0] if saved else resumed_here
-        kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"
-        if saved:  # the checkpoint's diagnostics are beside it already: draw them too
-            save_diagnostics(saved[1], out, user_world.diagnostics_picture(saved[1], saved[2]))
-        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {training.cycle:,}"
-        abort(f"{what}: {error}; {kept}")
+    model, report, _ = train_with_progress(lambda: (training.step(), training.drive.reward)[1], lambda: training.cycle,
+                                           start=start, iterations=iterations, label=reward.name, save=save,
+                                           checkpoint=checkpoint, out=out, resumed_here=resumed_here)
     program = training.drive.interpreter.program
     console.print(display.coefficients_table(program, model.functions, top=6))
     console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
                                         f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
     print_diagnostics_report(report, min_met)
-    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
-                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
-                  highlight=False)
+    print_saved(out, model)
 
 

@@ -12,17 +12,15 @@ continues a model's values in a new run of the world.
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import click
-from rich.markup import escape
 
 from icarus_lang import display
-from icarus_lang.errors import IcarusError
 
 from .app import abort, console, errors, print_diagnostics_report, print_warnings, warn, warn_exploration
-from .progress import interrupts_between_cycles, progress
+from .progress import progress
+from .training_loop import diagnostics_picture, print_saved, train_with_progress
 
 FREEWAY = "freeway"
 WORLD_HELP = ("The world: the built-in freeway, or yours: a Python callable returning an icarus_lang.World, as "
@@ -97,7 +95,6 @@ def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None,
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Agent, Tally
-    from icarus_lang.learning import Divergence
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
     from icarus_lang.models import load_model, save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
@@ -127,7 +124,6 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
     tally = Tally(world.reward_features)
     described = {"factory": world_spec, "seed": seed}
-    saved = None  # (cycle, diagnostics, title) of the last model saved along the way
 
     def title() -> str:
         return f"{reward.name} in {world_spec}, seed {seed}: {agent.learner.cycle:,} cycles"
@@ -139,46 +135,16 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
         save_diagnostics(report, out, diagnostics_picture(report, title()) if picture else None)
         return model, report, title()
 
-    try:
-        with progress() as shown, interrupts_between_cycles() as interrupted:
-            task = shown.add_task(f"training {reward.name}", total=iterations, completed=start, rate="")
-            started, recent = time.perf_counter(), []
-            for done in range(1, cycles + 1):
-                step = agent.step()
-                recent.append(step.reward)
-                if done > cycles - window:
-                    tally.record(step)
-                cycle = start + done
-                if done % 500 == 0:
-                    rate = done / (time.perf_counter() - started)
-                    mean = sum(recent) / len(recent)
-                    recent.clear()
-                    shown.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
-                if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
-                    saved = (cycle, *save()[1:])
-                if interrupted:
-                    raise KeyboardInterrupt
-            model, report, _ = save(picture=True)
-    except KeyboardInterrupt:
-        save(picture=True)
-        errors.print(f"[yellow]interrupted after {agent.learner.cycle:,} cycles: model saved to {escape(str(out))}; "
-                     f"rerun with --resume {escape(str(out))} to train its values on[/]")
-        sys.exit(130)
-    except IcarusError as error:  # divergence or a runtime error of the plan
-        kept = f"the model saved at cycle {saved[0]:,} is kept in {out}" if saved else "no model was saved"
-        if saved:
-            save_diagnostics(saved[1], out, diagnostics_picture(saved[1], saved[2]))
-        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {agent.learner.cycle:,}"
-        abort(f"{what}: {error}; {kept}")
+    def step() -> float | None:
+        done = agent.step()
+        if done.cycle > cycles - window:
+            tally.record(done)
+        return done.reward
+
+    model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=start, iterations=iterations,
+                                           label=reward.name, save=save, checkpoint=checkpoint, out=out,
+                                           resume_says="train its values on")
     console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
     print_diagnostics_report(report, min_met)
-    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
-                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
-                  highlight=False)
-
-
-def diagnostics_picture(report, title: str) -> bytes:
-    from icarus_lang.learning.diagnostics_report import picture
-
-    return picture(report, title)
+    print_saved(out, model)

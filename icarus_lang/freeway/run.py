@@ -1,17 +1,17 @@
-"""Driving a program in the freeway world: the cycle loop shared by ``icarus run`` and training.
+"""Driving a program in the freeway world: ``icarus run`` and training, the generic agent loop with metrics.
 
-One cycle: the interpreter decides from the sensors, the world carries out
-the action and advances one time step, and the metrics record the result.
+One cycle (``icarus_lang/agent.py``): the interpreter decides from the
+sensors, the learner learns, the world carries out the action and advances
+one time step; then the metrics record the result.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
 
+from ..agent import Agent, Step
 from ..check import CheckedProgram
 from ..errors import ConfigError
-from ..interpreter import Decision, Interpreter
 from .features import Metrics
 from .params import DENSITIES
 from .world import FreewayWorld
@@ -34,55 +34,34 @@ def parse_density(text: str) -> float | str:
 RECORDED_FEATURES = ("speed-deviation", "lane-change", "cutoff", "collision", "passed")
 
 
-@dataclass
-class Step:
-    """What one cycle produced, for traces, views and learners."""
-
-    cycle: int
-    decision: Decision
-    features: dict[str, float]
-
-
-class Drive:
+class Drive(Agent):
     """A program driving one freeway world; metrics over the cycles from ``record_from`` on.
 
-    With a ``learner`` (a :class:`~icarus_lang.learning.Learner`, also the
-    chooser) and a ``reward`` table, each cycle also trains: the learner sees
-    the new calling stack and the reward that followed the previous action.
+    The cycle is the generic one of :class:`~icarus_lang.agent.Agent` (the
+    freeway's episode never ends); this adds the freeway's behaviour
+    metrics. With a ``learner`` (a :class:`~icarus_lang.learning.Learner`,
+    or settings to build one with ``seed``, ``functions`` and ``cycle``)
+    and a ``reward`` table, each cycle also trains.
     """
 
     def __init__(self, program: CheckedProgram, world: FreewayWorld, chooser=None, record_from: int = 0,
-                 learner=None, reward=None, history: int = 0):
-        self.world = world
-        self.learner = learner
-        self.reward_table = reward
-        self.interpreter = Interpreter(program, world, learner or chooser)
+                 learner=None, reward=None, history: int = 0, **agent):
+        super().__init__(program, world, reward=reward, learner=learner, chooser=chooser, **agent)
         self.metrics = Metrics()
         self.record_from = record_from
-        self.cycle = 0
-        self.reward: float | None = None  # the reward that followed the last action
-        self.reward_sum = 0.0
         # What the metrics recorded, of the last ``history`` cycles: a run resumed and trained for
         # longer measures a later window, and replays its start from here.
         self.history: deque | None = deque(maxlen=history) if history else None
 
     def step(self) -> Step:
-        decision = self.interpreter.decide()
-        if self.learner is not None:
-            self.learner.observe(decision.stack, self.reward)
-        world = self.world
-        world.execute(decision.action)
-        features = world.advance()
-        if self.reward_table is not None:
-            self.reward = self.reward_table.reward(features)
-            self.reward_sum += self.reward
-        if self.cycle >= self.record_from:
-            record = (world.last_action, features, world.agent_lane, world.following_gap())
+        step = super().step()
+        if self.cycle > self.record_from:  # the cycle just run, counted from 0, is in the window
+            world = self.world
+            record = (world.last_action, step.features, world.agent_lane, world.following_gap())
             self.metrics.record(*record)
             if self.history is not None:
                 self.history.append(record)
-        self.cycle += 1
-        return Step(self.cycle, decision, features)
+        return step
 
     # -- checkpoints ------------------------------------------------------------------
 
@@ -99,6 +78,7 @@ class Drive:
         replayed from the history in the order they were recorded."""
         self.cycle, self.reward_sum = int(state["cycle"]), float(state["reward_sum"])
         self.reward = None if state["reward"] is None else float(state["reward"])
+        self.features = self.world.feature_values()  # the restored world's: what state features read
         saved = state["history"]
         columns = {name: [float(v) for v in values] for name, values in saved["features"].items()}
         kept = len(saved["actions"])

@@ -1,7 +1,9 @@
 """Training a driver: SHARSHA learning from a reward table while the skill drives the freeway.
 
 Used by ``icarus train`` and by the experiments; the CLI adds progress,
-checkpoints and rendering.
+checkpoints and rendering. The cycle is the generic agent loop
+(``icarus_lang/agent.py``, through ``run.Drive``); this adds the freeway's
+settings, checkpoints that continue a run bit for bit, and its models.
 """
 
 from __future__ import annotations
@@ -11,17 +13,14 @@ from pathlib import Path
 
 from .. import load
 from ..errors import ConfigError
-from ..learning import Divergence, Learner, SharshaSettings
-from ..learning.diagnostics import Diagnostics, DiagnosticsSettings, Report
-from ..learning.values import ValueFunction
+from ..learning import Learner, SharshaSettings
+from ..learning.diagnostics import DiagnosticsSettings, Report
 from ..models import Model, file_sha256
 from ..rewards import RewardTable
 from .features import CONDITIONS
 from .params import FreewaySettings
 from .run import Drive
 from .world import FreewayWorld
-
-EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the world's
 
 
 def reward_state(world: FreewayWorld, weights: dict[str, float], settings: SharshaSettings) -> dict:
@@ -63,22 +62,18 @@ class Training:
         program = load(plan_file, self.world.vocabulary)
         functions = resume.functions if resume is not None and state is None else {}
         start = resume.cycles if resume is not None and state is None else 0
-        self.learner = Learner(learner, seed=seed + EXPLORATION_SEED, functions=functions, cycle=start,
-                               **reward_state(self.world, reward.weights, learner))
         self.requested_window, measured = window, cycles - start
         self.window = measured if window is None else min(window, measured)
-        self.drive = Drive(program, self.world, learner=self.learner, reward=reward, record_from=cycles - self.window,
-                           history=self.window)
+        self.drive = Drive(program, self.world, reward=reward, learner=learner, seed=seed, functions=functions,
+                           cycle=start, record_from=cycles - self.window, history=self.window)
+        self.learner = self.drive.learner
         self.drive.cycle = start
         self.plan_sha256 = file_sha256(plan_file)
         if state is not None:
             self.restore(state)
         self.diagnostics = None
-        if diagnostics is not None:
-            interpreter = self.drive.interpreter
-            self.diagnostics = Diagnostics(self.learner, interpreter.choice_points.values(), cycles - self.window,
-                                           diagnostics)
-            interpreter.chooser = self.diagnostics  # it passes every choice on to the learner
+        if diagnostics is not None:  # it passes every choice on to the learner
+            self.diagnostics = self.drive.record_diagnostics(diagnostics, cycles - self.window)
 
     @property
     def cycle(self) -> int:
@@ -86,10 +81,7 @@ class Training:
         return self.drive.cycle
 
     def step(self):
-        step = self.drive.step()
-        if self.diagnostics is not None:
-            self.diagnostics.end_cycle(self.drive.reward)
-        return step
+        return self.drive.step()
 
     def state(self) -> dict:
         """The whole state of the run between two cycles, as JSON values: what a checkpoint holds
@@ -115,18 +107,9 @@ class Training:
     def model(self) -> Model:
         """The model reached so far (traces folded into the weights); Divergence if not finite.
 
-        Folding and saving change the learner's arithmetic from then on (rescaled
-        traces, statistics merged early), so the learner is put back as it was:
-        a run saved at every checkpoint trains the same values as one never saved.
+        The learner is left as it was (``Agent.trained_functions``): a run saved at
+        every checkpoint trains the same values as one never saved.
         """
-        learner = self.learner
-        before = learner.state()
-        try:
-            if not learner.finite():
-                raise Divergence(f"cycle {learner.cycle}: a value estimate is not a finite number")
-            functions = {key: ValueFunction.from_json(key, vf.to_json()) for key, vf in learner.functions.items()}
-        finally:
-            learner.restore(before)
-        return Model(self.plan_file, self.plan_sha256, learner.settings, functions, self.reward.to_json(),
-                     {"freeway": dataclasses.asdict(self.freeway)}, self.seed, learner.cycle,
-                     self.drive.metrics.summary())
+        return Model(self.plan_file, self.plan_sha256, self.learner.settings, self.drive.trained_functions(),
+                     self.reward.to_json(), {"freeway": dataclasses.asdict(self.freeway)}, self.seed,
+                     self.learner.cycle, self.drive.metrics.summary())

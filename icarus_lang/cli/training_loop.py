@@ -1,0 +1,72 @@
+"""The loop of ``icarus train``, for the freeway and for a user's world: progress, saves along the way,
+Ctrl-C at the end of a cycle, and what a failure keeps."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from rich.markup import escape
+
+from icarus_lang.errors import IcarusError
+
+from .app import abort, console, errors
+from .progress import interrupts_between_cycles, progress
+
+
+def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], int], *, start: int, iterations: int,
+                        label: str, save: Callable, checkpoint: int, out: Path, resumed_here: int | None = None,
+                        resume_says: str = "continue the run"):
+    """``step()`` (one cycle; its reward) until ``cycle()`` reaches ``iterations``; ``save(picture)`` returns
+    (model, report, title), every ``checkpoint`` cycles and at the end. Returns the last of them.
+
+    ``resumed_here``: the cycles of a model already at ``out`` before this run, kept if it fails early.
+    """
+    from icarus_lang.learning import Divergence
+    from icarus_lang.models import save_diagnostics
+
+    saved = None  # (cycle, diagnostics, title) of the last checkpoint written
+    try:
+        with progress() as shown, interrupts_between_cycles() as interrupted:
+            task = shown.add_task(f"training {label}", total=iterations, completed=start, rate="")
+            started, recent = time.perf_counter(), []
+            while cycle() < iterations:
+                recent.append(step())
+                now = cycle()
+                if now % 500 == 0:
+                    rate = (now - start) / (time.perf_counter() - started)
+                    rewards = [r for r in recent if r is not None]
+                    mean = f"  mean reward {sum(rewards) / len(rewards):+.3f}" if rewards else ""
+                    recent.clear()
+                    shown.update(task, completed=now, rate=f"{rate:,.0f} cycles/s{mean}")
+                if checkpoint and now % checkpoint == 0 and now < iterations:
+                    saved = (now, *save()[1:])
+                if interrupted:
+                    raise KeyboardInterrupt
+            return save(picture=True)
+    except KeyboardInterrupt:
+        save(picture=True)
+        errors.print(f"[yellow]interrupted after {cycle():,} cycles: model saved to {escape(str(out))}; "
+                     f"rerun with --resume {escape(str(out))} to {resume_says}[/]")
+        sys.exit(130)
+    except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
+        at = saved[0] if saved else resumed_here
+        kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"
+        if saved:  # the checkpoint's diagnostics are beside it already: draw them too
+            save_diagnostics(saved[1], out, diagnostics_picture(saved[1], saved[2]))
+        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {cycle():,}"
+        abort(f"{what}: {error}; {kept}")
+
+
+def print_saved(out: Path, model) -> None:
+    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
+                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
+                  highlight=False)
+
+
+def diagnostics_picture(report, title: str) -> bytes:
+    from icarus_lang.learning.diagnostics_report import picture
+
+    return picture(report, title)
