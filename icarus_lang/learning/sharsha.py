@@ -11,6 +11,9 @@ r + gamma Q(next primitive action):
     w_f    += alpha_f delta_f x_f   for f in stack   each frame, its own error
     e_f    <- e_f + alpha_f x_f  (accumulating) or alpha_f x_f (replacing)
 
+When the world ends an episode (``end_episode``) nothing follows to bootstrap from: the target is
+r alone, then every trace is cut, so that no update crosses into the next episode.
+
 For a one-level plan (the top plan choosing primitive actions) the action
 values follow exactly SARSA(lambda) with linear function approximation.
 docs/learning.md derives it; ``Learner.update`` is the code, and
