@@ -144,3 +144,24 @@ def test_a_terminal_update_of_a_learner_that_does_not_learn_changes_nothing():
     frozen.run(5)
     assert {key: vf.weights for key, vf in frozen.learner.functions.items()} == before == {"Top": [0.75], "Top>go@2:12": [0.75]}
     assert frozen.episodes == 5 and trained.episodes == 2
+
+
+class Steps(icarus_lang.World):
+    """Three actions; an episode is two cycles long."""
+
+    def __init__(self):
+        super().__init__()
+        self.done = []
+        for name in ("a", "b", "c"):
+            self.add_action(name, lambda name=name: self.done.append(name), arity=0)
+
+    def episode_over(self) -> bool:
+        return len(self.done) % 2 == 0
+
+
+def test_a_sequence_starts_again_from_its_first_step_in_a_new_episode():
+    world = Steps()
+    program = icarus_lang.loads("Top () :objective [ sequence [ a() b() c() ] ]\n", world.vocabulary)
+    Agent(program, world).run(6)
+    # Without the reset it would go on a b c a b c across the episode ends.
+    assert world.done == ["a", "b", "a", "b", "a", "b"]
