@@ -7,21 +7,17 @@ Ctrl-C at the end of a cycle, and what is printed.
 
 from __future__ import annotations
 
-import sys
-import time
 from pathlib import Path
 
 import click
-from rich.markup import escape
 
 import icarus_lang
 from icarus_lang import display
-from icarus_lang.errors import IcarusError
 
+from . import user_world
 from .app import (
     abort,
     console,
-    errors,
     main,
     min_met,
     plan_file,
@@ -30,10 +26,11 @@ from .app import (
     warn,
     warn_exploration,
 )
-from .progress import interrupts_between_cycles, progress
+from .training_loop import diagnostics_picture, print_saved, train_with_progress
+from .user_world import is_freeway, model_path, refuse_freeway_options, world_option
 
 
-@main.command(short_help="Train a driver from a reward table.")
+@main.command(short_help="Train a driver (or a skill in your world) from a reward table.")
 @plan_file
 @click.option("--reward", "reward_file", required=True, type=click.Path(exists=True, dir_okay=False),
               help="The agent: a reward weight table (rewards/*.toml).")
@@ -52,22 +49,28 @@ from .progress import interrupts_between_cycles, progress
                    "one uninterrupted run, from its checkpoint, if the settings are the same; otherwise its "
                    "values in a new run of the world.")
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
-              help="TOML file with [freeway] and [learner] settings.")
+              help="TOML file with [freeway] and [learner] settings ([learner] only with --world MODULE:FACTORY).")
 @click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
               help="Save the model and its checkpoint every N cycles (0: only at the end).")
 @min_met
+@world_option
 def train(file: Path, reward_file: str, iterations: int, density: str, seed: int, window: int,
-          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
-    """Train a driver with SHARSHA from a reward table, save the model, report what it learned.
+          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
+          world: str) -> None:
+    """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
+    report what it learned.
 
     Beside the model go its training diagnostics (docs/learning.md, "Diagnostics"):
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
+    if not is_freeway(world):
+        refuse_freeway_options(world, ("density",))
+        return user_world.train(file, world, reward_file, iterations, seed, window, out_file, resume_file, config,
+                                checkpoint, min_met)
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.run import parse_density
     from icarus_lang.freeway.train import Training
-    from icarus_lang.learning import Divergence
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -84,13 +87,7 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
         fit_model(resume.model, icarus_lang.load(file, freeway_vocabulary()), file, resume_file)
     learner = settings.learner_over(checkpoints.resumed_learner(resume)) if resume else settings.learner
     warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
-    out = Path(out_file or resume_file or f"models/{Path(reward_file).stem}-seed{seed}.json")
-    try:  # find out now, not after the training, that the model cannot be written there
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
-    if out.is_dir():
-        abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
+    out = model_path(out_file, resume_file, reward_file, seed)
     checkpoints.remove_leftovers(out)
     identity = checkpoints.identity(file, reward, freeway, learner, seed)
     base, state = None, None  # the model resumed, and the checkpoint it continues exactly
@@ -109,7 +106,6 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     print_warnings(training.drive.interpreter.program)
-    saved = None  # (cycle, diagnostics, title) of the last checkpoint written
     resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
 
     def title() -> str:
@@ -124,50 +120,17 @@ def train(file: Path, reward_file: str, iterations: int, density: str, seed: int
         report = training.report()
         save_diagnostics(report, out)
         if picture:
-            save_diagnostics(report, out, _diagnostics_picture(report, title()))
+            save_diagnostics(report, out, diagnostics_picture(report, title()))
         return model, report, title()
 
-    try:
-        with progress() as shown, interrupts_between_cycles() as interrupted:
-            task = shown.add_task(f"training {reward.name}", total=iterations, completed=start, rate="")
-            started, recent = time.perf_counter(), []
-            while training.cycle < iterations:
-                training.step()
-                cycle = training.cycle
-                recent.append(training.drive.reward)
-                if cycle % 500 == 0:
-                    rate = (cycle - start) / (time.perf_counter() - started)
-                    mean = sum(recent) / len(recent)
-                    recent.clear()
-                    shown.update(task, completed=cycle, rate=f"{rate:,.0f} cycles/s  mean reward {mean:+.3f}")
-                if checkpoint and cycle % checkpoint == 0 and cycle < iterations:
-                    saved = (cycle, *save()[1:])
-                if interrupted:
-                    raise KeyboardInterrupt
-            model, report, _ = save(picture=True)
-    except KeyboardInterrupt:
-        save(picture=True)
-        errors.print(f"[yellow]interrupted after {training.cycle:,} cycles: model saved to {escape(str(out))}; "
-                     f"rerun with --resume {escape(str(out))} to continue the run[/]")
-        sys.exit(130)
-    except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
-        at = saved[0] if saved else resumed_here
-        kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"
-        if saved:  # the checkpoint's diagnostics are beside it already: draw them too
-            save_diagnostics(saved[1], out, _diagnostics_picture(saved[1], saved[2]))
-        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {training.cycle:,}"
-        abort(f"{what}: {error}; {kept}")
+    model, report, _ = train_with_progress(lambda: (training.step(), training.drive.reward)[1], lambda: training.cycle,
+                                           start=start, iterations=iterations, label=reward.name, save=save,
+                                           checkpoint=checkpoint, out=out, resumed_here=resumed_here)
     program = training.drive.interpreter.program
     console.print(display.coefficients_table(program, model.functions, top=6))
     console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
                                         f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
     print_diagnostics_report(report, min_met)
-    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
-                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
-                  highlight=False)
+    print_saved(out, model)
 
 
-def _diagnostics_picture(report, title: str) -> bytes:
-    from icarus_lang.learning.diagnostics_report import picture
-
-    return picture(report, title)

@@ -11,6 +11,9 @@ r + gamma Q(next primitive action):
     w_f    += alpha_f delta_f x_f   for f in stack   each frame, its own error
     e_f    <- e_f + alpha_f x_f  (accumulating) or alpha_f x_f (replacing)
 
+When the world ends an episode (``end_episode``) nothing follows to bootstrap from: the target is
+r alone, then every trace is cut, so that no update crosses into the next episode.
+
 For a one-level plan (the top plan choosing primitive actions) the action
 values follow exactly SARSA(lambda) with linear function approximation.
 docs/learning.md derives it; ``Learner.update`` is the code, and
@@ -228,8 +231,21 @@ class Learner:
         encoder.cache.clear()
         self.shown_values, self.last_values = self.last_values, {}
 
-    def update(self, previous: list[Encoding], reward: float, next_primitive: Encoding) -> None:
-        """One SHARSHA step for the transition previous stack -> reward -> next primitive action."""
+    def end_episode(self, reward: float | None) -> None:
+        """``reward`` followed the last action and ended the episode: the last stack moves toward it
+        alone (nothing follows to bootstrap from), every trace is cut, and the next :meth:`observe`
+        starts afresh, with no update across the boundary."""
+        if self.settings.learn:
+            if self._previous is not None and reward is not None:
+                self.update(self._previous, reward, None)
+            self._rescale()  # the traces' earnings folded in, then the traces dropped
+            for vf in self.functions.values():
+                vf.trace = None
+        self._previous = None
+
+    def update(self, previous: list[Encoding], reward: float, next_primitive: Encoding | None) -> None:
+        """One SHARSHA step for the transition previous stack -> reward -> next primitive action
+        (None: the episode ended, the target is the reward alone)."""
         s = self.settings
         alpha = s.alpha.at(self.cycle)
         beta = s.reward_centering
@@ -237,7 +253,7 @@ class Learner:
             self._average_weight += beta * (1.0 - self._average_weight)
             self.average_reward += beta / self._average_weight * (reward - self.average_reward)
             reward -= self.average_reward
-        target = reward + s.gamma * self.value(next_primitive)
+        target = reward + s.gamma * self.value(next_primitive) if next_primitive is not None else reward
         if self._additive:
             # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
             # Sarsa(lambda) over the frames' features side by side (docs/learning.md).
