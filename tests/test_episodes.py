@@ -41,7 +41,7 @@ def test_one_cycle_episodes_learn_the_reward_itself_by_hand():
     # both frames (bias feature 1, step 0.5): w <- w + 0.5 (1 - w), from 0: 0.5, 0.75, 0.875. Had the
     # trace of an earlier episode survived (0.5, decayed by gamma lambda = 0.72), it would have earned
     # 0.36 of each later error, and without the terminal update the values would head for 1 / (1 - 0.9).
-    assert {key: vf.weights for key, vf in agent.learner.functions.items()} == {"Top": [0.875], "Top>go@2:12": [0.875]}
+    assert {key: vf.weights for key, vf in agent.learner.functions.items()} == {"Top": [0.875], "Top>go@means/0": [0.875]}
     assert world.resets == 3 and agent.episodes == 3 and agent.returns == [1.0, 1.0, 1.0]
     assert all(vf.trace is None for vf in agent.learner.functions.values())
 
@@ -142,7 +142,7 @@ def test_a_terminal_update_of_a_learner_that_does_not_learn_changes_nothing():
     frozen = trained.greedy()
     before = {key: list(vf.weights) for key, vf in frozen.learner.functions.items()}
     frozen.run(5)
-    assert {key: vf.weights for key, vf in frozen.learner.functions.items()} == before == {"Top": [0.75], "Top>go@2:12": [0.75]}
+    assert {key: vf.weights for key, vf in frozen.learner.functions.items()} == before == {"Top": [0.75], "Top>go@means/0": [0.75]}
     assert frozen.episodes == 5 and trained.episodes == 2
 
 
