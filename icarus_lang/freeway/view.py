@@ -15,6 +15,12 @@ from .params import MPH
 from .world import LANE_NAMES, FreewayWorld
 
 BEHIND, AHEAD = 250.0, 750.0  # feet of road shown behind and ahead of the agent
+# A traffic car's colour by its speed: below each bound (mph) the colour beside it.
+SPEED_COLOURS = ((50.0, "red"), (58.0, "yellow"), (66.0, "cyan"), (float("inf"), "magenta"))
+
+
+def speed_colour(mph: float) -> str:
+    return next(colour for bound, colour in SPEED_COLOURS if mph < bound)
 
 
 def road(world: FreewayWorld, width: int = 80) -> Text:
@@ -26,9 +32,7 @@ def road(world: FreewayWorld, width: int = 80) -> Text:
         rel = (float(traffic.x[car]) - world.ax + L / 2) % L - L / 2
         column = int((rel + BEHIND) / scale)
         if 0 <= column < width:
-            speed = float(traffic.v[car]) / MPH
-            style = "red" if speed < 50 else "yellow" if speed < 58 else "cyan" if speed < 66 else "magenta"
-            rows[int(traffic.lane[car])][column] = ("█", style)
+            rows[int(traffic.lane[car])][column] = ("█", speed_colour(float(traffic.v[car]) / MPH))
     agent = int(BEHIND / scale)
     mark = "▶" if world.agent_from is None else ("◥" if world.agent_lane < world.agent_from else "◢")
     rows[world.agent_lane][agent] = (mark, "bold green")
