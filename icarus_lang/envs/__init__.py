@@ -8,17 +8,28 @@ registered when this package is imported::
     env = gymnasium.make("icarus/Freeway-v0", reward="rewards/safe.toml", density="high")
 
 or, without the import, ``gymnasium.make("icarus_lang.envs:icarus/Freeway-v0")``.
+
+In: an Icarus skill over any Gymnasium env with discrete actions, through a
+binding file that names its observation's parts, its actions and its
+reward features::
+
+    world = GymWorld("CartPole-v1", "bindings/cartpole.toml", seed=0)
+    agent = GymAgent("plans/cartpole.icarus", world, reward=world.default_reward)
+    agent.train(20_000)
 """
 
 from __future__ import annotations
 
 import gymnasium
 
+from .binding import Binding, load_binding
 from .freeway_env import ACTION_NAMES, FreewayEnv
+from .gym_agent import GymAgent
+from .gym_world import GymWorld
 
 FREEWAY_ID = "icarus/Freeway-v0"
 
 if FREEWAY_ID not in gymnasium.registry:
     gymnasium.register(FREEWAY_ID, entry_point="icarus_lang.envs.freeway_env:FreewayEnv")
 
-__all__ = ["ACTION_NAMES", "FREEWAY_ID", "FreewayEnv"]
+__all__ = ["ACTION_NAMES", "FREEWAY_ID", "Binding", "FreewayEnv", "GymAgent", "GymWorld", "load_binding"]

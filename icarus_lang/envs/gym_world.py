@@ -1,0 +1,108 @@
+"""A Gymnasium environment as an Icarus world, through a binding file (``binding.py``).
+
+Each cycle the plan's action becomes the env's discrete action:
+:meth:`GymWorld.execute` records it, :meth:`GymWorld.advance` steps the env
+with it, and the sensors read the observation the step returned. The
+reward features are ``reward``, the env's own, and the binding's named
+ones. When the env says the episode is over (terminated or truncated),
+:meth:`GymWorld.episode_over` is true, and :meth:`GymWorld.reset` starts
+the next episode, seeded from the env's own generator.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium
+
+from ..errors import ConfigError
+from ..world import World
+from .binding import ENV_REWARD, Binding, load_binding
+
+EVENTS = ("reward", "terminated", "truncated")  # names a feature may read that belong to the step, not the state
+
+
+class GymWorld(World):
+    """``env`` (a Gymnasium id or an Env with a Discrete action space) under ``binding`` (a file or a Binding).
+
+    ``seed`` seeds the first episode's reset; later resets continue the env's
+    generator, so one seed fixes every episode. ``env_options`` go to
+    ``gymnasium.make`` when ``env`` is an id.
+    """
+
+    def __init__(self, env: str | gymnasium.Env, binding: str | Path | Binding, seed: int | None = None,
+                 **env_options):
+        super().__init__()
+        self.binding = binding if isinstance(binding, Binding) else load_binding(binding)
+        self.env = gymnasium.make(env, **env_options) if isinstance(env, str) else env
+        self.binding.check_spaces(self.env.observation_space, self.env.action_space)
+        self.scope: dict[str, object] = {"obs": None, "reward": 0.0, "terminated": False, "truncated": False}
+        for quantity in self.binding.sensors:
+            evaluate = quantity.expression.evaluate
+            self.add_sensor(quantity.name, lambda evaluate=evaluate: evaluate(self.scope), arity=0,
+                            returns="boolean" if quantity.expression.boolean else "number", doc=quantity.doc)
+        for name, value in self.binding.actions.items():
+            self.add_action(name, lambda value=value: self._take(value), arity=0, doc=f"the env's action {value}")
+        self.step_reward = 0.0  # the env's reward for the last step
+        docs = self.binding.feature_docs
+        self.add_feature(ENV_REWARD, lambda: self.step_reward, docs[ENV_REWARD])
+        for quantity in self.binding.features:
+            self.add_feature(quantity.name, self._feature(quantity.name, quantity.expression.evaluate), quantity.doc,
+                             condition=not quantity.expression.names & set(EVENTS))
+        self.default_reward = self.binding.default_reward  # what to train by when no reward table is given
+        self.pending: int | None = None  # the env action of this cycle, once the plan has chosen one
+        self.episode = 0  # episodes finished
+        self.episode_return = 0.0  # the env's rewards summed over the episode under way
+        self.returns: list[float] = []  # each finished episode's return
+        self.terminated = self.truncated = False
+        self._observe(self.env.reset(seed=seed)[0])
+
+    def _observe(self, obs) -> None:
+        # Python numbers, not numpy's: sensors must return int, float or bool, and Python's are faster here.
+        self.scope["obs"] = obs.ravel().tolist() if hasattr(obs, "ravel") else obs
+
+    def _take(self, value: int) -> None:
+        self.pending = value
+
+    def execute(self, action) -> None:
+        """Record the cycle's action; None (the plan returned none) takes the binding's default-action."""
+        self.pending = None
+        if action is None:
+            if self.binding.default_action is None:
+                raise ConfigError(self.binding.file, "default-action",
+                                  "the plan returned no action this cycle: name the action to take then")
+            self.pending = self.binding.actions[self.binding.default_action]
+        else:
+            super().execute(action)
+
+    def advance(self) -> None:
+        """Step the env with the cycle's action."""
+        obs, reward, terminated, truncated, _ = self.env.step(self.pending)
+        self._observe(obs)
+        reward = float(reward)
+        self.terminated, self.truncated = bool(terminated), bool(truncated)
+        scope = self.scope
+        scope["reward"], scope["terminated"], scope["truncated"] = reward, self.terminated, self.truncated
+        self.step_reward = reward
+        self.episode_return += reward
+
+    def _feature(self, name: str, evaluate):
+        def value() -> float:
+            try:
+                return float(evaluate(self.scope))
+            except (ArithmeticError, ValueError, TypeError) as error:
+                raise ConfigError(self.binding.file, f"features.{name}", f"cannot be computed: {error}") from None
+        return value
+
+    def episode_over(self) -> bool:
+        return self.terminated or self.truncated
+
+    def reset(self) -> None:
+        """The next episode (its seed drawn by the env's generator)."""
+        self.returns.append(self.episode_return)
+        self.episode += 1
+        self.episode_return = 0.0
+        self.terminated = self.truncated = False
+        self.step_reward = 0.0
+        self.scope.update(reward=0.0, terminated=False, truncated=False)
+        self._observe(self.env.reset()[0])

@@ -1,0 +1,150 @@
+"""A Gymnasium env as an Icarus world: sensors, actions, reward features, episodes, and the truncation rule."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+
+import icarus_lang
+from icarus_lang.agent import Agent
+from icarus_lang.envs import GymAgent, GymWorld
+from icarus_lang.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parent.parent
+CARTPOLE = ROOT / "bindings" / "cartpole.toml"
+ALWAYS_RIGHT = "Go () :means [ push-right() ]"
+
+
+def test_the_sensors_read_the_observation_and_the_actions_step_the_env():
+    world = GymWorld("CartPole-v1", CARTPOLE, seed=3)
+    env = gymnasium.make("CartPole-v1")
+    obs, _ = env.reset(seed=3)
+    sensors = world.sensor_functions
+    names = ("cart-position", "cart-velocity", "pole-angle", "pole-velocity")
+    assert [sensors[name]() for name in names] == obs.tolist()
+    assert set(world.vocabulary.actions) == {"push-left", "push-right"}
+    for name, action in (("push-right", 1), ("push-right", 1), ("push-left", 0)):
+        world.execute(icarus_lang.Action(name, (), None, None))
+        world.advance()
+        obs, reward, terminated, truncated, _ = env.step(action)
+        assert [sensors[n]() for n in names] == obs.tolist()
+        assert world.feature_values() == {"reward": reward, "failure": float(terminated)}
+    assert world.reward_features == {"reward": "the env's reward for the step",
+                                     "failure": "1 on the step the pole fell past 12 degrees or the cart left the track"}
+    assert world.conditions == set()  # failure reads terminated: an event of the step, not a state
+
+
+def test_a_feature_of_the_observation_is_a_condition_and_a_boolean_expression_a_boolean_sensor(tmp_path):
+    binding = tmp_path / "b.toml"
+    binding.write_text('[sensors]\nleaning-right = "obs[2] > 0"\nangle = "obs[2]"\n[actions]\nleft = 0\n'
+                       '[features]\nlean = "abs(obs[2])"\nfell = "terminated"\n')
+    world = GymWorld("CartPole-v1", binding, seed=0)
+    assert world.vocabulary.sensors["leaning-right"].returns == "boolean"
+    assert world.vocabulary.sensors["angle"].returns == "number"
+    assert world.conditions == {"lean"}
+    assert world.sensor_functions["leaning-right"]() is (world.sensor_functions["angle"]() > 0)
+
+
+def test_episodes_end_and_restart_as_the_env_says_seeded_once():
+    world = GymWorld("CartPole-v1", CARTPOLE, seed=5)
+    agent = Agent(icarus_lang.loads(ALWAYS_RIGHT, world.vocabulary), world, reward=world.default_reward)
+    # The same episodes, independently: pushing right until the pole falls, then reset without a seed.
+    env = gymnasium.make("CartPole-v1")
+    env.reset(seed=5)
+    lengths, length, starts = [], 0, []
+    while len(lengths) < 3:
+        _, _, terminated, truncated, _ = env.step(1)
+        length += 1
+        if terminated or truncated:
+            lengths.append(length)
+            length = 0
+            starts.append(env.reset()[0].tolist())
+    summary = agent.train(sum(lengths))
+    assert summary.episodes == 3 and world.returns == [float(n) for n in lengths]  # +1 a step
+    assert summary.returns == [-1.0, -1.0, -1.0]  # the binding's reward: -1 on failure
+    assert world.scope["obs"] == starts[-1]  # the fourth episode has started where the env's did
+
+
+def test_the_same_seed_gives_the_same_episodes():
+    returns = []
+    for _ in range(2):
+        world = GymWorld("CartPole-v1", CARTPOLE, seed=9)
+        GymAgent(ROOT / "plans" / "cartpole.icarus", world, reward=world.default_reward, seed=2).train(1500)
+        returns.append(world.returns)
+    assert returns[0] == returns[1] and len(returns[0]) > 5
+
+
+def test_a_cycle_without_an_action_takes_the_default_action_or_says_how_to_name_one(tmp_path):
+    binding = tmp_path / "b.toml"
+    binding.write_text('default-action = "right"\n[sensors]\nangle = "obs[2]"\n[actions]\nleft = 0\nright = 1\n')
+    world = GymWorld("CartPole-v1", binding, seed=0)
+    world.execute(None)
+    assert world.pending == 1
+    binding.write_text('[sensors]\nangle = "obs[2]"\n[actions]\nleft = 0\nright = 1\n')
+    world = GymWorld("CartPole-v1", binding, seed=0)
+    with pytest.raises(ConfigError) as raised:
+        world.execute(None)
+    assert (raised.value.file, raised.value.key) == (str(binding), "default-action")
+
+
+def test_a_feature_that_cannot_be_computed_names_its_key(tmp_path):
+    binding = tmp_path / "b.toml"
+    binding.write_text('[sensors]\nangle = "obs[2]"\n[actions]\nleft = 0\n[features]\nodd = "1 / (obs[0] - obs[0])"\n')
+    world = GymWorld("CartPole-v1", binding, seed=0)
+    with pytest.raises(ConfigError, match="features.odd: cannot be computed: float division by zero"):
+        world.feature_values()
+
+
+def test_a_gym_agent_needs_a_gym_world():
+    with pytest.raises(TypeError, match="needs a GymWorld"):
+        GymAgent(icarus_lang.loads("Go () :requires [ true ]"), icarus_lang.World())
+
+
+class Corridor(gymnasium.Env):
+    """One step right per action, reward 1 a step; terminated at position ``goal``, truncated after ``limit`` steps."""
+
+    def __init__(self, goal: int, limit: int):
+        self.goal, self.limit = goal, limit
+        self.observation_space = gymnasium.spaces.Box(0.0, 100.0, (1,), dtype=np.float32)
+        self.action_space = gymnasium.spaces.Discrete(1)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.position = 0
+        return np.array([0.0], dtype=np.float32), {}
+
+    def step(self, action):
+        self.position += 1
+        obs = np.array([float(self.position)], dtype=np.float32)
+        return obs, 1.0, self.position >= self.goal, self.position >= self.limit, {}
+
+
+def updates(binding: Path, goal: int, limit: int, agent_class) -> tuple[list[tuple[float, bool]], list]:
+    """(reward, bootstrapped) of every update of one episode, and the rewards end_episode got."""
+    world = GymWorld(Corridor(goal, limit), binding, seed=0)
+    agent = agent_class(icarus_lang.loads("Walk () :requires [ bind (?x, position()) ] :means [ step() ]",
+                                          world.vocabulary), world, reward={"reward": 1.0})
+    seen, ends = [], []
+    learner = agent.learner
+    update, end_episode = learner.update, learner.end_episode
+    learner.update = lambda previous, reward, following: (seen.append((reward, following is not None)),
+                                                          update(previous, reward, following))
+    learner.end_episode = lambda reward: (ends.append(reward), end_episode(reward))
+    while agent.episodes == 0:
+        agent.step()
+    return seen, ends
+
+
+def test_at_a_truncation_the_last_step_bootstraps_and_at_a_termination_it_does_not(tmp_path):
+    binding = tmp_path / "corridor.toml"
+    binding.write_text('[sensors]\nposition = "obs[0]"\n[actions]\nstep = 0\n')
+    # Four steps, cut by the time limit: three updates between cycles and a fourth from the last state, all
+    # bootstrapped; then the traces are cut with no terminal update.
+    assert updates(binding, goal=10, limit=4, agent_class=GymAgent) == ([(1.0, True)] * 4, [None])
+    # The goal reached: the last update has nothing to bootstrap from.
+    assert updates(binding, goal=4, limit=10, agent_class=GymAgent) == ([(1.0, True)] * 3 + [(1.0, False)], [1.0])
+    # The plain Agent treats the time limit as the end of the world.
+    assert updates(binding, goal=10, limit=4, agent_class=Agent) == ([(1.0, True)] * 3 + [(1.0, False)], [1.0])
