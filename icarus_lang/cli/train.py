@@ -30,14 +30,15 @@ from .app import (
     warn,
     warn_exploration,
 )
+from .gym import gym_options, train_gym
 from .progress import interrupts_between_cycles, progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, world_option
 
 
 @main.command(short_help="Train a driver (or a skill in your world) from a reward table.")
 @plan_file
-@click.option("--reward", "reward_file", required=True, type=click.Path(exists=True, dir_okay=False),
-              help="The agent: a reward weight table (rewards/*.toml).")
+@click.option("--reward", "reward_file", type=click.Path(exists=True, dir_okay=False),
+              help="The agent: a reward weight table (rewards/*.toml); with --env, default the binding's.")
 @click.option("--iterations", default=32_000, show_default=True, type=click.IntRange(1),
               help="Training cycles in all (with --resume, the model's included).")
 @click.option("--density", default="low", show_default=True, metavar="low|high|N", help="Traffic density.")
@@ -57,15 +58,24 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, world_op
               help="Save the model and its checkpoint every N cycles (0: only at the end).")
 @min_met
 @world_option
-def train(file: Path, reward_file: str, iterations: int, density: str, seed: int, window: int,
+@gym_options
+def train(file: Path, reward_file: str | None, iterations: int, density: str, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
-          world: str) -> None:
+          world: str, env_id: str | None, binding_file: str | None) -> None:
     """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
     report what it learned.
 
     Beside the model go its training diagnostics (docs/learning.md, "Diagnostics"):
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
+    if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
+        if not is_freeway(world):
+            abort("--env and --world name two worlds: give one", 2)
+        refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
+        return train_gym(file, env_id, binding_file, reward_file, iterations, seed, window, out_file, resume_file,
+                         config, checkpoint, min_met)
+    if reward_file is None:
+        abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
     if not is_freeway(world):
         refuse_freeway_options(world, ("density",))
         return user_world.train(file, world, reward_file, iterations, seed, window, out_file, resume_file, config,

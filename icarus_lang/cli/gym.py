@@ -1,0 +1,140 @@
+"""``icarus train PLAN --env ID --binding FILE``: a skill trained on a Gymnasium environment.
+
+The world is a :class:`~icarus_lang.envs.GymWorld` (the binding names the
+env's observation, actions and reward features) and the agent a
+:class:`~icarus_lang.envs.GymAgent`; the model, progress, coefficients and
+diagnostics are those of ``--world`` (``user_world.py``), and the report adds
+the env's own mean episode return over the window, whatever reward trained.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+from rich.markup import escape
+
+from icarus_lang import display
+from icarus_lang.errors import ConfigError, IcarusError
+
+from .app import abort, console, errors, print_diagnostics_report, print_warnings, warn, warn_exploration
+from .progress import interrupts_between_cycles, progress
+from .user_world import behaviour, diagnostics_picture, model_path
+
+
+def gym_options(command):
+    """``--env`` and ``--binding``, for the commands that can drive a Gymnasium env."""
+    command = click.option("--binding", "binding_file", type=click.Path(exists=True, dir_okay=False),
+                           metavar="FILE.toml", help="With --env: the env's sensors, actions and reward features "
+                                                     "for plans (bindings/*.toml; docs/gymnasium.md).")(command)
+    return click.option("--env", "env_id", metavar="ID",
+                        help="A Gymnasium env with discrete actions, such as CartPole-v1, instead of --world "
+                             "(default with --binding: the env the binding names).")(command)
+
+
+def gym_world(env_id: str | None, binding_file: str | None, seed: int):
+    """The GymWorld of ``--env`` and ``--binding``; a mistake in either is a ConfigError naming it."""
+    import gymnasium
+
+    from icarus_lang.envs import GymWorld, load_binding
+
+    if binding_file is None:
+        raise ConfigError("--binding", "", "--env needs a binding file: the Icarus names of the env's observation "
+                                           "and actions (bindings/cartpole.toml is one)")
+    binding = load_binding(binding_file)
+    env_id = env_id or binding.env
+    if env_id is None:
+        raise ConfigError("--env", "", f"which Gymnasium env? {binding_file} names none (env = \"...\")")
+    try:
+        env = gymnasium.make(env_id)
+    except gymnasium.error.Error as error:
+        raise ConfigError("--env", "", str(error)) from None
+    return GymWorld(env, binding, seed=seed), env_id
+
+
+def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, iterations: int,
+              seed: int, window: int, out_file: str | None, resume_file: str | None, config: str | None,
+              checkpoint: int, min_met: int) -> None:
+    from icarus_lang.envs import GymAgent
+    from icarus_lang.learning import Divergence
+    from icarus_lang.learning.diagnostics import DiagnosticsSettings
+    from icarus_lang.models import load_model, save_diagnostics, save_model
+    from icarus_lang.rewards import load_reward, reward_table
+    from icarus_lang.settings import load_settings
+
+    settings = load_settings(config, ("learner",))
+    world, env_id = gym_world(env_id, binding_file, seed)
+    if reward_file:
+        reward = load_reward(reward_file, world.reward_features)
+    else:  # the binding's [reward] table, or the env's own reward
+        reward = reward_table(world.default_reward, world.reward_features, f"{env_id} reward", file=binding_file)
+    out = model_path(out_file, resume_file, reward_file or binding_file, seed)
+    functions, start, learner = None, 0, settings.learner
+    if resume_file:
+        resumed = load_model(resume_file, file)
+        functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
+        warn(f"{resume_file}'s values train on in new episodes of {env_id}")
+    if start >= iterations:
+        abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
+              "--iterations is the number of cycles to train to, theirs included")
+    warn_exploration(learner, iterations, window)
+    agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
+    print_warnings(agent.program)
+    cycles = iterations - start
+    window = min(window, cycles)
+    agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
+    from icarus_lang.agent import Tally
+
+    tally, described = Tally(world.reward_features), {"env": env_id, "binding": binding_file, "seed": seed}
+    first = None  # the env's returns of the episodes ended in the window start at world.returns[first]
+    saved = None
+
+    def save(picture: bool = False):
+        model = agent.model(described, tally.summary())
+        save_model(model, out)
+        report = agent.report()
+        title = f"{reward.name} in {env_id}, seed {seed}: {agent.learner.cycle:,} cycles"
+        save_diagnostics(report, out, diagnostics_picture(report, title) if picture else None)
+        return report, title
+
+    try:
+        with progress() as shown, interrupts_between_cycles() as interrupted:
+            task = shown.add_task(f"training on {env_id}", total=iterations, completed=start, rate="")
+            started = time.perf_counter()
+            for done in range(1, cycles + 1):
+                if first is None and done > cycles - window:
+                    first = len(world.returns)
+                step = agent.step()
+                if done > cycles - window:
+                    tally.record(step)
+                if done % 500 == 0:
+                    recent = world.returns[-20:]
+                    mean = f"  mean return {sum(recent) / len(recent):,.1f}" if recent else ""
+                    shown.update(task, completed=start + done,
+                                 rate=f"{done / (time.perf_counter() - started):,.0f} cycles/s{mean}")
+                if checkpoint and (start + done) % checkpoint == 0 and done < cycles:
+                    saved = (start + done, *save())
+                if interrupted:
+                    raise KeyboardInterrupt
+            report, _ = save(picture=True)
+    except KeyboardInterrupt:
+        save(picture=True)
+        errors.print(f"[yellow]interrupted after {agent.learner.cycle:,} cycles: model saved to {escape(str(out))}; "
+                     f"rerun with --resume {escape(str(out))} to train its values on[/]")
+        sys.exit(130)
+    except IcarusError as error:
+        kept = f"the model saved at cycle {saved[0]:,} is kept in {out}" if saved else "no model was saved"
+        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {agent.learner.cycle:,}"
+        abort(f"{what}: {error}; {kept}")
+    console.print(display.coefficients_table(agent.program, agent.trained_functions(), top=6))
+    console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
+    print_diagnostics_report(report, min_met)
+    returns = world.returns[first or 0:]
+    if returns:
+        console.print(f"{env_id}: mean episode return {sum(returns) / len(returns):,.1f} (the env's reward) over the "
+                      f"{len(returns):,} episodes ended in the last {window:,} cycles", highlight=False)
+    console.print(f"model saved to [bold]{escape(str(out))}[/] ({agent.learner.cycle:,} cycles trained), "
+                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
+                  highlight=False)
