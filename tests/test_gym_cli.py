@@ -1,0 +1,55 @@
+"""``icarus train PLAN --env ID --binding FILE``: the real command on a Gymnasium env, and its user errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from test_cli import ROOT, icarus
+
+from icarus_lang.envs import GymAgent, GymWorld
+
+PLAN, BINDING = str(ROOT / "plans" / "cartpole.icarus"), str(ROOT / "bindings" / "cartpole.toml")
+
+
+def test_train_on_cartpole_saves_a_model_that_evaluates(tmp_path):
+    out = tmp_path / "cartpole.json"
+    result = icarus("train", PLAN, "--env", "CartPole-v1", "--binding", BINDING, "--iterations", "3000",
+                    "--window", "1000", "--out", str(out), "--checkpoint", "1000", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "CartPole-v1: mean episode return" in result.stdout and "(the env's reward)" in result.stdout
+    assert "action:push-left" in result.stdout and "Steer" in result.stdout
+    model = json.loads(out.read_text())
+    assert model["world"] == {"env": "CartPole-v1", "binding": BINDING, "seed": 0}
+    assert model["reward"]["weights"] == {"failure": -1.0}  # the binding's [reward]
+    world = GymWorld("CartPole-v1", BINDING, seed=50)
+    GymAgent.load(out, world).greedy().run(500)
+    assert world.returns  # the model drives the env again, from the Python API
+
+
+def test_the_binding_names_its_env_and_a_reward_table_overrides_the_bindings(tmp_path):
+    table = tmp_path / "upright.toml"
+    table.write_text('name = "keep it up"\n[weights]\nreward = 1.0\n')
+    out = tmp_path / "m.json"
+    result = icarus("train", PLAN, "--binding", BINDING, "--reward", str(table), "--iterations", "600",
+                    "--window", "300", "--out", str(out), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(out.read_text())["reward"]["weights"] == {"reward": 1.0}
+
+
+@pytest.mark.parametrize("args, code, message", [
+    (("--env", "CartPole-v1"), 1, "--env needs a binding file"),
+    (("--env", "NoSuchEnv-v0", "--binding", BINDING), 1, "--env: Environment `NoSuchEnv` doesn't exist"),
+    (("--env", "Pendulum-v1", "--binding", BINDING), 1, "not Discrete"),
+    (("--env", "CartPole-v1", "--binding", BINDING, "--world", "x.py:make"), 2, "--env and --world name two worlds"),
+    (("--env", "CartPole-v1", "--binding", BINDING, "--density", "high"), 2, "--density sets up the freeway"),
+])
+def test_a_mistake_is_one_clear_line(tmp_path, args, code, message):
+    result = icarus("train", PLAN, *args, "--iterations", "10", cwd=tmp_path)
+    assert result.returncode == code, result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_the_freeway_still_needs_a_reward_table(tmp_path):
+    result = icarus("train", str(ROOT / "plans" / "drive.icarus"), "--iterations", "10", cwd=tmp_path)
+    assert result.returncode == 2 and "missing option --reward" in result.stderr
