@@ -65,8 +65,9 @@ def layout(settings: FreewaySettings) -> tuple[Component, ...]:
         parts += [Component(name, 0.0, high, doc + " (0 when missing)"),
                   Component(f"{name}.present", 0.0, 1.0, f"1 if {name} has a value, 0 if missing")]
     for name in CARS:
-        where = name.removeprefix("car-").replace("-", " ", 1)
-        parts += [Component(f"{name}.present", 0.0, 1.0, f"1 if there is a car {where}"),
+        direction, lane = name.split("-")[1:]
+        where = {"center": "in the agent's lane", "left": "in the lane to the left", "right": "in the lane to the right"}
+        parts += [Component(f"{name}.present", 0.0, 1.0, f"1 if a car is {direction} {where[lane]} within sensor range"),
                   Component(f"{name}.distance", -half, half, "signed gap to it (ft), positive ahead; 0 if none"),
                   Component(f"{name}.velocity", 0.0, fastest, "its speed (mph); 0 if none")]
     return tuple(parts)
