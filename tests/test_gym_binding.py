@@ -34,6 +34,11 @@ def test_an_expression_computes_what_python_would(text, value):
     assert Expression(text, NAMES)(SCOPE) == pytest.approx(value)
 
 
+def test_whole_numbers_are_floats_so_a_power_tower_overflows_at_once():
+    with pytest.raises(OverflowError):
+        Expression("9 ** 9 ** 9", NAMES)(SCOPE)
+
+
 def test_an_expression_knows_whether_it_is_a_truth_value_and_what_it_reads():
     assert Expression("obs[0] > 0", NAMES).boolean and Expression("not obs[0]", NAMES).boolean
     assert Expression("obs[0] > 0 and obs[1] < 0", NAMES).boolean

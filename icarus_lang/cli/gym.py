@@ -57,6 +57,7 @@ def gym_world(env_id: str | None, binding_file: str | None, seed: int):
 def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, iterations: int,
               seed: int, window: int, out_file: str | None, resume_file: str | None, config: str | None,
               checkpoint: int, min_met: int) -> None:
+    from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
     from icarus_lang.learning import Divergence
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
@@ -85,8 +86,6 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     cycles = iterations - start
     window = min(window, cycles)
     agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
-    from icarus_lang.agent import Tally
-
     tally, described = Tally(world.reward_features), {"env": env_id, "binding": binding_file, "seed": seed}
     first = None  # the env's returns of the episodes ended in the window start at world.returns[first]
     saved = None

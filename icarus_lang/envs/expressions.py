@@ -55,7 +55,8 @@ class Expression:
     def _compile(self, node: ast.expr, names: tuple[str, ...]) -> Callable[[Scope], object]:
         c = self._compile
         if isinstance(node, ast.Constant) and type(node.value) in (int, float, bool):
-            value = node.value
+            # Whole numbers as floats: 9 ** 9 ** 9 then overflows at once instead of computing for hours.
+            value = float(node.value) if type(node.value) is int else node.value
             return lambda scope: value
         if isinstance(node, ast.Name):
             if node.id not in names:
