@@ -9,19 +9,16 @@ the env's own mean episode return over the window, whatever reward trained.
 
 from __future__ import annotations
 
-import sys
-import time
 from pathlib import Path
 
 import click
-from rich.markup import escape
 
 from icarus_lang import display
-from icarus_lang.errors import ConfigError, IcarusError
+from icarus_lang.errors import ConfigError
 
-from .app import abort, console, errors, print_diagnostics_report, print_warnings, warn, warn_exploration
-from .progress import interrupts_between_cycles, progress
-from .user_world import behaviour, diagnostics_picture, model_path
+from .app import abort, console, print_diagnostics_report, print_warnings, warn, warn_exploration
+from .training_loop import diagnostics_picture, print_saved, train_with_progress
+from .user_world import behaviour, model_path
 
 
 def gym_options(command):
@@ -59,7 +56,6 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
               checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
-    from icarus_lang.learning import Divergence
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
     from icarus_lang.models import load_model, save_diagnostics, save_model
     from icarus_lang.rewards import load_reward, reward_table
@@ -87,8 +83,7 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     window = min(window, cycles)
     agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
     tally, described = Tally(world.reward_features), {"env": env_id, "binding": binding_file, "seed": seed}
-    first = None  # the env's returns of the episodes ended in the window start at world.returns[first]
-    saved = None
+    first = [0]  # the env's returns of the episodes ended in the window start at world.returns[first[0]]
 
     def save(picture: bool = False):
         model = agent.model(described, tally.summary())
@@ -96,44 +91,24 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
         report = agent.report()
         title = f"{reward.name} in {env_id}, seed {seed}: {agent.learner.cycle:,} cycles"
         save_diagnostics(report, out, diagnostics_picture(report, title) if picture else None)
-        return report, title
+        return model, report, title
 
-    try:
-        with progress() as shown, interrupts_between_cycles() as interrupted:
-            task = shown.add_task(f"training on {env_id}", total=iterations, completed=start, rate="")
-            started = time.perf_counter()
-            for done in range(1, cycles + 1):
-                if first is None and done > cycles - window:
-                    first = len(world.returns)
-                step = agent.step()
-                if done > cycles - window:
-                    tally.record(step)
-                if done % 500 == 0:
-                    recent = world.returns[-20:]
-                    mean = f"  mean return {sum(recent) / len(recent):,.1f}" if recent else ""
-                    shown.update(task, completed=start + done,
-                                 rate=f"{done / (time.perf_counter() - started):,.0f} cycles/s{mean}")
-                if checkpoint and (start + done) % checkpoint == 0 and done < cycles:
-                    saved = (start + done, *save())
-                if interrupted:
-                    raise KeyboardInterrupt
-            report, _ = save(picture=True)
-    except KeyboardInterrupt:
-        save(picture=True)
-        errors.print(f"[yellow]interrupted after {agent.learner.cycle:,} cycles: model saved to {escape(str(out))}; "
-                     f"rerun with --resume {escape(str(out))} to train its values on[/]")
-        sys.exit(130)
-    except IcarusError as error:
-        kept = f"the model saved at cycle {saved[0]:,} is kept in {out}" if saved else "no model was saved"
-        what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {agent.learner.cycle:,}"
-        abort(f"{what}: {error}; {kept}")
-    console.print(display.coefficients_table(agent.program, agent.trained_functions(), top=6))
+    def step() -> float | None:
+        if agent.cycle == cycles - window:
+            first[0] = len(world.returns)
+        done = agent.step()
+        if done.cycle > cycles - window:
+            tally.record(done)
+        return done.reward
+
+    model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=start, iterations=iterations,
+                                           label=f"on {env_id}", save=save, checkpoint=checkpoint, out=out,
+                                           resume_says="train its values on")
+    console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
     print_diagnostics_report(report, min_met)
-    returns = world.returns[first or 0:]
+    returns = world.returns[first[0]:]
     if returns:
         console.print(f"{env_id}: mean episode return {sum(returns) / len(returns):,.1f} (the env's reward) over the "
                       f"{len(returns):,} episodes ended in the last {window:,} cycles", highlight=False)
-    console.print(f"model saved to [bold]{escape(str(out))}[/] ({agent.learner.cycle:,} cycles trained), "
-                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
-                  highlight=False)
+    print_saved(out, model)
