@@ -69,8 +69,19 @@ def test_the_commands_shown_use_files_that_exist():
                 assert (ROOT / word).is_file(), command
 
 
+SECTION = README.split("## Gymnasium, both ways", 1)[1].split("\n## ", 1)[0]
+
+
+def test_the_readmes_python_runs_and_prints_its_number():
+    freeway, cartpole = blocks(SECTION, "python")
+    assert run(freeway).returncode == 0
+    result = run(cartpole)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == re.search(r"# (\d+) steps balanced", cartpole).group(1) + "\n"
+
+
 def test_the_readme_gives_the_measured_numbers():
-    section = README.split("## Gymnasium, both ways", 1)[1].split("\n## ", 1)[0]
+    section = SECTION
     table = re.findall(r"^\| (CartPole-v1|MountainCar-v0) .*$", section, re.M)
     assert table == ["CartPole-v1", "MountainCar-v0"]
     assert "benchmarks/gym_examples.py" in section and "docs/gymnasium.md" in section
