@@ -93,10 +93,12 @@ def test_a_long_chain_of_plans_checks_in_linear_time():
     # Reachability used to sweep every plan once per round, a round per plan of the chain.
     def cpu(plans):
         source = "\n".join(f"P{i} () :means [ P{i + 1}() ]" for i in range(plans)) + f"\nP{plans} () :means [ cruise() ]"
-        program = icarus_lang.parse(source)
-        started = time.process_time()
-        icarus_lang.check(program, freeway_vocabulary())
-        return time.process_time() - started
+        program, vocabulary, times = icarus_lang.parse(source), freeway_vocabulary(), []
+        for _ in range(3):  # the fastest of three: a collection of the suite's garbage can land in any one
+            started = time.process_time()
+            icarus_lang.check(program, vocabulary)
+            times.append(time.process_time() - started)
+        return min(times)
 
     small, large = cpu(200), cpu(1600)  # 1,600 plans: 14,400 tokens, within the limit
     assert large < 8 * small * 3, (small, large)  # 8 times the plans: quadratic would be 64 times
