@@ -93,6 +93,9 @@ class FreewaySettings:
     speed_sd: float = 7.0  #: standard deviation of desired speeds (mph)
     speed_min: float = 40.0  #: desired speeds are truncated below this (mph)
     speed_max: float = 70.0  #: and above this (mph)
+    # Without it the ring's cars keep their desired speeds for the whole run: each lane settles into
+    # one platoon at its slowest car's speed and stays there (docs/learning.md, "Runs of one reward").
+    turnover: float = 0.0  #: mean time a traffic car stays before a new car with a fresh desired speed takes its place (s); 0: never
     idm: IDM = field(default_factory=IDM)
     mobil: MOBIL = field(default_factory=MOBIL)
     agent: Agent = field(default_factory=Agent)
@@ -108,6 +111,8 @@ class FreewaySettings:
         for name in ("road_length", "dt", "car_length", "speed_mean"):
             if getattr(self, name) <= 0:
                 return f"{name} must be positive"
+        if self.turnover < 0:
+            return "turnover must not be negative (0: never)"
         if not 0 < self.density <= 60:
             return "density must lie in (0, 60] cars per mile per lane"
         if self.speed_sd < 0 or not self.speed_min < self.speed_max:

@@ -38,6 +38,7 @@ class Road:
         self.x, self.v, self.v0, self.lane = self.X[:n], self.V[:n], self.V0[:n], self.LANE[:n]
         self.x[:], self.lane[:] = x, lane
         self.v0[:] = _desired_speeds(s, rng, n) * MPH
+        self.rng = rng  # the world's: turnover draws from it, so a checkpoint's stream state covers it
         self.v[:] = self.v0 * 0.8
         self.home = self._home_lanes()
         self.m = n  # entries in use: the traffic's, then the agent's one or two
@@ -117,6 +118,8 @@ class Road:
         agent's car has entered, the order is sorted afresh every step.
         """
         s = self.settings
+        if s.turnover > 0:
+            self._turn_over()
         if self.stale or self._agent_lanes is None:
             layout = self.build()
         else:
@@ -137,6 +140,17 @@ class Road:
         dx = self._dx
         kernels.integrate(self.x, self.v, accel, s.dt, s.road_length, dx)
         return dx
+
+    def _turn_over(self) -> None:
+        """Each car leaves with probability dt / turnover this step; a new one with a fresh desired speed
+        (and the home lane that goes with it) takes its place, position and speed: an open freeway's
+        turnover on a ring, at constant density."""
+        s = self.settings
+        leaving = np.flatnonzero(self.rng.random(self.n) < s.dt / s.turnover)
+        if len(leaving):
+            self.v0[leaving] = _desired_speeds(s, self.rng, len(leaving)) * MPH
+            self.home = self._home_lanes()
+            self._moves = None  # MOBIL's candidate moves depend on the home lanes
 
     def _lane_changes(self, x, v, v0, accel, layout: RoadLayout) -> list[tuple[int, int]]:
         """MOBIL's lane changes this cycle."""
