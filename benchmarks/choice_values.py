@@ -9,11 +9,15 @@ offers rarely taken options values further from it (docs/learning.md, "Why the r
 decide the behaviour").
 
 Run:  python benchmarks/choice_values.py --driver crowd-lover --density low --seed 600 [--config FILE]
+          [--plan plans/drive-flexible.icarus] [--explore-seed 601]
+``--explore-seed E`` seeds the learner's exploration with E + 7919 instead of the world's seed + 7919
+(as benchmarks/seed_variance.py does), to compare two learners in one world.
 """
 
 from __future__ import annotations
 
 import argparse
+import random
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -23,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
 from icarus_lang.freeway.params import FreewaySettings  # noqa: E402
-from icarus_lang.freeway.train import Training  # noqa: E402
+from icarus_lang.freeway.train import EXPLORATION_SEED, Training  # noqa: E402
 from icarus_lang.rewards import load_reward  # noqa: E402
 from icarus_lang.settings import load_settings  # noqa: E402
 
@@ -36,12 +40,16 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=32_000)
     parser.add_argument("--window", type=int, default=20_000)
     parser.add_argument("--config", default=None, help="TOML file with [learner] settings")
+    parser.add_argument("--plan", default="plans/drive.icarus", help="the skill (road rage: plans/drive-flexible.icarus)")
+    parser.add_argument("--explore-seed", type=int, default=None, help="exploration seed (+ 7919); default: --seed")
     args = parser.parse_args()
     reward = load_reward(ROOT / f"rewards/{args.driver}.toml", FEATURES)
     learner_settings = load_settings(args.config, ("learner",)).learner
-    training = Training(ROOT / "plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density(args.density),
+    training = Training(ROOT / args.plan, reward=reward, freeway=FreewaySettings().with_density(args.density),
                         learner=learner_settings, seed=args.seed, cycles=args.cycles,
                         window=args.window, diagnostics=None)
+    if args.explore_seed is not None:  # nothing has drawn from the learner's stream yet
+        training.learner.random = random.Random(args.explore_seed + EXPLORATION_SEED)
     learner, start = training.learner, args.cycles - args.window
     trained = defaultdict(int)  # option key -> times taken over the whole run
     choices = []  # (cycle, option key, value offered) in the window

@@ -83,7 +83,7 @@ def run(driver: str, density: str, world_seed: int, explore_seed: int, cycles: i
     return {"driver": driver, "density": density, "world": world_seed, "explore": explore_seed,
             "lane_changes": metrics["lane_changes"], "cutoffs": metrics["cutoffs"],
             "speed_deviation": metrics["speed_deviation"], "window_reward": window_reward(reward.weights, means),
-            "collisions": metrics["collisions"], "choices": choices}
+            "collisions": metrics["collisions"], "choices": choices, "metrics": metrics}
 
 
 def _run_saved(args: tuple) -> dict:
@@ -179,10 +179,10 @@ def render(rows: list[dict], choices: list[dict]) -> str:
             lines.append(f"{density:<8} {metric:<16} {med['world']:>5.2f}  {med['explore']:>7.2f}  "
                          f"{med['residual']:>8.2f}")
     lines += ["", "real choices met in the window per world seed (median / min over drivers and exploration seeds),",
-              "and how often a lane change was among the options applicable (window; whole run's median):"]
+              "and how many lane-change options applied at them (move-left and move-right counted apart; window, and the whole run's median):"]
     for c in choices:
         lines.append(f"{c['density']:<5} world {c['world']}: choices {c['met_median']:.0f} / {c['met_min']}, "
-                     f"lane-change options {c['lane_options_median']:.0f} / {c['lane_options_min']} "
+                     f"lane-change options applicable {c['lane_options_median']:.0f} / {c['lane_options_min']} "
                      f"(run {c['lane_options_training_median']:.0f})")
     return "\n".join(lines)
 
