@@ -144,3 +144,39 @@ def test_a_model_saved_before_these_settings_loads_with_the_old_behaviour(tmp_pa
     path.write_text(json.dumps(data))
     learner = load_model(path).learner
     assert (learner.reward_centering, learner.exploring_pick) == (0.0, "uniform")
+
+
+def counted_steps(counts: str, cycles: int) -> tuple[dict[str, list[float]], Learner]:
+    """Weights after ``cycles`` cycles of random picks, the alpha schedule reaching 0 at 400 (of cycles or of
+    updates); lam 0, so that no trace carries earlier steps on."""
+    settings = SharshaSettings(alpha=Schedule(0.1, 0.0, cycles=400), alpha_counts=counts, lam=0.0, gamma=GAMMA,
+                               epsilon=Schedule(1.0, 1.0, shape="constant"))  # uniformly random picks
+    _, learner, _ = train(CONTINUOUS, settings, cycles, seed=4)
+    learner.finite()
+    return {key: list(vf.weights) for key, vf in learner.functions.items()}, learner
+
+
+def test_alpha_by_cycles_stops_every_value_function_when_the_schedule_ends():
+    early, _ = counted_steps("cycles", 401)
+    late, _ = counted_steps("cycles", 1200)
+    assert early == late
+
+
+def test_alpha_by_updates_keeps_an_option_learning_until_its_own_count_ends_the_schedule():
+    """Each option is taken in about half the cycles, so its own count reaches 400 near cycle 800: it still
+    learns after cycle 400, and stops once its count has passed 400, as the frame met every cycle does."""
+    early, _ = counted_steps("updates", 401)
+    middle, learner = counted_steps("updates", 1200)
+    late, _ = counted_steps("updates", 1600)
+    options = [key for key in early if key.split(">")[-1].startswith(("left@", "right@"))]
+    assert len(options) == 2
+    assert all(learner.functions[key].count > 400 for key in options)
+    assert all(early[key] != middle[key] for key in options)
+    assert middle == late
+
+
+def test_alpha_by_updates_needs_the_counts_and_separate_values():
+    assert SharshaSettings(alpha_counts="updates").check() is None
+    assert "normalize" in SharshaSettings(alpha_counts="updates", normalize=False).check()
+    assert "separate" in SharshaSettings(alpha_counts="updates", values="additive").check()
+    assert "alpha_counts" in SharshaSettings(alpha_counts="visits").check()

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 EXPLORATION = ("epsilon-greedy", "softmax", "greedy")
 VALUES = ("additive", "separate")
 TRACES = ("accumulating", "replacing")
+ALPHA_COUNTS = ("cycles", "updates")
 EXPLORING_PICKS = ("uniform", "least-tried")
 SHAPES = ("constant", "linear", "exponential")
 
@@ -43,6 +44,10 @@ class SharshaSettings:
     # 0.95 with state features won more seeds at design seeds 500-504 (42 of 60 against 35) but not at
     # the fresh seeds 9000-9009 (63 of 120 against 60, and single runs identified their driver less
     # often): docs/learning.md, "Why the reward did not decide the behaviour".
+    # A value function in the stack every cycle counts as many updates as cycles; an option taken a
+    # few hundred times keeps the schedule's start under "updates" (per-pair step sizes, as in the
+    # convergence conditions of Singh et al. 2000): docs/learning.md, "Runs of one reward table".
+    alpha_counts: str = "cycles"  #: what the alpha schedule counts: cycles (the run's) or updates (each value function's own observations)
     gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda
     # Every value carries the mean reward / (1 - gamma), about 100 times it; options updated rarely lag
@@ -80,6 +85,10 @@ class SharshaSettings:
             return f"exploring_pick must be one of {', '.join(EXPLORING_PICKS)}"
         if self.exploring_pick == "least-tried" and not self.normalize:
             return "exploring_pick = least-tried counts the options' observations, which need normalize on"
+        if self.alpha_counts not in ALPHA_COUNTS:
+            return f"alpha_counts must be one of {', '.join(ALPHA_COUNTS)}"
+        if self.alpha_counts == "updates" and (not self.normalize or self.values == "additive"):
+            return "alpha_counts = updates counts the value functions' observations: it needs normalize on and separate values"
         if self.traces not in TRACES:
             return f"traces must be one of {', '.join(TRACES)}"
         for name in ("alpha", "epsilon", "temperature"):

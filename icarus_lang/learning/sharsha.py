@@ -238,7 +238,10 @@ class Learner:
         else:
             # Each frame's own estimate, with the weights as they are now (Sutton & Barto's Sarsa(lambda)).
             own = [self.value(e) for e in previous]
-            rates = [alpha / max(1.0, sum(map(mul, e.x, e.x))) for e in previous]
+            if s.alpha_counts == "updates":  # each frame's step by its own value function's count
+                rates = [s.alpha.at(e.vf.count) / max(1.0, sum(map(mul, e.x, e.x))) for e in previous]
+            else:
+                rates = [alpha / max(1.0, sum(map(mul, e.x, e.x))) for e in previous]
         delta_p = self.td_error = target - own[-1]
         if not math.isfinite(delta_p):
             raise Divergence(f"cycle {self.cycle}: the value of {previous[-1].vf.key} diverged "
