@@ -13,6 +13,7 @@ from icarus_lang import display
 
 from . import user_world
 from .app import abort, console, errors, main, plan_file, print_warnings
+from .gym import gym_options, one_world, run_gym
 from .progress import progress
 from .user_world import is_freeway, refuse_freeway_options, world_option
 
@@ -34,16 +35,23 @@ from .user_world import is_freeway, refuse_freeway_options, world_option
 @click.option("--model", "model_file", type=click.Path(exists=True, dir_okay=False),
               help="Drive with a trained model: greedy choices by learned value, learning off.")
 @world_option
+@gym_options
 @click.option("--reward", "reward_file", type=click.Path(exists=True, dir_okay=False),
-              help="With --world MODULE:FACTORY: also report this reward table's reward per cycle and per episode.")
+              help="With --world MODULE:FACTORY: also report this reward table's reward per cycle and per episode "
+                   "(with --env: instead of the binding's).")
 def run(file: Path, density: str, cycles: int, seed: int, window: int | None, config: str | None,
-        trace: bool, watch: bool, speed: float, model_file: str | None, world: str, reward_file: str | None) -> None:
+        trace: bool, watch: bool, speed: float, model_file: str | None, world: str, env_id: str | None,
+        binding_file: str | None, reward_file: str | None) -> None:
     """Drive the freeway (or a world of yours, --world) with a plan file and report behaviour.
 
     Without --model the first applicable option is taken at every choice
     point; with one, the option of highest learned value. A world of yours
     reports each action's share of the cycles and each reward feature's mean.
     """
+    if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
+        one_world(world)
+        refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density", "config", "watch", "speed"))
+        return run_gym(file, env_id, binding_file, reward_file, cycles, seed, window, trace, model_file)
     if not is_freeway(world):
         refuse_freeway_options(world, ("density", "config", "watch", "speed"))
         return user_world.run(file, world, cycles, seed, window, trace, model_file, reward_file)

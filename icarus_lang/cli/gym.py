@@ -18,7 +18,7 @@ from icarus_lang.errors import ConfigError
 
 from .app import abort, console, print_diagnostics_report, print_warnings, warn, warn_exploration
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
-from .user_world import behaviour, model_path
+from .user_world import behaviour, drive_world, model_path
 
 
 def gym_options(command):
@@ -49,6 +49,46 @@ def gym_world(env_id: str | None, binding_file: str | None, seed: int):
     except gymnasium.error.Error as error:
         raise ConfigError("--env", "", str(error)) from None
     return GymWorld(env, binding, seed=seed), env_id
+
+
+def one_world(world: str, vocabulary_file: str | None = None) -> None:
+    """--env with --world (or --vocabulary) names two sets of names: a usage error, not a guess."""
+    if world != "freeway":
+        abort("--env and --world name two worlds: give one", 2)
+    if vocabulary_file:
+        abort("--env and --vocabulary name two vocabularies: give one", 2)
+
+
+def env_vocabulary(env_id: str | None, binding_file: str | None, world: str, vocabulary_file: str | None):
+    """``icarus check --env ID --binding FILE``: the names the binding gives the env."""
+    one_world(world, vocabulary_file)
+    return gym_world(env_id, binding_file, 0)[0].vocabulary
+
+
+def run_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, cycles: int,
+            seed: int, window: int | None, trace: bool, model_file: str | None) -> None:
+    """``icarus run --env ID --binding FILE``: the skill (or a model, greedy) on the env; the behaviour
+    of ``--world``, its reward by default the binding's, and the env's mean episode return."""
+    from icarus_lang.rewards import load_reward, reward_table
+
+    world, env_id = gym_world(env_id, binding_file, seed)
+    if reward_file:
+        reward = load_reward(reward_file, world.reward_features)
+    else:
+        reward = reward_table(world.default_reward, world.reward_features, f"{env_id} reward", file=binding_file)
+    first = [0]
+
+    def from_cycle(cycle: int) -> None:  # the episodes ended in the window start at world.returns[first[0]]
+        first[0] = len(world.returns)
+
+    drive_world(file, world, env_id, cycles, seed, window, trace, model_file, reward, from_cycle)
+    print_env_returns(world.returns[first[0]:], env_id, f"{window:,} cycles" if window else f"{cycles:,} cycles")
+
+
+def print_env_returns(returns: list[float], env_id: str, span: str) -> None:
+    if returns:
+        console.print(f"{env_id}: mean episode return {sum(returns) / len(returns):,.1f} (the env's reward) over the "
+                      f"{len(returns):,} episodes ended in the last {span}", highlight=False)
 
 
 def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, iterations: int,
@@ -107,8 +147,5 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
     print_diagnostics_report(report, min_met)
-    returns = world.returns[first[0]:]
-    if returns:
-        console.print(f"{env_id}: mean episode return {sum(returns) / len(returns):,.1f} (the env's reward) over the "
-                      f"{len(returns):,} episodes ended in the last {window:,} cycles", highlight=False)
+    print_env_returns(world.returns[first[0]:], env_id, f"{window:,} cycles")
     print_saved(out, model)

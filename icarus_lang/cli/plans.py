@@ -21,6 +21,7 @@ from .app import (
     print_warnings,
     warn,
 )
+from .gym import env_vocabulary, gym_options
 
 world_option = click.option("--world", default="freeway", show_default=True, metavar="freeway|none|MODULE:FACTORY",
                             help="Check names against this world's sensors and actions ('none': plans and built-ins "
@@ -54,12 +55,18 @@ def vocabulary(world: str, vocabulary_file: str | None):
 @world_option
 @vocabulary_option
 @top_option
-def check(file: Path, world: str, vocabulary_file: str | None, top: str | None) -> None:
+@gym_options
+def check(file: Path, world: str, vocabulary_file: str | None, top: str | None, env_id: str | None,
+          binding_file: str | None) -> None:
     """Check a plan file: syntax, names, arity, binding, reachability.
 
     Exits 0 when the file is clean, 1 with diagnostics (printed on stderr).
     """
-    program = icarus_lang.load(file, vocabulary(world, vocabulary_file), top)
+    if env_id or binding_file:  # the names a binding gives a Gymnasium env (docs/gymnasium.md)
+        names = env_vocabulary(env_id, binding_file, world, vocabulary_file)
+    else:
+        names = vocabulary(world, vocabulary_file)
+    program = icarus_lang.load(file, names, top)
     if program.warnings:
         print_diagnostics(program.warnings)
         sys.exit(1)

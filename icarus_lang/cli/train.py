@@ -26,7 +26,7 @@ from .app import (
     warn,
     warn_exploration,
 )
-from .gym import gym_options, train_gym
+from .gym import gym_options, one_world, train_gym
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, world_option
 
@@ -66,8 +66,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str, se
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
     if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
-        if not is_freeway(world):
-            abort("--env and --world name two worlds: give one", 2)
+        one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
         return train_gym(file, env_id, binding_file, reward_file, iterations, seed, window, out_file, resume_file,
                          config, checkpoint, min_met)

@@ -61,14 +61,21 @@ def behaviour(tally, title: str):
 
 def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None, trace: bool,
         model_file: str | None, reward_file: str | None) -> None:
-    from icarus_lang.agent import Agent, Tally
     from icarus_lang.world_loader import load_world
 
-    world = load_world(world_spec, seed)
+    drive_world(file, load_world(world_spec, seed), world_spec, cycles, seed, window, trace, model_file, reward_file)
+
+
+def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: int | None, trace: bool,
+                model_file: str | None, reward, window_starts=None) -> None:
+    """``icarus run`` in a world already built: its behaviour (a Tally) over the window, or a trace.
+    ``window_starts(cycle)`` is called before the window's first cycle."""
+    from icarus_lang.agent import Agent, Tally
+
     if model_file:
         agent = Agent.load(model_file, world, program=file).greedy()
     else:  # a fresh agent's greedy copy: the first applicable option, its reward measured
-        agent = Agent(file, world, reward=reward_file).greedy()
+        agent = Agent(file, world, reward=reward).greedy()
     print_warnings(agent.program)
     tally, record_from = Tally(world.reward_features), cycles - window if window else 0
     try:
@@ -77,6 +84,8 @@ def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None,
         with progress() as shown:
             task = shown.add_task("running", total=cycles, rate="") if not trace else None
             for cycle in range(cycles):
+                if cycle == record_from and window_starts is not None:
+                    window_starts(cycle)
                 step = agent.step()
                 if cycle >= record_from:
                     tally.record(step)
@@ -89,7 +98,7 @@ def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None,
         errors.print(f"[yellow]interrupted after {agent.cycle} cycles[/]")
         console.print(behaviour(tally, f"behaviour over {tally.cycles:,} cycles"))
         sys.exit(130)
-    console.print(behaviour(tally, f"{file.name} in {world_spec}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
+    console.print(behaviour(tally, f"{file.name} in {label}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
 
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
