@@ -11,7 +11,9 @@ from rich.markup import escape
 from icarus_lang import display
 
 from .app import abort, console, errors, main, warn_exploration
+from .gym import gym_options
 from .progress import progress
+from .user_world import is_freeway, world_option
 
 
 def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str, address_help: str):
@@ -33,10 +35,11 @@ def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str,
     return decorate
 
 
-@main.command(short_help="Run the paper's experiments and check its claims.")
+@main.command(short_help="Run the paper's experiments (or train a skill in your world many times).")
+@click.argument("plan", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
               help="TOML file: an [experiment] table (drivers, runs, cycles, window, densities, plan, ...), "
-                   "and [freeway] and [learner] settings for every run.")
+                   "and [freeway] and [learner] settings for every run ([learner] only in a world of yours).")
 @click.option("--drivers", help="Comma-separated reward table names (default: the paper's six).")
 @click.option("--runs", type=click.IntRange(1), help="Runs per driver and density (default 10).")
 @click.option("--cycles", type=click.IntRange(1), help="Cycles per run (default 32,000).")
@@ -48,25 +51,38 @@ def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str,
               help="Also drive fixed policies on the same seeds, to check the learned policies against "
                    "(default: yes).")
 @click.option("--policies", help="Comma-separated fixed policies: first, random, prefer-K (default: first,random).")
-@where_it_runs("results", "Results folder; rerunning resumes, skipping the runs saved there.",
+@where_it_runs("results", "Results folder; rerunning resumes, skipping the runs saved there (in a world of yours, "
+                          "default results/<plan>).",
                "Local processes (default: every core).",
                "Run on a local process pool, or on a Ray cluster (pip install 'icarus-lang[ray]').",
                "With --backend ray: the cluster to join (default: start one here).")
-@click.option("--world", default="freeway", show_default=True, metavar="freeway",
-              help="Experiments are freeway-only for now.")
-def experiment(config, drivers, runs, cycles, window, densities, seed, road_rage, fixed_policies, policies, out_dir,
-               workers, backend, address, world) -> None:
-    """Reproduce the paper's experiments: train every driver many times, summarise, check the claims."""
-    if world != "freeway":
-        abort(f"--world {world}: experiments are freeway-only for now (their protocol, metrics and claims are the "
-              "paper's); train a skill in your world with icarus train PLAN --world MODULE:FACTORY --seed N, "
-              "once per seed", 2)
+@world_option
+@gym_options
+@click.option("--reward", "rewards", multiple=True, type=click.Path(exists=True, dir_okay=False),
+              metavar="FILE.toml", help="With PLAN in a world of yours (--world, --env): a reward table to train "
+                                        "by; once per table.")
+def experiment(plan, config, drivers, runs, cycles, window, densities, seed, road_rage, fixed_policies, policies,
+               out_dir, workers, backend, address, world, env_id, binding_file, rewards) -> None:
+    """Reproduce the paper's experiments: train every driver many times, summarise, check the claims.
+
+    With PLAN --world MODULE:FACTORY (or --env ID --binding FILE) and --reward
+    once per table: train the skill on each table --runs times in your world,
+    and compare the tables' reward and behaviour (docs/worlds.md).
+    """
+    split = lambda text: tuple(t.strip() for t in text.split(",") if t.strip()) if text else None  # noqa: E731
+    if not is_freeway(world) or env_id or binding_file:
+        from .world_experiment import world_experiment
+
+        return world_experiment(plan, world, env_id, binding_file, rewards, config, runs, cycles, window, seed,
+                                fixed_policies, split(policies), out_dir, workers, backend)
+    if plan is not None or rewards:
+        abort("PLAN and --reward are for an experiment in a world of yours (--world MODULE:FACTORY or --env ID); "
+              "the freeway's plan and drivers come from --config's [experiment] table and --drivers", 2)
     from icarus_lang.experiments import tables
     from icarus_lang.experiments.report import write_report
     from icarus_lang.experiments.runner import run_jobs
     from icarus_lang.settings import load_settings
 
-    split = lambda text: tuple(t.strip() for t in text.split(",") if t.strip()) if text else None  # noqa: E731
     settings = load_settings(config)
     protocol = settings.experiment.with_options(drivers=split(drivers), runs=runs, cycles=cycles, window=window,
                                                 densities=split(densities), seed=seed, road_rage=road_rage,

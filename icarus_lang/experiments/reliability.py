@@ -44,22 +44,28 @@ def identification(results: list[dict]) -> dict[str, dict]:
     out = {}
     for density, runs in _paper_runs(results).items():
         drivers = [r["job"]["driver"] for r in runs]
-        x = np.array([[_feature(r["metrics"], m) for m in METRICS] for r in runs])
-        sd = x.std(axis=0)
-        z = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
-        names = list(dict.fromkeys(drivers))
-        confusion = {d: dict.fromkeys(names, 0) for d in names}
-        for i, truth in enumerate(drivers):
-            others = [j for j in range(len(runs)) if j != i]
-            # Candidates in order of first appearance, the first nearest winning a tie, as separability.py does.
-            candidates = list(dict.fromkeys(drivers[j] for j in others))
-            distances = [((z[i] - z[[j for j in others if drivers[j] == d]].mean(axis=0)) ** 2).sum()
-                         for d in candidates]
-            confusion[truth][candidates[int(np.argmin(distances))]] += 1
-        hits = sum(confusion[d][d] for d in names)
-        out[density] = {"accuracy": hits / len(runs), "hits": hits, "runs": len(runs), "chance": 1 / len(names),
-                        "confusion": confusion}
+        out[density] = nearest_centroid(drivers, [[_feature(r["metrics"], m) for m in METRICS] for r in runs])
     return out
+
+
+def nearest_centroid(drivers: list[str], rows: list[list[float]]) -> dict:
+    """Leave-one-out nearest centroid of each run's row (z-scored over the runs) among the drivers':
+    accuracy, hits, runs, chance and the confusion matrix {true driver: {guessed: runs}}."""
+    x = np.array(rows, dtype=float)
+    sd = x.std(axis=0)
+    z = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+    names = list(dict.fromkeys(drivers))
+    confusion = {d: dict.fromkeys(names, 0) for d in names}
+    for i, truth in enumerate(drivers):
+        others = [j for j in range(len(drivers)) if j != i]
+        # Candidates in order of first appearance, the first nearest winning a tie, as separability.py does.
+        candidates = list(dict.fromkeys(drivers[j] for j in others))
+        distances = [((z[i] - z[[j for j in others if drivers[j] == d]].mean(axis=0)) ** 2).sum()
+                     for d in candidates]
+        confusion[truth][candidates[int(np.argmin(distances))]] += 1
+    hits = sum(confusion[d][d] for d in names)
+    return {"accuracy": hits / len(drivers), "hits": hits, "runs": len(drivers), "chance": 1 / len(names),
+            "confusion": confusion}
 
 
 def spread(results: list[dict]) -> dict[str, dict[str, dict[str, dict]]]:

@@ -181,7 +181,7 @@ def run_jobs(jobs: list[Job], out: Path, root: str = ".", workers: int | None = 
     if backend == "ray":
         _run_ray(pending, root, address, finish)
     elif backend == "local":
-        _run_local(pending, root, workers, finish)
+        run_local(pending, root, workers, finish)
     else:
         raise IcarusError(f"unknown backend {backend!r}; expected {' or '.join(BACKENDS)}")
     return _in_protocol_order(outcome, jobs)
@@ -211,15 +211,17 @@ def _read(path: Path, job: Job, root: str) -> dict | None:
     return saved if saved.get("inputs") == current else None
 
 
-def _run_local(pending: list[Job], root: str, workers: int | None, finish) -> None:
+def run_local(pending: list, root: str, workers: int | None, finish, run=None) -> None:
+    """Each job through ``run(job, root)`` (default: :func:`run_job`, a freeway run), on a pool of ``workers``
+    processes; ``finish(job, result, failure)`` as each ends."""
     workers = min(workers or os.cpu_count() or 1, len(pending))
     if workers == 1:
         for job in pending:
-            finish(job, *_guarded(job, root))
+            finish(job, *_guarded(job, root, run))
         return
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),))
     try:
-        futures = {pool.submit(_guarded, job, root): job for job in pending}
+        futures = {pool.submit(_guarded, job, root, run): job for job in pending}
         for future in as_completed(futures):
             finish(futures[future], *future.result())
     except BaseException:
@@ -267,10 +269,10 @@ def _stop(pool: ProcessPoolExecutor) -> None:
             process.join(5)
 
 
-def _guarded(job: Job, root: str):
+def _guarded(job: Job, root: str, run=None):
     """(result, None) or (None, Failure): one run's failure must not stop the others."""
     try:
-        return run_job(job, root), None
+        return (run or run_job)(job, root), None
     except Exception as error:  # any failure of a run is reported with its seed, not raised
         return None, Failure(job, f"{type(error).__name__}: {error}", traceback.format_exc())
 

@@ -1,0 +1,89 @@
+"""An experiment in any world (``any_world_report.py``) as rich tables, for the CLI to print."""
+
+from __future__ import annotations
+
+from rich.table import Table
+
+from .any_world_report import WorldReport
+from .policies import cell
+
+
+def _g(value) -> str:
+    if isinstance(value, int):
+        return f"{value:,}"
+    return "-" if value is None else f"{value:.3g}"
+
+
+def _range(found: dict) -> str:
+    """median (min-max), as the freeway's summary shows a spread over runs."""
+    if not found.get("n"):
+        return "-"
+    if found["min"] == found["max"]:
+        return _g(found["median"])
+    return f"{_g(found['median'])} ({_g(found['min'])} to {_g(found['max'])})"
+
+
+def reward_table(report: WorldReport, window: int) -> Table:
+    table = Table(title=f"reward per cycle over the last {window:,} cycles, and per episode, over runs",
+                  title_justify="left")
+    for column in ("reward table", "runs", "reward: min", "median", "max", "return per episode: median (min to max)"):
+        table.add_column(column, justify="left" if column == "reward table" else "right")
+    for driver in report.drivers:
+        r = report.reward[driver]
+        table.add_row(driver, str(r["n"]), _g(r["min"]), _g(r["median"]), _g(r["max"]),
+                      _range(report.returns[driver]))
+    return table
+
+
+def behaviour_table(report: WorldReport, window: int) -> Table:
+    """Each Tally metric per table (and fixed policy): median (min to max) over runs."""
+    columns = [*report.drivers, *report.policies]
+    table = Table(title=f"behaviour over the last {window:,} cycles: median (min to max) over runs",
+                  title_justify="left")
+    table.add_column("metric")
+    for name in columns:
+        table.add_column(name, justify="right")
+    metrics = list(dict.fromkeys(k for d in columns for k in report.behaviour[d]))
+    for metric in metrics:
+        table.add_row(metric, *(_range(report.behaviour[d].get(metric, {})) for d in columns))
+    return table
+
+
+def quality_table(report: WorldReport) -> Table:
+    rows = report.quality
+    table = Table(title="policy quality: each table's own reward per cycle over the window, trained against fixed "
+                        "policies on the same seeds", title_justify="left")
+    names = sorted({p for r in rows for p in r["fixed"]})
+    for column in ("reward table", "trained mean (min/median/max)", *names, "beats all"):
+        table.add_column(column, justify="left" if column == "reward table" else "right")
+    for r in rows:
+        t = r["trained"]
+        beats = "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}"
+        table.add_row(r["driver"], f"{t['mean']:.3g} ({t['min']:.3g}/{t['median']:.3g}/{t['max']:.3g})",
+                      *(cell(r, p) + ")" if p in r["fixed"] else "-" for p in names), beats)
+    return table
+
+
+def identification_table(report: WorldReport) -> Table | None:
+    ident = report.identification
+    if ident is None:
+        return None
+    names = list(ident["confusion"])
+    table = Table(title=f"reward table identified from one run: {ident['accuracy']:.0%} ({ident['hits']}/"
+                        f"{ident['runs']}, chance {ident['chance']:.0%})", title_justify="left",
+                  caption="nearest centroid, leave one out, over action shares and feature means; rows: true, "
+                          "columns: guessed", caption_justify="left", min_width=100)
+    table.add_column("reward table")
+    for name in names:
+        table.add_column(name, justify="right")
+    for truth in names:
+        table.add_row(truth, *(str(ident["confusion"][truth][g]) for g in names))
+    return table
+
+
+def world_tables(report: WorldReport, window: int) -> list[Table]:
+    tables = [reward_table(report, window), behaviour_table(report, window)]
+    if report.quality:
+        tables.append(quality_table(report))
+    found = identification_table(report)
+    return tables + ([found] if found is not None else [])
