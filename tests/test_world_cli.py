@@ -126,7 +126,7 @@ def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):
     (("run", PLAN, "--density", "high"), "--density sets up the freeway"),
     (("run", PLAN, "--watch"), "--watch sets up the freeway"),
     (("train", PLAN, "--reward", THRIFTY, "--density", "low"), "--density sets up the freeway"),
-    (("experiment",), "experiments are freeway-only for now"),
+    (("experiment", PLAN, "--reward", THRIFTY, "--densities", "low"), "--densities is the freeway experiment's"),
 ])
 def test_freeway_options_are_refused_for_a_users_world(tmp_path, command, says):
     result = icarus(*command, "--world", WORLD, cwd=tmp_path)
