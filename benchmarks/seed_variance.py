@@ -50,6 +50,7 @@ def run(driver: str, density: str, world_seed: int, explore_seed: int, cycles: i
     import random
 
     from icarus_lang.experiments.policies import window_reward
+    from icarus_lang.experiments.runner import feature_means
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.freeway.run import parse_density
     from icarus_lang.freeway.train import EXPLORATION_SEED, Training
@@ -63,13 +64,7 @@ def run(driver: str, density: str, world_seed: int, explore_seed: int, cycles: i
                         learner=settings.learner)
     # The learner's stream only: nothing has drawn from it yet when the Training is built.
     training.learner.random = random.Random(explore_seed + EXPLORATION_SEED)
-    sums = dict.fromkeys(FEATURES, 0.0)
-    for cycle in range(cycles):
-        features = training.step().features
-        if cycle >= cycles - window:
-            for name in sums:
-                sums[name] += features[name]
-    means = {name: total / window for name, total in sums.items()}
+    means = feature_means(training.step, cycles, window)
     metrics = training.drive.metrics.summary()
     choices: dict[str, dict[str, int]] = {}
     for row in training.report().choices:

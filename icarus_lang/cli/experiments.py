@@ -10,9 +10,9 @@ from rich.markup import escape
 
 from icarus_lang import display
 
-from .app import abort, console, errors, main, warn_exploration
+from .app import abort, console, main, warn_exploration
 from .gym import gym_options
-from .progress import progress
+from .progress import counting_runs, progress
 from .user_world import is_freeway, world_option
 
 
@@ -97,16 +97,7 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
     with progress() as shown:
         task = shown.add_task("experiment", total=len(jobs), rate="", unit="run")
         started = time.perf_counter()
-        done = {"n": 0, "cycles": 0}
-
-        def on_done(job, result, failure):
-            done["n"] += 1
-            if failure:
-                errors.print(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}")
-            else:
-                done["cycles"] += job.cycles
-            rate = done["cycles"] / max(time.perf_counter() - started, 1e-9)
-            shown.update(task, advance=1, rate=f"{rate:,.0f} cycles/s")
+        on_done = counting_runs(shown, task, started)
 
         from icarus_lang.experiments.runner import result_path
 

@@ -16,9 +16,9 @@ import click
 from icarus_lang import display
 from icarus_lang.errors import ConfigError
 
-from .app import abort, console, print_diagnostics_report, print_warnings, warn, warn_exploration
+from .app import abort, console, print_diagnostics_report, print_warnings
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
-from .user_world import behaviour, drive_world, model_path
+from .user_world import behaviour, drive_world, model_path, resume
 
 
 def gym_options(command):
@@ -97,7 +97,7 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
-    from icarus_lang.models import load_model, save_diagnostics, save_model
+    from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward, reward_table
     from icarus_lang.settings import load_settings
 
@@ -108,15 +108,8 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     else:  # the binding's [reward] table, or the env's own reward
         reward = reward_table(world.default_reward, world.reward_features, f"{env_id} reward", file=binding_file)
     out = model_path(out_file, resume_file, reward_file or binding_file, seed)
-    functions, start, learner = None, 0, settings.learner
-    if resume_file:
-        resumed = load_model(resume_file, file)
-        functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
-        warn(f"{resume_file}'s values train on in new episodes of {env_id}")
-    if start >= iterations:
-        abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
-              "--iterations is the number of cycles to train to, theirs included")
-    warn_exploration(learner, iterations, window)
+    _, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
+                                            f"new episodes of {env_id}")
     agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     print_warnings(agent.program)
     cycles = iterations - start

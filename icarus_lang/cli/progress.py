@@ -20,6 +20,22 @@ def interrupts_between_cycles():
         signal.signal(signal.SIGINT, previous)
 
 
+def counting_runs(shown, task, started: float):
+    """An experiment's ``on_done(job, result, failure)``: a failure printed, the bar advanced, the cycles/s shown."""
+    from rich.markup import escape
+
+    cycles = [0]
+
+    def on_done(job, result, failure):
+        if failure:
+            errors.print(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}")
+        else:
+            cycles[0] += job.cycles
+        rate = cycles[0] / max(time.perf_counter() - started, 1e-9)
+        shown.update(task, advance=1, rate=f"{rate:,.0f} cycles/s")
+    return on_done
+
+
 def progress():
     """Progress on stderr, tasks carrying a ``rate`` text field (and a ``unit``, "cycle" by default).
 

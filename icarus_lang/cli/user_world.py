@@ -101,11 +101,30 @@ def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: i
     console.print(behaviour(tally, f"{file.name} in {label}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
 
 
+def resume(file: Path, resume_file: str | None, settings, iterations: int, window: int, where: str):
+    """The model resumed (or None) and what training starts from: (values, cycles trained, learner settings).
+
+    A world without a checkpoint of its state continues only the values; ``where`` says where they train on.
+    """
+    from icarus_lang.models import load_model
+
+    functions, start, learner, resumed = None, 0, settings.learner, None
+    if resume_file:
+        resumed = load_model(resume_file, file)
+        functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
+        warn(f"{resume_file}'s values train on in {where} (a user world has no checkpoint of its state)")
+    if start >= iterations:
+        abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
+              "--iterations is the number of cycles to train to, theirs included")
+    warn_exploration(learner, iterations, window)
+    return resumed, (functions, start, learner)
+
+
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Agent, Tally
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
-    from icarus_lang.models import load_model, save_diagnostics, save_model
+    from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
     from icarus_lang.world_loader import load_world
@@ -114,18 +133,10 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     world = load_world(world_spec, seed)
     reward = load_reward(reward_file, world.reward_features)
     out = model_path(out_file, resume_file, reward_file, seed)
-    functions, start, learner = None, 0, settings.learner
-    if resume_file:
-        resumed = load_model(resume_file, file)
-        functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
-        warn(f"a user world has no checkpoint of its state: {resume_file}'s values train on in a new run of "
-             f"{world_spec}, not as one uninterrupted run")
-        if resumed.reward.get("weights") != reward.weights:
-            warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
-    if start >= iterations:
-        abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
-              "--iterations is the number of cycles to train to, theirs included")
-    warn_exploration(learner, iterations, window)
+    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
+                                                  f"a new run of {world_spec}, not as one uninterrupted run")
+    if resumed is not None and resumed.reward.get("weights") != reward.weights:
+        warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     print_warnings(agent.program)
     cycles = iterations - start

@@ -13,8 +13,8 @@ from pathlib import Path
 import click
 from rich.markup import escape
 
-from .app import abort, console, errors, warn_exploration
-from .progress import progress
+from .app import abort, console, warn_exploration
+from .progress import counting_runs, progress
 
 FREEWAY_ONLY = ("drivers", "densities", "road_rage", "address")
 
@@ -73,15 +73,7 @@ def world_experiment(plan: Path | None, world: str, env_id: str | None, binding_
     with progress() as shown:
         task = shown.add_task(f"experiment in {label}", total=len(jobs), rate="", unit="run")
         shown.update(task, completed=sum(1 for job in jobs if result_path(out, job).exists()))
-        done = {"cycles": 0}
-
-        def on_done(job, result, failure):
-            if failure:
-                errors.print(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}")
-            else:
-                done["cycles"] += job.cycles
-            rate = done["cycles"] / max(time.perf_counter() - started, 1e-9)
-            shown.update(task, advance=1, rate=f"{rate:,.0f} cycles/s")
+        on_done = counting_runs(shown, task, started)
 
         outcome = run_world_jobs(jobs, out, ".", workers, on_done)
     report = write_world_report(outcome.results, out)

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..errors import IcarusError
 from .policies import window_reward
-from .runner import Failure, Outcome, run_local, write_json
+from .runner import Outcome, recording, run_local, split_saved
 
 
 @dataclass(frozen=True)
@@ -177,27 +177,12 @@ def _module_file(spec: str) -> str:
 def run_world_jobs(jobs: list[WorldJob], out: Path, root: str = ".", workers: int | None = None,
                    on_done=None) -> Outcome:
     """Every job not yet saved under ``out``, on a local process pool; all results in the jobs' order."""
-    outcome, pending = Outcome(), []
-    for job in jobs:
-        saved = _read(out, job, root)
-        if saved is not None:
-            outcome.results.append(saved)
-            outcome.reused += 1
-        else:
-            pending.append(job)
+    def path_of(job):
+        return result_path(out, job)
 
-    def finish(job, result, failure: Failure | None):
-        if failure is None:
-            write_json(result_path(out, job), result)
-            outcome.results.append(result)
-            outcome.ran += 1
-        else:
-            outcome.failures.append(failure)
-        if on_done:
-            on_done(job, result, failure)
-
+    outcome, pending = split_saved(jobs, path_of, lambda job: inputs(job, root))
     if pending:
-        run_local(pending, root, workers, finish, run_world_job)
+        run_local(pending, root, workers, recording(outcome, path_of, on_done), run_world_job)
     order = {job.name: i for i, job in enumerate(jobs)}
     outcome.results.sort(key=lambda r: order.get(WorldJob(**r["job"]).name, len(order)))
     return outcome
@@ -205,20 +190,3 @@ def run_world_jobs(jobs: list[WorldJob], out: Path, root: str = ".", workers: in
 
 def result_path(out: Path, job: WorldJob) -> Path:
     return out / "runs" / f"{job.name}.json"
-
-
-def _read(out: Path, job: WorldJob, root: str) -> dict | None:
-    path = result_path(out, job)
-    if not path.exists():
-        return None
-    try:
-        saved = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError:
-        return None
-    if saved.get("job") != job.to_json():
-        return None
-    try:
-        current = inputs(job, root)
-    except (OSError, IcarusError):
-        return None
-    return saved if saved.get("inputs") == current else None

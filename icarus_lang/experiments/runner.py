@@ -59,14 +59,8 @@ def run_job(job: Job, root: str = ".") -> dict:
         # An experiment keeps metrics, not diagnostics.
         drive = Training(base / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
                          cycles=cycles, window=window, diagnostics=None).drive
-    sums = dict.fromkeys(FEATURES, 0.0)
-    for cycle in range(cycles):
-        features = drive.step().features
-        if cycle >= cycles - window:
-            for name in sums:
-                sums[name] += features[name]
+    means = feature_means(drive.step, cycles, window)
     seconds = time.perf_counter() - started
-    means = {name: total / max(window, 1) for name, total in sums.items()}
     result = {"job": job.to_json(), "inputs": read, "metrics": drive.metrics.summary(), "feature_means": means,
               "seconds": seconds}
     if reward is not None:
@@ -75,6 +69,19 @@ def run_job(job: Job, root: str = ".") -> dict:
         result.update(weights=dict(reward.weights), window_reward=window_reward(reward.weights, means),
                       reward_mean=drive.reward_sum / max(drive.cycle, 1))
     return result
+
+
+def feature_means(step: Callable, cycles: int, window: int) -> dict[str, float]:
+    """Run ``step()`` (returning a Step) ``cycles`` times; each reward feature's mean over the last ``window``."""
+    from ..freeway.features import FEATURES
+
+    sums = dict.fromkeys(FEATURES, 0.0)
+    for cycle in range(cycles):
+        features = step().features
+        if cycle >= cycles - window:
+            for name in sums:
+                sums[name] += features[name]
+    return {name: total / max(window, 1) for name, total in sums.items()}
 
 
 def _fixed_drive(job: Job, base: Path, settings, record_from: int):
@@ -151,33 +158,45 @@ def write_text(path: Path, text: str) -> None:
     write_atomically(path, text)
 
 
-def run_jobs(jobs: list[Job], out: Path, root: str = ".", workers: int | None = None, backend: str = "local",
-             address: str | None = None, on_done: Callable[[Job, dict | None, Failure | None], None] | None = None
-             ) -> Outcome:
-    """Run every job not yet saved under ``out``; return all results (saved and new) and failures."""
-    outcome = Outcome()
-    pending = []
+def split_saved(jobs: list, path_of: Callable, inputs_of: Callable) -> tuple[Outcome, list]:
+    """The results saved already for these jobs (``read_saved``), as an Outcome, and the jobs still to run."""
+    outcome, pending = Outcome(), []
     for job in jobs:
-        path = result_path(out, job)
-        saved = _read(path, job, root)
+        saved = read_saved(path_of(job), job.to_json(), lambda: inputs_of(job))  # called at once, in this turn of the loop
         if saved is not None:
             outcome.results.append(saved)
             outcome.reused += 1
         else:
             pending.append(job)
-    if not pending:
-        return _in_protocol_order(outcome, jobs)
+    return outcome, pending
 
-    def finish(job, result, failure):
+
+def recording(outcome: Outcome, path_of: Callable, on_done: Callable | None = None) -> Callable:
+    """A pool's ``finish(job, result, failure)``: a result saved at its path and kept, a failure kept, and
+    ``on_done`` told of either."""
+    def finish(job, result, failure: Failure | None):
         if failure is None:
-            write_json(result_path(out, job), result)
+            write_json(path_of(job), result)
             outcome.results.append(result)
             outcome.ran += 1
         else:
             outcome.failures.append(failure)
         if on_done:
             on_done(job, result, failure)
+    return finish
 
+
+def run_jobs(jobs: list[Job], out: Path, root: str = ".", workers: int | None = None, backend: str = "local",
+             address: str | None = None, on_done: Callable[[Job, dict | None, Failure | None], None] | None = None
+             ) -> Outcome:
+    """Run every job not yet saved under ``out``; return all results (saved and new) and failures."""
+    def path_of(job):
+        return result_path(out, job)
+
+    outcome, pending = split_saved(jobs, path_of, lambda job: inputs(job, root))
+    if not pending:
+        return _in_protocol_order(outcome, jobs)
+    finish = recording(outcome, path_of, on_done)
     if backend == "ray":
         _run_ray(pending, root, address, finish)
     elif backend == "local":
@@ -194,7 +213,7 @@ def _in_protocol_order(outcome: Outcome, jobs: list[Job]) -> Outcome:
     return outcome
 
 
-def _read(path: Path, job: Job, root: str) -> dict | None:
+def read_saved(path: Path, job: dict, current_inputs: Callable[[], dict]) -> dict | None:
     """A saved result, if it is one for exactly this job (same cycles, seed...) and unchanged files."""
     if not path.exists():
         return None
@@ -202,10 +221,10 @@ def _read(path: Path, job: Job, root: str) -> dict | None:
         saved = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError:
         return None
-    if saved.get("job") != job.to_json():
+    if saved.get("job") != job:
         return None
     try:
-        current = inputs(job, root)
+        current = current_inputs()
     except (OSError, IcarusError):  # a file is missing or wrong: run it, and let the run report the error
         return None
     return saved if saved.get("inputs") == current else None

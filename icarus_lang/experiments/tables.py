@@ -36,17 +36,23 @@ def claims_table(report: Report) -> Table:
 
 def quality_table(report: Report) -> Table:
     """Trained against fixed policies: mean reward per cycle over the window, wins paired by seed."""
-    rows = report.quality
-    table = Table(title="policy quality: the trained policy's own reward per cycle over the window, against "
-                        "fixed policies on the same seeds", title_justify="left")
+    return fixed_policy_table(report.quality, "policy quality: the trained policy's own reward per cycle over the "
+                              "window, against fixed policies on the same seeds",
+                              {"study": "study", "density": "density", "driver": "driver"})
+
+
+def fixed_policy_table(rows: list[dict], title: str, leading: dict[str, str]) -> Table:
+    """Rows of ``policies.quality``: the trained mean (min/median/max), each fixed policy's cell, the wins;
+    ``leading`` names the columns before them (column title: the row's key)."""
+    table = Table(title=title, title_justify="left")
     names = sorted({p for r in rows for p in r["fixed"]})
-    for column in ("study", "density", "driver", "trained mean (min/median/max)", *names, "beats all"):
-        table.add_column(column, justify="left" if column in ("study", "density", "driver") else "right")
+    for column in (*leading, "trained mean (min/median/max)", *names, "beats all"):
+        table.add_column(column, justify="left" if column in leading else "right")
     for r in rows:
         t = r["trained"]
         cells = [cell(r, p) + ")" if p in r["fixed"] else "-" for p in names]
         beats = "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}"
-        table.add_row(r["study"], r["density"], r["driver"],
+        table.add_row(*(r[key] for key in leading.values()),
                       f"{t['mean']:.3g} ({t['min']:.3g}/{t['median']:.3g}/{t['max']:.3g})", *cells, beats)
     return table
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from rich.table import Table
 
 from .any_world_report import WorldReport
-from .policies import cell
+from .tables import fixed_policy_table
 
 
 def _g(value) -> str:
@@ -50,18 +50,8 @@ def behaviour_table(report: WorldReport, window: int) -> Table:
 
 
 def quality_table(report: WorldReport) -> Table:
-    rows = report.quality
-    table = Table(title="policy quality: each table's own reward per cycle over the window, trained against fixed "
-                        "policies on the same seeds", title_justify="left")
-    names = sorted({p for r in rows for p in r["fixed"]})
-    for column in ("reward table", "trained mean (min/median/max)", *names, "beats all"):
-        table.add_column(column, justify="left" if column == "reward table" else "right")
-    for r in rows:
-        t = r["trained"]
-        beats = "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}"
-        table.add_row(r["driver"], f"{t['mean']:.3g} ({t['min']:.3g}/{t['median']:.3g}/{t['max']:.3g})",
-                      *(cell(r, p) + ")" if p in r["fixed"] else "-" for p in names), beats)
-    return table
+    return fixed_policy_table(report.quality, "policy quality: each table's own reward per cycle over the window, "
+                              "trained against fixed policies on the same seeds", {"reward table": "driver"})
 
 
 def identification_table(report: WorldReport) -> Table | None:
