@@ -19,13 +19,18 @@ from pathlib import Path
 from .errors import ConfigError, IcarusError
 from .world import World
 
+# The worlds shipped beside the freeway, by short name: the SUMO ring at the freeway's densities (docs/sumo.md).
+SHIPPED = {"sumo": "icarus_lang.sumo:low", "sumo:low": "icarus_lang.sumo:low", "sumo:high": "icarus_lang.sumo:high"}
+
 
 def load_world(spec: str, seed: int | None = None) -> World:
     """The world a factory makes: ``spec`` is ``module:factory`` (an importable module, the current folder
     first) or ``path/to/file.py:factory``. The factory is called with ``seed=`` if it takes a seed.
 
-    Every way this can fail is a ConfigError naming ``--world``: no traceback for a typo.
+    Every way this can fail is a ConfigError naming ``--world``: no traceback for a typo. A name of
+    ``SHIPPED`` (``sumo``) is the world shipped under it.
     """
+    spec = SHIPPED.get(spec, spec)
     where, _, name = spec.rpartition(":")
     if not where or not name.isidentifier():
         raise ConfigError("--world", "", f"expected module:factory or file.py:factory, not {spec!r}")
