@@ -55,7 +55,10 @@ class SumoWorld(World):
         self.sumo.start(sumo_command(sumo.SUMO_HOME, net, routes, s, seed))
         self.closed = False
         _live[:] = [self]
-        self.offsets = {edge: i * s.road_length / len(EDGES) for i, edge in enumerate(EDGES)}
+        # Where each edge starts on the ring, from SUMO's lane lengths (netconvert rounds them to the cm).
+        lengths = [self.sumo.lane.getLength(f"{edge}_0") / FT for edge in EDGES]
+        self.offsets = {edge: sum(lengths[:i]) for i, edge in enumerate(EDGES)}
+        self.ring = sum(lengths)  # ft
         self.limit = self.sumo.lane.getMaxSpeed(f"{EDGES[0]}_0") / FT  # ft/s
         self._place_traffic(np.random.default_rng(seed))
         for _ in range(round(warmup / s.dt)):
@@ -174,7 +177,7 @@ class SumoWorld(World):
             if not entry or not entry[0]:
                 continue
             car = entry[0]
-            rel = (self.position(car) - self.x) % s.road_length if ahead else (self.x - self.position(car)) % s.road_length
+            rel = (self.position(car) - self.x) % self.ring if ahead else (self.x - self.position(car)) % self.ring
             gap = rel - s.car_length
             if gap < best[1]:
                 best = (car, gap)
@@ -201,7 +204,7 @@ class SumoWorld(World):
         return None if neighbour is None or neighbour[0] is None else neighbour[1]
 
     def sense_distance(self, car: str):
-        L = self.settings.road_length
+        L = self.ring
         rel = (self.position(car) - self.x + L / 2) % L - L / 2
         return math.copysign(max(abs(rel) - self.settings.car_length, 0.0), rel)
 

@@ -1,0 +1,152 @@
+"""The SUMO world (``icarus_lang/sumo``): the freeway's skill, names and reward tables on SUMO traffic.
+
+Skipped without the ``[sumo]`` extra. Each world runs SUMO's 60 s warm-up (300 steps) before the
+skill drives; the runs here are a few hundred cycles.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from icarus_lang import Agent, loads
+from icarus_lang.freeway.features import FEATURES
+from icarus_lang.freeway.vocabulary import freeway_vocabulary
+from icarus_lang.rewards import load_reward
+from icarus_lang.world_loader import load_world
+
+ROOT = Path(__file__).resolve().parent.parent
+DRIVE = ROOT / "plans" / "drive.icarus"
+FT, MPH_MS = 0.3048, 0.44704
+
+
+@pytest.fixture(scope="module")
+def libsumo():
+    return pytest.importorskip("libsumo")
+
+
+def test_without_the_extra_the_error_names_it(monkeypatch):
+    from icarus_lang.sumo import SumoMissing
+
+    monkeypatch.setitem(sys.modules, "libsumo", None)  # import libsumo now raises ImportError
+    with pytest.raises(SumoMissing, match=r"pip install 'icarus-lang\[sumo\]'"):
+        load_world("sumo", 0)
+
+
+def test_the_names_and_reward_features_are_the_freeways(libsumo):
+    world = load_world("sumo", 0)
+    freeway = freeway_vocabulary()
+    assert world.vocabulary.sensors == freeway.sensors and world.vocabulary.actions == freeway.actions
+    assert world.reward_features == FEATURES
+    loads(DRIVE.read_text(), world.vocabulary)  # plans/drive.icarus checks against it
+    for table in sorted((ROOT / "rewards").glob("*.toml")):
+        load_reward(table, world.reward_features)  # every shipped reward table loads
+    world.close()
+
+
+def test_the_skill_drives_high_density_traffic_without_collisions(libsumo):
+    world = load_world("sumo:high", 1)
+    assert libsumo.vehicle.getIDCount() == 76  # 25 cars per mile per lane on a three-lane mile, and the agent
+    agent = Agent(DRIVE, world, reward=ROOT / "rewards" / "safe.toml", seed=1)
+    collisions = lane_changes = 0
+    lanes = set()
+    for _ in range(600):
+        step = agent.step()
+        collisions += step.features["collision"]
+        lane_changes += step.features["lane-change"]
+        lanes.add(world.sense_lane())
+    assert collisions == 0 and libsumo.simulation.getCollidingVehiclesNumber() == 0
+    assert lane_changes >= 2 and len(lanes) >= 2  # it does change lanes, through SUMO
+    world.close()
+
+
+def trajectory(seed: int, cycles: int = 150) -> list[tuple]:
+    world = load_world("sumo:high", seed)
+    agent = Agent(DRIVE, world, reward=ROOT / "rewards" / "safe.toml", seed=seed)
+    rows = []
+    for _ in range(cycles):
+        step = agent.step()
+        rows.append((step.decision.action.name, world.x, world.v, world.index, step.reward))
+    cars = sorted((car, libsumo_position(world, car)) for car in world.sumo.vehicle.getIDList())
+    world.close()
+    return rows + cars
+
+
+def libsumo_position(world, car):
+    return world.sumo.vehicle.getRoadID(car), world.sumo.vehicle.getLanePosition(car), world.sumo.vehicle.getSpeed(car)
+
+
+def test_one_seed_fixes_a_run(libsumo):
+    first, again, other = trajectory(3), trajectory(3), trajectory(4)
+    assert first == again  # bit for bit: SUMO's --seed, where the cars start, the learner's exploration
+    assert first != other
+
+
+def brute_force_neighbours(sumo, car_m: float) -> dict[int, tuple]:
+    """From every vehicle's edge, lane, lateral place and position: the nearest car ahead and behind the agent
+    in its lane (offset 0), the one to the left (+1) and right (-1), as (id, bumper gap in ft), within 500 ft;
+    None while some car is changing lanes."""
+    half = sumo.lane.getLength("a_0")
+    length_m = half + sumo.lane.getLength("b_0")
+    place = {car: (0.0 if sumo.vehicle.getRoadID(car) == "a" else half) + sumo.vehicle.getLanePosition(car)
+             for car in sumo.vehicle.getIDList()}
+    if any(abs(sumo.vehicle.getLateralLanePosition(car)) > 1e-9 for car in place):
+        return None  # a car mid lane change is in two lanes, as SUMO's shadow lanes say: not compared here
+    lanes = {car: {sumo.vehicle.getLaneIndex(car)} for car in place}
+    mine = sumo.vehicle.getLaneIndex("agent")
+    me, nearest = place["agent"], {}
+    for offset in (-1, 0, 1):
+        if not 0 <= mine + offset < 3:
+            continue
+        others = [car for car in place if car != "agent" and mine + offset in lanes[car]]
+        ahead = min(((place[c] - me) % length_m - car_m, c) for c in others) if others else (math.inf, None)
+        behind = min(((me - place[c]) % length_m - car_m, c) for c in others) if others else (math.inf, None)
+        nearest[offset] = tuple((c, g / FT) if g / FT <= 500 else (None, math.inf) for g, c in (ahead, behind))
+    return nearest
+
+
+def test_the_sensors_agree_with_sumos_own_state(libsumo):
+    world = load_world("sumo:high", 5)
+    agent = Agent(DRIVE, world, reward=ROOT / "rewards" / "safe.toml", seed=5)
+    compared = 0
+    for _ in range(300):
+        step = agent.step()
+        assert world.sense_velocity() == pytest.approx(libsumo.vehicle.getSpeed("agent") / MPH_MS, abs=1e-9)
+        if world.change_cycles > 0:
+            continue  # mid lane change the agent is in two lanes: compared only when it is in one
+        assert world.sense_lane() == 3 - libsumo.vehicle.getLaneIndex("agent")
+        truth = brute_force_neighbours(libsumo, 15 * FT)
+        if truth is None:
+            continue
+        compared += 1
+        for side, offset in (("left", 1), ("center", 0), ("right", -1)):
+            ahead, behind = truth.get(offset, ((None, math.inf), (None, math.inf)))
+            assert world.sensor_functions[f"car-ahead-{side}"]() == ahead[0], (step.cycle, side)
+            assert world.sensor_functions[f"car-behind-{side}"]() == behind[0], (step.cycle, side)
+        ahead, behind = truth[0]
+        if ahead[0] is not None:
+            assert world.sensor_functions["distance-ahead"]() == pytest.approx(ahead[1], abs=1e-6)
+            assert world.sense_distance(ahead[0]) == pytest.approx(ahead[1], abs=1e-6)
+            closing = (libsumo.vehicle.getSpeed("agent") - libsumo.vehicle.getSpeed(ahead[0])) / FT
+            expected = min(ahead[1] / closing, 100.0) if closing > 1e-9 else None
+            assert world.sense_time_to_impact() == (pytest.approx(expected) if expected is not None else None)
+        if behind[0] is not None:
+            assert world.sense_distance(behind[0]) == pytest.approx(-behind[1], abs=1e-6)
+    assert compared >= 50
+    world.close()
+
+
+def test_the_actions_have_the_freeways_accelerations(libsumo):
+    world = load_world("sumo", 2)
+    before = world.sense_velocity()
+    for name, rate in (("accelerate", 3.0), ("cruise", 0.0), ("decelerate", -4.0), ("hard-brake", -20.0)):
+        world.action_functions[name]()
+        world.advance()
+        after = world.sense_velocity()
+        assert after - before == pytest.approx(rate * 0.2, abs=1e-6), name  # mph/s over a 0.2 s cycle
+        assert after == pytest.approx(libsumo.vehicle.getSpeed("agent") / MPH_MS)
+        before = after
+    world.close()
