@@ -150,3 +150,16 @@ def test_the_actions_have_the_freeways_accelerations(libsumo):
         assert after == pytest.approx(libsumo.vehicle.getSpeed("agent") / MPH_MS)
         before = after
     world.close()
+
+
+def test_train_and_run_from_the_command_line(libsumo, tmp_path):
+    from test_cli import icarus
+
+    model = tmp_path / "safe.json"
+    result = icarus("train", str(DRIVE), "--world", "sumo", "--reward", str(ROOT / "rewards" / "safe.toml"),
+                    "--iterations", "500", "--window", "200", "--out", str(model), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert model.is_file() and "mean:collision" in result.stdout
+    result = icarus("run", str(DRIVE), "--world", "sumo:high", "--model", str(model), "--cycles", "300", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "action:cruise" in result.stdout and "sumo:high" in result.stdout

@@ -35,6 +35,7 @@ from .network import EDGES, FT, ring_files, sumo_command
 AGENT = "agent"
 MPH = 5280 / 3600  # ft/s per mph
 LEFT, RIGHT = 1, -1  # SUMO numbers lanes from the right: left is one index up
+TRACKED = 300.0  # ft: how far from the agent a car's place is followed, to see it overtake
 _live: list[SumoWorld] = []  # the one simulation libsumo holds
 
 
@@ -73,6 +74,7 @@ class SumoWorld(World):
         self.target_index = None
         self.started_change = self.cutoff = self.collided = False
         self.passed_now, self.last_action = 0, None
+        self.relative: dict[str, float] = {}  # cars near the agent: how far their front is ahead of its own (ft)
         self._register()
         self.observe()
         self.features = self._features()
@@ -140,13 +142,12 @@ class SumoWorld(World):
         s, vehicle = self.settings, self.sumo.vehicle
         speed = min(max(self.v + self.command * s.dt, 0.0), s.agent.max_speed * MPH)
         vehicle.setSpeed(AGENT, speed * FT)
-        behind = {car for car, _ in self.behind.values() if car is not None}
         self.sumo.simulationStep()
         self.collided = any(AGENT in (c.collider, c.victim) for c in self.sumo.simulation.getCollisions())
         if self.change_cycles > 0:
             self.change_cycles -= 1
         self.observe()
-        self.passed_now = sum(1 for car, _ in self.ahead.values() if car in behind)
+        self.passed_now = self._overtaken()
         self.features = self._features()
 
     def feature_values(self) -> dict[str, float]:
@@ -164,6 +165,17 @@ class SumoWorld(World):
             if 0 <= self.index + side < self.settings.lanes:
                 self.behind[side] = self._within(self._nearest(vehicle.getNeighbors(AGENT, bits), ahead=False))
                 self.ahead[side] = self._within(self._nearest(vehicle.getNeighbors(AGENT, bits | 0b010), ahead=True))
+
+    def _overtaken(self) -> int:
+        """Traffic cars whose front went from behind the agent's to ahead of it this cycle.
+
+        Followed from cycle to cycle while within ``TRACKED`` ft: SUMO names a car alongside neither a
+        leader nor a follower, so the neighbours alone would miss the moment it passes."""
+        L, before = self.ring, self.relative
+        cars = set(before) | {car for table in (self.ahead, self.behind) for car, _ in table.values() if car}
+        now = {car: (self.position(car) - self.x + L / 2) % L - L / 2 for car in cars}
+        self.relative = {car: rel for car, rel in now.items() if abs(rel) <= TRACKED}
+        return sum(1 for car, rel in now.items() if car in before and before[car] < 0 <= rel)
 
     def position(self, car: str) -> float:
         """Where ``car``'s front bumper is on the ring (ft from the start of edge a)."""
