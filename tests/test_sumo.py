@@ -51,15 +51,23 @@ def test_the_skill_drives_high_density_traffic_without_collisions(libsumo):
     world = load_world("sumo:high", 1)
     assert libsumo.vehicle.getIDCount() == 76  # 25 cars per mile per lane on a three-lane mile, and the agent
     agent = Agent(DRIVE, world, reward=ROOT / "rewards" / "safe.toml", seed=1)
+    tally = world.tally()  # the freeway's behaviour metrics
     collisions = lane_changes = 0
-    lanes = set()
+    lanes = [0, 0, 0]
     for _ in range(600):
         step = agent.step()
+        tally.record(step)
         collisions += step.features["collision"]
         lane_changes += step.features["lane-change"]
-        lanes.add(world.sense_lane())
+        lanes[3 - libsumo.vehicle.getLaneIndex("agent") - 1] += 1
     assert collisions == 0 and libsumo.simulation.getCollidingVehiclesNumber() == 0
-    assert lane_changes >= 2 and len(lanes) >= 2  # it does change lanes, through SUMO
+    assert lane_changes >= 2 and sum(1 for n in lanes if n) >= 2  # it does change lanes, through SUMO
+    metrics = tally.summary()
+    assert metrics["cycles"] == 600 and metrics["collisions"] == 0 and metrics["lane_changes"] == lane_changes
+    # lane() names the lane moved into from the start of a change; SUMO moves the car midway through it
+    shares = [metrics["lane_left"] * 600, metrics["lane_center"] * 600, metrics["lane_right"] * 600]
+    assert sum(shares) == pytest.approx(600)
+    assert all(abs(share - n) <= 6 * lane_changes for share, n in zip(shares, lanes))
     world.close()
 
 
@@ -159,7 +167,7 @@ def test_train_and_run_from_the_command_line(libsumo, tmp_path):
     result = icarus("train", str(DRIVE), "--world", "sumo", "--reward", str(ROOT / "rewards" / "safe.toml"),
                     "--iterations", "500", "--window", "200", "--out", str(model), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert model.is_file() and "mean:collision" in result.stdout
+    assert model.is_file() and "mean:collision" in result.stdout and "following_distance" in result.stdout
     result = icarus("run", str(DRIVE), "--world", "sumo:high", "--model", str(model), "--cycles", "300", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "action:cruise" in result.stdout and "sumo:high" in result.stdout

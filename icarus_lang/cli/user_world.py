@@ -56,13 +56,20 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
     return out
 
 
+def new_tally(world):
+    """The world's own tally if it has one (the SUMO world's adds the freeway's metrics), else every world's."""
+    from icarus_lang.agent import Tally
+
+    return world.tally() if hasattr(world, "tally") else Tally(world.reward_features)
+
+
 def behaviour(tally, title: str):
     return display.metrics_table(tally.summary(), tally.definitions(), title)
 
 
 def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None, trace: bool,
         model_file: str | None, reward_file: str | None) -> None:
-    from icarus_lang.agent import Agent, Tally
+    from icarus_lang.agent import Agent
     from icarus_lang.world_loader import load_world
 
     world = load_world(world_spec, seed)
@@ -71,7 +78,7 @@ def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None,
     else:  # a fresh agent's greedy copy: the first applicable option, its reward measured
         agent = Agent(file, world, reward=reward_file).greedy()
     print_warnings(agent.program)
-    tally, record_from = Tally(world.reward_features), cycles - window if window else 0
+    tally, record_from = new_tally(world), cycles - window if window else 0
     try:
         if trace:
             console.print(display.TRACE_LEGEND, style="dim", highlight=False)
@@ -95,7 +102,7 @@ def run(file: Path, world_spec: str, cycles: int, seed: int, window: int | None,
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
-    from icarus_lang.agent import Agent, Tally
+    from icarus_lang.agent import Agent
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
     from icarus_lang.models import load_model, save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
@@ -123,7 +130,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     cycles = iterations - start
     window = min(window, cycles)
     agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
-    tally = Tally(world.reward_features)
+    tally = new_tally(world)
     described = {"factory": world_spec, "seed": seed}
 
     def title() -> str:

@@ -307,6 +307,12 @@ class SumoWorld(World):
         self.started_change = True
         self.command = 0.0
 
+    def tally(self):
+        """What ``icarus run`` and ``train`` report: every world's tally and the freeway's behaviour metrics."""
+        from .metrics import SumoTally
+
+        return SumoTally(self)
+
     # -- the simulation's lifetime ------------------------------------------------------------
 
     def _check_open(self) -> None:
