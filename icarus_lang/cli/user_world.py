@@ -23,10 +23,11 @@ from .progress import progress
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 
 FREEWAY = "freeway"
-WORLD_HELP = ("The world: the built-in freeway, or yours: a Python callable returning an icarus_lang.World, as "
+WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high; pip install 'icarus-lang[sumo]'), "
+              "or yours: a Python callable returning an icarus_lang.World, as "
               "module:factory (importable, the current folder first) or path/to/file.py:factory (given seed= if it "
               "takes one).")
-world_option = click.option("--world", default=FREEWAY, show_default=True, metavar="freeway|MODULE:FACTORY",
+world_option = click.option("--world", default=FREEWAY, show_default=True, metavar="freeway|sumo|MODULE:FACTORY",
                             help=WORLD_HELP)
 
 
@@ -55,6 +56,13 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
     return out
 
 
+def new_tally(world):
+    """The world's own tally if it has one (the SUMO world's adds the freeway's metrics), else every world's."""
+    from icarus_lang.agent import Tally
+
+    return world.tally() if hasattr(world, "tally") else Tally(world.reward_features)
+
+
 def behaviour(tally, title: str):
     return display.metrics_table(tally.summary(), tally.definitions(), title)
 
@@ -70,14 +78,14 @@ def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: i
                 model_file: str | None, reward, window_starts=None) -> None:
     """``icarus run`` in a world already built: its behaviour (a Tally) over the window, or a trace.
     ``window_starts(cycle)`` is called before the window's first cycle."""
-    from icarus_lang.agent import Agent, Tally
+    from icarus_lang.agent import Agent
 
     if model_file:
         agent = Agent.load(model_file, world, program=file).greedy()
     else:  # a fresh agent's greedy copy: the first applicable option, its reward measured
         agent = Agent(file, world, reward=reward).greedy()
     print_warnings(agent.program)
-    tally, record_from = Tally(world.reward_features), cycles - window if window else 0
+    tally, record_from = new_tally(world), cycles - window if window else 0
     try:
         if trace:
             console.print(display.TRACE_LEGEND, style="dim", highlight=False)
@@ -122,7 +130,7 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
-    from icarus_lang.agent import Agent, Tally
+    from icarus_lang.agent import Agent
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
@@ -142,7 +150,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     cycles = iterations - start
     window = min(window, cycles)
     agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
-    tally = Tally(world.reward_features)
+    tally = new_tally(world)
     described = {"factory": world_spec, "seed": seed}
 
     def title() -> str:
