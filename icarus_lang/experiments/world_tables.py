@@ -45,7 +45,9 @@ def behaviour_table(report: WorldReport, window: int) -> Table:
         table.add_column(name, justify="right")
     metrics = list(dict.fromkeys(k for d in columns for k in report.behaviour[d]))
     for metric in metrics:
-        table.add_row(metric, *(_range(report.behaviour[d].get(metric, {})) for d in columns))
+        cells = [_range(report.behaviour[d].get(metric, {})) for d in columns]
+        if any(c != "-" for c in cells):  # a world without episodes has no episode:* sums
+            table.add_row(metric, *cells)
     return table
 
 
