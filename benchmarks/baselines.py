@@ -1,9 +1,9 @@
 """The skill against flat deep RL: SHARSHA with plans/drive.icarus, DQN and PPO on the same freeway and rewards.
 
 Trains every (learner, driver, density, seed) run, one at a time, saving each
-to <out>/runs/<learner>/<density>/<driver>/seed<N>.json as it ends (a rerun
+to <out>/runs/<learner>/<density>/<driver>/seed<N>-<cycles>.json as it ends (a rerun
 skips the runs saved), then writes <out>/<learner>/runs.csv (an experiment's
-columns: `python /work/shared/tools/claims.py <out>/dqn-default` reads it),
+columns, which the outside checkers claims.py and separability.py read: `claims.py <out>/dqn-default`),
 <out>/baselines.csv, <out>/table.md and <out>/curves-<density>.png.
 DQN and PPO need the [baselines] extra.
 
@@ -45,7 +45,7 @@ def jobs(args) -> list[BaselineJob]:
                 for learner in args.learners:
                     for hyper in (args.hyperparameters if learner in FLAT else ["default"]):
                         made.append(BaselineJob(learner, driver, density, seed, args.cycles, args.window, hyper,
-                                                block=args.block))
+                                                plan=args.plan, block=args.block))
     return made
 
 
@@ -59,6 +59,8 @@ def parse(argv: list[str] | None):
     parser.add_argument("--window", type=int, default=20_000, help="metrics over the last this many cycles (the paper's)")
     parser.add_argument("--block", type=int, default=1_000, help="cycles per point of the learning curve")
     parser.add_argument("--hyperparameters", default="default", help="the flat learners': default, tuned or both")
+    parser.add_argument("--plan", default="plans/drive.icarus",
+                        help="SHARSHA's skill (the road-rage driver's is plans/drive-flexible.icarus, paper 3.5)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "baselines", help="results folder")
     parser.add_argument("--report-only", action="store_true", help="only write the report from the runs saved")
     args = parser.parse_args(argv)
@@ -74,6 +76,8 @@ def parse(argv: list[str] | None):
     for driver in args.drivers:
         if not (ROOT / "rewards" / f"{driver}.toml").is_file():
             parser.error(f"--drivers: no reward table rewards/{driver}.toml")
+    if not (ROOT / args.plan).is_file():
+        parser.error(f"--plan: no file {args.plan}")
     if args.cycles < 1 or not 0 < args.window or args.block < 1:
         parser.error("--cycles, --window and --block must be positive")
     return args

@@ -66,7 +66,10 @@ class BaselineJob:
     @property
     def name(self) -> str:
         """The file stem of the run's result."""
-        tag = self.learner if self.learner == "sharsha" else f"{self.learner}-{self.hyperparameters}"
+        if self.learner != "sharsha":
+            tag = f"{self.learner}-{self.hyperparameters}"
+        else:  # another skill's runs are other runs
+            tag = "sharsha" if self.plan == "plans/drive.icarus" else f"sharsha-{Path(self.plan).stem}"
         return f"{tag}/{self.density}/{self.driver}/seed{self.seed}"
 
 
