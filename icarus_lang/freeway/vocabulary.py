@@ -1,4 +1,4 @@
-"""The freeway world's names: what plans/drive.icarus may call.
+"""The freeway world's names, what plans/drive.icarus may call, and the execute every driving world shares.
 
 Units: speeds in mph, distances in feet (bumper to bumper), times in
 seconds. A sensor about a car that is not there returns None, so that
@@ -7,7 +7,7 @@ seconds. A sensor about a car that is not there returns None, so that
 
 from __future__ import annotations
 
-from ..world import ActionSpec, SensorSpec, Vocabulary
+from ..world import ActionSpec, SensorSpec, Vocabulary, World
 
 SENSORS = (
     SensorSpec("velocity", (0, 1), "number", "the agent's speed (mph), or the speed of the car given"),
@@ -47,3 +47,16 @@ def freeway_vocabulary() -> Vocabulary:
     for spec in (*SENSORS, *ACTIONS):
         vocabulary.add(spec)
     return vocabulary
+
+
+class DrivingWorld(World):
+    """A world the driving skill drives (the built-in freeway, SUMO's): each cycle's action recorded by name and
+    the cycle's lane-change flags cleared before it acts; no action (the program returned none) cruises."""
+
+    def execute(self, action) -> None:
+        self.started_change = self.cutoff = False
+        self.last_action = None if action is None else action.name
+        if action is None:
+            self._command(0.0)
+        else:
+            super().execute(action)

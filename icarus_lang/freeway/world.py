@@ -20,13 +20,12 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import IcarusError
-from ..world import World
 from . import features
 from .neighbourhood import Neighbourhood
 from .params import MPH, FreewaySettings
 from .road import Road
 from .traffic import idm_scalar
-from .vocabulary import ACTIONS, SENSORS
+from .vocabulary import ACTIONS, SENSORS, DrivingWorld
 
 LANE_NAMES = ("left", "center", "right")
 
@@ -47,7 +46,7 @@ class Car:
         return f"car{self.id}"
 
 
-class FreewayWorld(World):
+class FreewayWorld(DrivingWorld):
     """A three-lane ring road of traffic and one agent car, fixed by ``settings`` and ``seed``."""
 
     def __init__(self, settings: FreewaySettings | None = None, seed: int = 0, warmup: float = 60.0):
@@ -358,15 +357,6 @@ class FreewayWorld(World):
         self.change_time = a.lane_change_time
         self.started_change = True
         self.command = 0.0
-
-    def execute(self, action) -> None:
-        """Apply the cycle's action; None (the program returned no action) cruises."""
-        self.started_change = self.cutoff = False
-        self.last_action = None if action is None else action.name
-        if action is None:
-            self._command(0.0)
-        else:
-            super().execute(action)
 
     # -- checkpoints --------------------------------------------------------------
 

@@ -26,9 +26,8 @@ from ..errors import IcarusError
 from ..freeway import features
 from ..freeway.params import FreewaySettings
 from ..freeway.traffic import idm_scalar
-from ..freeway.vocabulary import ACTIONS, SENSORS
+from ..freeway.vocabulary import ACTIONS, SENSORS, DrivingWorld
 from ..freeway.world import IllegalAction
-from ..world import World
 from . import require_sumo
 from .network import EDGES, FT, ring_files, sumo_command
 
@@ -39,7 +38,7 @@ TRACKED = 300.0  # ft: how far from the agent a car's place is followed, to see 
 _live: list[SumoWorld] = []  # the one simulation libsumo holds
 
 
-class SumoWorld(World):
+class SumoWorld(DrivingWorld):
     """The freeway's vocabulary and reward features on a SUMO ring at ``density`` ("low", "high" or cars
     per mile per lane); ``seed`` fixes SUMO's own randomness (its --seed) and where the cars start."""
 
@@ -129,12 +128,7 @@ class SumoWorld(World):
     def execute(self, action) -> None:
         """Apply the cycle's action; None (the program returned no action) cruises."""
         self._check_open()
-        self.started_change = self.cutoff = False
-        self.last_action = None if action is None else action.name
-        if action is None:
-            self._command(0.0)
-        else:
-            super().execute(action)
+        super().execute(action)
 
     def advance(self) -> None:
         """Set the agent's speed by its command, step SUMO once, and read the new state."""
