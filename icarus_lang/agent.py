@@ -7,7 +7,8 @@ One cycle of :meth:`Agent.step` is the generic loop every world runs:
     execute     the world carries out the action (None: no action this cycle)
     advance     the world moves on one cycle (by default nothing: time moves in the action functions)
     reward      the reward table weighs the world's reward features in the state reached
-    episode     if the world says the episode is over: a terminal update, the traces cut, the world reset
+    episode     if the world says the episode is over: a terminal update (or, if its time ran out, one more
+                bootstrapped update), the traces cut, the world reset
 
 The freeway's ``Drive`` (``freeway/run.py``) is this loop with its behaviour metrics added.
 """
@@ -187,6 +188,12 @@ class Agent:
         return Step(self.cycle, decision, features, reward, over)
 
     def _end_episode(self, reward: float | None) -> None:
+        learner = self.learner
+        if learner is not None and learner.settings.learn and self.world.time_ran_out():
+            # Not a terminal state: the learner bootstraps from what the skill would do next there, as in any
+            # cycle, and only then are the traces cut, with no terminal update (docs/worlds.md, "Episodes").
+            learner.observe(self.interpreter.decide().stack, reward)
+            reward = None
         self.episodes += 1
         self.returns.append(self.episode_return)
         self.episode_return = 0.0

@@ -242,6 +242,11 @@ class World:
         """Whether the cycle just advanced ended an episode. By default never: one endless episode."""
         return False
 
+    def time_ran_out(self) -> bool:
+        """Whether the episode just over was cut short by a time limit, its last state one that would have
+        gone on (Gymnasium's ``truncated``), rather than ended (``terminated``). By default no."""
+        return False
+
     def reset(self) -> None:
         """Start a new episode (after :meth:`episode_over`). By default nothing."""
 

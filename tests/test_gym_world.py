@@ -122,9 +122,12 @@ class Corridor(gymnasium.Env):
         return obs, 1.0, self.position >= self.goal, self.position >= self.limit, {}
 
 
-def updates(binding: Path, goal: int, limit: int, agent_class) -> tuple[list[tuple[float, bool]], list]:
+def updates(binding: Path, goal: int, limit: int, agent_class, time_ran_out: bool = True
+            ) -> tuple[list[tuple[float, bool]], list]:
     """(reward, bootstrapped) of every update of one episode, and the rewards end_episode got."""
     world = GymWorld(Corridor(goal, limit), binding, seed=0)
+    if not time_ran_out:
+        world.time_ran_out = lambda: False
     agent = agent_class(icarus_lang.loads("Walk () :requires [ bind (?x, position()) ] :means [ step() ]",
                                           world.vocabulary), world, reward={"reward": 1.0})
     seen, ends = [], []
@@ -146,5 +149,8 @@ def test_at_a_truncation_the_last_step_bootstraps_and_at_a_termination_it_does_n
     assert updates(binding, goal=10, limit=4, agent_class=GymAgent) == ([(1.0, True)] * 4, [None])
     # The goal reached: the last update has nothing to bootstrap from.
     assert updates(binding, goal=4, limit=10, agent_class=GymAgent) == ([(1.0, True)] * 3 + [(1.0, False)], [1.0])
-    # The plain Agent treats the time limit as the end of the world.
-    assert updates(binding, goal=10, limit=4, agent_class=Agent) == ([(1.0, True)] * 3 + [(1.0, False)], [1.0])
+    # The rule is the Agent's, read from the world: a plain Agent does the same, and a world that does not say
+    # its time ran out (a GymWorld with time_ran_out() false) gets the terminal update.
+    assert updates(binding, goal=10, limit=4, agent_class=Agent) == ([(1.0, True)] * 4, [None])
+    assert updates(binding, goal=10, limit=4, agent_class=Agent, time_ran_out=False) == \
+        ([(1.0, True)] * 3 + [(1.0, False)], [1.0])

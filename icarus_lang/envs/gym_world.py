@@ -97,6 +97,9 @@ class GymWorld(World):
     def episode_over(self) -> bool:
         return self.terminated or self.truncated
 
+    def time_ran_out(self) -> bool:
+        return self.truncated and not self.terminated
+
     def reset(self) -> None:
         """The next episode (its seed drawn by the env's generator)."""
         self.returns.append(self.episode_return)
