@@ -4,7 +4,9 @@ For each seed: train the skill for --cycles cycles (the reward the binding names
 episodes (seed 1000 + seed) for --evaluate cycles with the greedy copy and with the untrained skill
 (the first applicable option), and print each one's mean episode return (the env's own reward).
 
-    python benchmarks/gym_examples.py --seeds 10
+    python benchmarks/gym_examples.py --seeds 10 --first-seed 2000
+
+The skills were designed at seeds 0-4: report at seeds never used to choose them.
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ EXAMPLES = {"cartpole": "CartPole-v1", "mountaincar": "MountainCar-v0"}
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10, help="seeds 0 to N-1")
+    parser.add_argument("--seeds", type=int, default=10, help="how many seeds")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first seed (the skills were designed at 0-4)")
     parser.add_argument("--cycles", type=int, default=32_000, help="training cycles (icarus train's default)")
     parser.add_argument("--evaluate", type=int, default=10_000, help="cycles of fresh episodes to evaluate on")
     parser.add_argument("--examples", default=",".join(EXAMPLES), help="comma-separated: " + ", ".join(EXAMPLES))
@@ -31,7 +34,7 @@ def main() -> None:
     for example in args.examples.split(","):
         env, plan, binding = EXAMPLES[example], ROOT / "plans" / f"{example}.icarus", ROOT / "bindings" / f"{example}.toml"
         trained_means, untrained_means, started = [], [], time.perf_counter()
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             world = GymWorld(env, binding, seed=seed)
             agent = GymAgent(plan, world, reward=world.default_reward, seed=seed)
             agent.train(args.cycles)

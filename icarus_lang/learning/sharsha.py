@@ -148,7 +148,7 @@ class Learner:
         mode, parameter = self._explore()
         if mode == "epsilon-greedy" and self.random.random() < parameter:
             if self._balanced:
-                taken = [encode(c.value if c.frame is None else c.frame).vf.count for c in candidates]
+                taken = self._updates(candidates)
                 fewest = [c for c, n in zip(candidates, taken) if n == min(taken)]
                 return fewest[self.random.randrange(len(fewest))]
             return candidates[self.random.randrange(len(candidates))]
@@ -157,9 +157,14 @@ class Learner:
             weights = [math.exp((v - top) / parameter) for v in values]
             return self.random.choices(candidates, weights)[0]
         if self.settings.trust_updates:
-            values = self._trusted(values, [encode(c.value if c.frame is None else c.frame).vf.count for c in candidates])
+            values = self._trusted(values, self._updates(candidates))
         best = max(range(len(values)), key=values.__getitem__)
         return candidates[best]
+
+    def _updates(self, candidates) -> list[int]:
+        """Times each option's own frame (a statement option's action) was in a calling stack."""
+        encode = self.encoder.encode
+        return [encode(c.value if c.frame is None else c.frame).vf.count for c in candidates]
 
     def _trusted(self, values: list[float], updates: list[int]) -> list[float]:
         """The values greedy choice goes by under ``trust_updates``: an option updated fewer times is
