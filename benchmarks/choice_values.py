@@ -25,9 +25,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from icarus_lang.agent import EXPLORATION_SEED  # noqa: E402
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
 from icarus_lang.freeway.params import FreewaySettings  # noqa: E402
-from icarus_lang.freeway.train import EXPLORATION_SEED, Training  # noqa: E402
+from icarus_lang.freeway.train import Training  # noqa: E402
 from icarus_lang.rewards import load_reward  # noqa: E402
 from icarus_lang.settings import load_settings  # noqa: E402
 

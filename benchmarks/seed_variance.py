@@ -1,7 +1,7 @@
 """Seed variance: how much of the spread across runs of one reward table is the world's, how much the learner's?
 
 Each run of the experiments uses one seed for the world's traffic and that seed + 7919
-(``freeway/train.py``, EXPLORATION_SEED) for the learner's exploration. This benchmark crosses
+(``icarus_lang/agent.py``, EXPLORATION_SEED) for the learner's exploration. This benchmark crosses
 W world seeds with E exploration seeds per driver and density (the paper's protocol by default:
 32,000 cycles, metrics over the last 20,000) and splits each metric's variance across the W x E
 runs by a two-way ANOVA without replication: the share of the total sum of squares explained by
@@ -49,11 +49,12 @@ def run(driver: str, density: str, world_seed: int, explore_seed: int, cycles: i
     """Train one driver with the world seeded by ``world_seed`` and exploration by ``explore_seed`` + 7919."""
     import random
 
+    from icarus_lang.agent import EXPLORATION_SEED
     from icarus_lang.experiments.policies import window_reward
     from icarus_lang.experiments.runner import feature_means
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.freeway.run import parse_density
-    from icarus_lang.freeway.train import EXPLORATION_SEED, Training
+    from icarus_lang.freeway.train import Training
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
 

@@ -153,8 +153,9 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
     data = read_versioned_json(path, "model", FORMAT, (1, VERSION))
     try:
         plan = data["plan"]
-        # Models saved before state features existed were trained without them.
-        learner = build(SharshaSettings, {"state_features": False, **data["learner"]}, file, "learner.")
+        # Models saved before state features and centring were defaults were trained without them.
+        learner = build(SharshaSettings, {"state_features": False, "reward_centering": 0.0, **data["learner"]}, file,
+                        "learner.")
         functions = {key: ValueFunction.from_json(key, vf) for key, vf in data["value_functions"].items()}
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
                       data.get("world", {}), int(data.get("seed", 0)), int(data.get("cycles", 0)),

@@ -17,9 +17,9 @@ from icarus_lang.models import load_model
 BETA = 0.05
 
 
-def centred_run(lam: float):
+def centred_run(lam: float, optimism: float = 0.0):
     settings = SharshaSettings(alpha=Schedule(ALPHA, ALPHA, shape="constant"), gamma=GAMMA, lam=lam, normalize=False,
-                               epsilon=Schedule(0.3, 0.3, shape="constant"), reward_centering=BETA)
+                               epsilon=Schedule(0.3, 0.3, shape="constant"), reward_centering=BETA, optimism=optimism)
     record: list = []
     _, learner, _ = train(CONTINUOUS, settings, 3000, seed=4, record=record)
     return learner, record
@@ -44,9 +44,18 @@ def test_the_mean_reward_is_the_recency_weighted_mean_with_no_pull_toward_zero()
     assert first.average_reward == 3.0  # the first reward sets the mean: it starts from no guess
 
 
-@pytest.mark.parametrize("lam", [0.7, 0.0])
-def test_centred_learning_is_plain_sarsa_lambda_on_the_reward_minus_its_running_mean(lam):
-    learner, record = centred_run(lam)
+def recency_weighted_sd(rewards: list[float], beta: float) -> float:
+    n = len(rewards)
+    weights = np.array([beta * (1 - beta) ** (n - 1 - i) for i in range(n)])
+    values = np.array(rewards)
+    mean = weights @ values / weights.sum()
+    return float(np.sqrt(weights @ (values - mean) ** 2 / weights.sum()))
+
+
+@pytest.mark.parametrize("lam, optimism", [(0.7, 0.0), (0.0, 0.0), (0.7, 0.5)])
+def test_centred_learning_is_plain_sarsa_lambda_on_the_reward_minus_its_running_mean(lam, optimism):
+    """With optimism, the centred reward is also lowered by that many recency-weighted standard deviations."""
+    learner, record = centred_run(lam, optimism)
     w = {a: np.zeros(3) for a in ("left", "right")}
     z = {a: np.zeros(3) for a in ("left", "right")}
     rewards = []
@@ -54,7 +63,7 @@ def test_centred_learning_is_plain_sarsa_lambda_on_the_reward_minus_its_running_
         state, action, _ = record[t]
         next_state, next_action, reward = record[t + 1]
         rewards.append(reward)
-        centred = reward - recency_weighted_mean(rewards, BETA)
+        centred = reward - recency_weighted_mean(rewards, BETA) - optimism * recency_weighted_sd(rewards, BETA)
         x = state_features(state)
         delta = centred + GAMMA * w[next_action] @ state_features(next_state) - w[action] @ x
         for a in z:
@@ -69,11 +78,13 @@ def test_centred_learning_is_plain_sarsa_lambda_on_the_reward_minus_its_running_
 
 
 def test_a_checkpointed_centring_learner_continues_exactly():
-    settings = SharshaSettings(reward_centering=BETA, epsilon=Schedule(0.3, 0.3, shape="constant"))
+    settings = SharshaSettings(reward_centering=BETA, optimism=0.5, epsilon=Schedule(0.3, 0.3, shape="constant"))
     _, learner, _ = train(CONTINUOUS, settings, 300, seed=2)
     copy = Learner(settings)
     copy.restore(json.loads(json.dumps(learner.state())))
-    assert (copy.average_reward, copy._average_weight) == (learner.average_reward, learner._average_weight)
+    assert (copy.average_reward, copy._average_weight, copy.reward_variance) == \
+        (learner.average_reward, learner._average_weight, learner.reward_variance)
+    assert learner.reward_variance > 0
     assert learner._average_weight > 0.99
 
 
@@ -200,3 +211,104 @@ def test_alpha_by_updates_needs_the_counts_and_separate_values():
     assert "normalize" in SharshaSettings(alpha_counts="updates", normalize=False).check()
     assert "separate" in SharshaSettings(alpha_counts="updates", values="additive").check()
     assert "alpha_counts" in SharshaSettings(alpha_counts="visits").check()
+
+
+BIAS_ONLY = """
+Top ()
+  :means [ left() right() ]
+"""
+
+
+def test_sample_average_start_values_each_option_at_the_mean_of_its_targets():
+    """gamma 0 and lam 0: each target is the reward alone; alpha 0.0001 is below 1/n for all 3,000 cycles,
+    so every value function (the bias its only feature) holds the plain mean of the rewards after it."""
+    settings = SharshaSettings(alpha=Schedule(1e-4, 1e-4, shape="constant"), gamma=0.0, lam=0.0,
+                               epsilon=Schedule(1.0, 1.0, shape="constant"), sample_average_start=True,
+                               reward_centering=0.0)
+    record: list = []
+    _, learner, _ = train(BIAS_ONLY, settings, 3000, seed=4, record=record)
+    after = {"left": [], "right": []}
+    for (_, action, _), (_, _, reward) in zip(record, record[1:]):
+        after[action].append(reward)
+    values = {key.split(">")[-1].split("@")[0]: vf.weights[0] for key, vf in learner.functions.items()}
+    assert values["left"] == pytest.approx(np.mean(after["left"]), abs=1e-12)
+    assert values["right"] == pytest.approx(np.mean(after["right"]), abs=1e-12)
+    assert values["Top"] == pytest.approx(np.mean(after["left"] + after["right"]), abs=1e-12)
+    assert values["left"] == 0 and values["right"] > 0.6 and values["Top"] > 0.3  # a move left never lands in 2
+    _, plain, _ = train(BIAS_ONLY, dataclasses.replace(settings, sample_average_start=False), 3000, seed=4)
+    assert all(abs(vf.weights[0]) < 0.1 for vf in plain.functions.values())  # without it: 3,000 steps of 1e-4 from 0
+
+
+def test_sample_average_start_needs_the_counts_and_separate_values():
+    assert SharshaSettings(sample_average_start=True).check() is None
+    assert "normalize" in SharshaSettings(sample_average_start=True, normalize=False).check()
+    assert "separate" in SharshaSettings(sample_average_start=True, values="additive").check()
+
+
+class DoubledLine(Line):
+    def reward(self) -> float:
+        return 2.0 * super().reward()
+
+
+def softmax_picks(world_class, unit: str) -> tuple[list[str], Learner, list[float]]:
+    settings = SharshaSettings(exploration="softmax", temperature=Schedule(0.5, 0.5, shape="constant"),
+                               temperature_unit=unit)
+    world, learner = world_class(), Learner(settings, seed=9)
+    interpreter = icarus_lang.Interpreter(icarus_lang.loads(CONTINUOUS, world.vocabulary), world, learner)
+    picks, errors, reward = [], [], None
+    for _ in range(2000):
+        decision = interpreter.decide()
+        picks.append(decision.action.name)
+        learner.observe(decision.stack, reward)
+        if learner.td_error is not None and reward is not None:
+            errors.append(learner.td_error)
+        world.execute(decision.action)
+        reward = world.reward()
+    return picks, learner, errors
+
+
+def test_a_temperature_in_td_errors_is_the_same_policy_whatever_the_rewards_scale():
+    """Doubling every reward doubles every value and TD error exactly (a power of two), so in units of the
+    TD error's root mean square the choices are the same, pick for pick; in units of value they are not."""
+    picks, learner, errors = softmax_picks(Line, "td-error")
+    doubled, _, _ = softmax_picks(DoubledLine, "td-error")
+    assert picks == doubled
+    assert softmax_picks(Line, "value")[0] != softmax_picks(DoubledLine, "value")[0]
+    step = 0.002  # the unbiased recency-weighted mean of the squared errors, computed in closed form
+    weights = [step * (1 - step) ** (len(errors) - 1 - i) for i in range(len(errors))]
+    mean_square = sum(w * e * e for w, e in zip(weights, errors)) / sum(weights)
+    assert learner.mean_square_td == pytest.approx(mean_square, rel=1e-9)
+    assert learner._explore() == ("softmax", pytest.approx(0.5 * mean_square ** 0.5, rel=1e-9))
+    assert "temperature_unit" in SharshaSettings(temperature_unit="reward").check()
+
+
+class ShiftedLine(Line):
+    def reward(self) -> float:
+        return super().reward() + 3.0
+
+
+def test_with_centring_a_constant_added_to_every_reward_changes_no_choice():
+    """A constant on every reward changes no policy's ranking in a continuing task; centred, the learner
+    makes the same choices pick for pick. Without centring its values start at 0, which the constant moves
+    nearer to or further from every return, and its choices differ (benchmarks/reward_shift.py)."""
+    def picks(world_class, centering: float) -> list[str]:
+        settings = SharshaSettings(epsilon=Schedule(0.2, 0.0, cycles=1000), reward_centering=centering)
+        world, learner = world_class(), Learner(settings, seed=3)
+        interpreter = icarus_lang.Interpreter(icarus_lang.loads(CONTINUOUS, world.vocabulary), world, learner)
+        made, reward = [], None
+        for _ in range(3000):
+            decision = interpreter.decide()
+            made.append(decision.action.name)
+            learner.observe(decision.stack, reward)
+            world.execute(decision.action)
+            reward = world.reward()
+        return made
+
+    assert picks(Line, 0.01) == picks(ShiftedLine, 0.01)
+    assert picks(Line, 0.0) != picks(ShiftedLine, 0.0)
+
+
+def test_optimism_needs_centring_and_is_not_negative():
+    assert SharshaSettings(reward_centering=0.001, optimism=0.5).check() is None
+    assert "reward_centering" in SharshaSettings(optimism=0.5, reward_centering=0.0).check()
+    assert "negative" in SharshaSettings(reward_centering=0.001, optimism=-1.0).check()

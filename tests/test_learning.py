@@ -101,7 +101,8 @@ def test_converges_to_the_analytic_values_of_the_policy_it_follows():
     # features make the linear values able to represent it exactly.
     gamma = 0.6
     settings = SharshaSettings(alpha=Schedule(0.5, 0.0005, cycles=80_000), gamma=gamma, lam=0.5, normalize=False,
-                               exploration="epsilon-greedy", epsilon=Schedule(1.0, 1.0, shape="constant"))
+                               exploration="epsilon-greedy", epsilon=Schedule(1.0, 1.0, shape="constant"),
+                               reward_centering=0.0)  # the discounted values of the rewards themselves
     _, learner, _ = train(ONE_HOT, settings, 80_000)
     learned, exact = learned_values(ONE_HOT, learner), q_random_policy(gamma)
     # Tolerance: over 8 seeds the largest error seen was 0.048; the values differ by 0.33 or more.
@@ -117,7 +118,8 @@ ALPHA = 0.3
 def one_level_run(traces: str, lam: float, values: str):
     """The CONTINUOUS plan trained 3,000 cycles at a constant step, random 30% of the time: (learner, record)."""
     settings = SharshaSettings(alpha=Schedule(ALPHA, ALPHA, shape="constant"), gamma=GAMMA, lam=lam, traces=traces,
-                               normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values=values)
+                               normalize=False, epsilon=Schedule(0.3, 0.3, shape="constant"), values=values,
+                               reward_centering=0.0)  # plain Sarsa(lambda); centring: test_learner_options.py
     record: list = []
     _, learner, _ = train(CONTINUOUS, settings, 3000, seed=4, record=record)
     return learner, record

@@ -319,7 +319,7 @@ def test_commit_mode_on_a_one_level_plan_learns_exactly_what_sarsa_lambda_learns
     source = "Top () :requires [ bind (?a, x1()) bind (?b, x2()) ] :means commit [ left() right() ]"
     alpha, gamma = 0.3, 0.9
     settings = SharshaSettings(alpha=constant(alpha), gamma=gamma, lam=lam, traces=traces, normalize=False,
-                               exploration="epsilon-greedy", epsilon=constant(0.3))
+                               exploration="epsilon-greedy", epsilon=constant(0.3), reward_centering=0.0)
     world = Line()
     learner = Learner(settings, seed=2)
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(source, world.vocabulary), world, learner)

@@ -22,7 +22,8 @@ def shadowed(driver: str, density: str, settings: SharshaSettings, cycles: int, 
                         learner=settings, seed=3, cycles=cycles)
     learner = training.learner
     lam = settings.lam if reference_lam is None else reference_lam
-    reference = EagerSharsha(settings.gamma, lam, settings.traces == "replacing", settings.values == "additive")
+    reference = EagerSharsha(settings.gamma, lam, settings.traces == "replacing", settings.values == "additive",
+                             settings.reward_centering)
     fast_update = learner.update
     depths = []
 

@@ -17,10 +17,22 @@ import numpy as np
 class EagerSharsha:
     """Weights w and traces z per value function key, updated eagerly."""
 
-    def __init__(self, gamma: float, lam: float, replacing: bool = False, additive: bool = True):
+    def __init__(self, gamma: float, lam: float, replacing: bool = False, additive: bool = True,
+                 centering: float = 0.0):
         self.gamma, self.lam, self.replacing, self.additive = gamma, lam, replacing, additive
+        self.centering = centering
+        self.rewards: list[float] = []  # every reward so far, for the centred mean's closed form
         self.w: dict[str, np.ndarray] = {}
         self.z: dict[str, np.ndarray] = {}
+
+    def centred(self, reward: float) -> float:
+        """The reward minus the recency-weighted mean of the rewards so far, this one included: weights
+        beta (1 - beta)^age, normalised (what the fast learner's unbiased running mean comes to)."""
+        self.rewards.append(reward)
+        beta = self.centering
+        ages = np.arange(len(self.rewards) - 1, -1, -1)
+        weights = beta * (1.0 - beta) ** ages
+        return reward - float(weights @ np.array(self.rewards) / weights.sum())
 
     def value(self, key: str, x) -> float:
         return float(self.w.setdefault(key, np.zeros(len(x))) @ np.asarray(x))
@@ -34,6 +46,8 @@ class EagerSharsha:
     def update(self, previous: list[tuple[str, list[float]]], reward: float, following: list[tuple[str, list[float]]],
                alpha: float) -> None:
         """previous, following: two cycles' stacks as (key, normalised features), top plan first."""
+        if self.centering:
+            reward = self.centred(reward)
         target = reward + self.gamma * self.estimate(following)
         if self.additive:  # one estimate, moved by one normalised step over all the frames' features
             own = [self.estimate(previous)] * len(previous)

@@ -13,6 +13,7 @@ TRACES = ("accumulating", "replacing")
 ALPHA_COUNTS = ("cycles", "updates")
 EXPLORING_PICKS = ("uniform", "least-tried")
 SHAPES = ("constant", "linear", "exponential")
+TEMPERATURE_UNITS = ("value", "td-error")
 
 
 @dataclass(frozen=True)
@@ -48,12 +49,23 @@ class SharshaSettings:
     # few hundred times keeps the schedule's start under "updates" (per-pair step sizes, as in the
     # convergence conditions of Singh et al. 2000): docs/learning.md, "Runs of one reward table".
     alpha_counts: str = "cycles"  #: what the alpha schedule counts: cycles (the run's) or updates (each value function's own observations)
+    # A value function starts at 0 and its steps are a small fraction of the way to each target, so an
+    # option taken a few dozen times is still near 0 at the end of a run: a sample average for its first
+    # updates (step 1/n, Sutton & Barto's "unbiased constant-step-size trick") starts it at its targets' mean.
+    sample_average_start: bool = False  #: each value function steps at least 1/n of the way to its target (n: its updates so far): a new option starts at its targets' mean, not 0
     gamma: float = 0.99  #: discount per cycle (0.2 s): a horizon of about 100 cycles, 20 s
     lam: float = 0.8  #: eligibility trace decay lambda
-    # Every value carries the mean reward / (1 - gamma), about 100 times it; options updated rarely lag
-    # behind in that shared part, so with positive rewards they look worse than they are. 0.001 won more
-    # seeds at 9100-9109 (100 of 140 against 80) but not the issue's other criteria (docs/learning.md).
-    reward_centering: float = 0.0  #: step size of the running mean reward subtracted from every reward before learning (Naik et al. 2024); 0: off
+    # Values start at 0, so without centring a constant added to every reward, which changes no policy's
+    # ranking in a world that never ends, decides how far every value starts from its return: the airport
+    # driver's +4 per cycle took its lane changes from 144 to 1 (benchmarks/reward_shift.py). Centred, the
+    # learner is exactly invariant to it. Only where no episode ends: there a constant reward per step
+    # (CartPole's +1) is part of the task, and subtracting it would change the task (docs/learning.md).
+    reward_centering: float = 0.001  #: step size of the running mean reward subtracted from every reward before learning (Naik et al. 2024), in a world that never ends an episode; 0: off
+    # Values start at 0: with rewards centred that is neutral for every option. Lowering every centred
+    # reward by a constant leaves the policies' ranking alone but makes 0 a hopeful start, so an option is
+    # tried until its own updates bring it down to its worth (optimistic initial values, Sutton & Barto
+    # 2018, 2.6); in units of the reward's running standard deviation it means the same for every driver.
+    optimism: float = 0.0  #: with reward_centering: the centred reward is also lowered by this many running standard deviations of the reward, so that a new option's 0 is hopeful; 0: off
     traces: str = "accumulating"  #: accumulating (e <- gl e + x) or replacing (e <- x)
     exploration: str = "epsilon-greedy"  #: epsilon-greedy, softmax or greedy
     # Exploration ends at cycle 12,000, before the paper's measured window (the last 20,000 of
@@ -68,7 +80,12 @@ class SharshaSettings:
     # baseline's choice. The skill's baseline is its first applicable option; one horizon, 1 / (1 - gamma)
     # updates, is the natural unit (docs/learning.md, "Trusting only what was tried").
     trust_updates: int = 0  #: the greedy choice prefers an option over the first applicable one only once its value has this many updates; 0: off
-    temperature: Schedule = field(default_factory=lambda: Schedule(1.0, 0.05))  #: softmax: temperature, in units of value
+    temperature: Schedule = field(default_factory=lambda: Schedule(1.0, 0.05))  #: softmax: temperature, in units of value (or of the TD error's scale)
+    # Values are about 1 / (1 - gamma) times the reward per cycle, and drivers' rewards differ in scale by
+    # as much, so one temperature in units of value is near greedy for one driver and near uniform for
+    # another. In units of the running root mean square TD error it is a multiple of the noise the
+    # updates leave in the values, for every driver (docs/learning.md, "A soft policy").
+    temperature_unit: str = "value"  #: softmax's temperature in units of value, or of td-error: the running root mean square TD error
     # Additive values let a rarely taken option start from its callers' estimate instead of zero;
     # measured at five design seeds they did not beat separate ones (docs/learning.md).
     values: str = "separate"  #: separate: each frame its own estimate (the paper's reading); additive: its callers' terms plus its own
@@ -93,6 +110,10 @@ class SharshaSettings:
             return f"alpha_counts must be one of {', '.join(ALPHA_COUNTS)}"
         if self.alpha_counts == "updates" and (not self.normalize or self.values == "additive"):
             return "alpha_counts = updates counts the value functions' observations: it needs normalize on and separate values"
+        if self.sample_average_start and (not self.normalize or self.values == "additive"):
+            return "sample_average_start counts the value functions' observations: it needs normalize on and separate values"
+        if self.temperature_unit not in TEMPERATURE_UNITS:
+            return f"temperature_unit must be one of {', '.join(TEMPERATURE_UNITS)}"
         if self.traces not in TRACES:
             return f"traces must be one of {', '.join(TRACES)}"
         for name in ("alpha", "epsilon", "temperature"):
@@ -107,6 +128,10 @@ class SharshaSettings:
             return "epsilon must lie in [0, 1]"
         if not 0 <= self.reward_centering <= 1:
             return "reward_centering must lie in [0, 1]"
+        if not self.optimism >= 0:
+            return "optimism must not be negative"
+        if self.optimism and not self.reward_centering:
+            return "optimism lowers the centred reward: it needs reward_centering"
         if isinstance(self.trust_updates, bool) or not isinstance(self.trust_updates, int) or self.trust_updates < 0:
             return "trust_updates must be a non-negative whole number"
         if self.trust_updates and not self.normalize:

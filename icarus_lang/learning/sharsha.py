@@ -46,6 +46,11 @@ from .values import Encoder, Encoding, ValueFunction
 _RESCALE = 1e-3
 
 
+# temperature_unit = td-error: the step of the TD error's running mean square, about its last 500 updates
+# (five horizons of 1 / (1 - gamma) at the default gamma).
+_TD_SCALE_STEP = 0.002
+
+
 class Divergence(IcarusError):
     """A value estimate became NaN or infinite: training stops; the last good model is kept."""
 
@@ -60,9 +65,11 @@ class Learner:
 
     def __init__(self, settings: SharshaSettings | None = None, seed: int = 0,
                  functions: dict[str, ValueFunction] | None = None, cycle: int = 0,
-                 state: tuple[str, ...] = (), read_state=None):
-        """``state``: names of world quantities every value function also sees; ``read_state()`` their values now."""
+                 state: tuple[str, ...] = (), read_state=None, continuing: bool = True):
+        """``state``: names of world quantities every value function also sees; ``read_state()`` their values now.
+        ``continuing``: the world never ends an episode, so rewards are centred (``reward_centering``)."""
         self.settings = settings or SharshaSettings()
+        self.continuing = continuing
         self.functions: dict[str, ValueFunction] = functions if functions is not None else {}
         self.encoder = Encoder(self.functions, state, read_state)
         self._additive = self.settings.values == "additive"
@@ -80,6 +87,10 @@ class Learner:
         # reward sets the mean and none is biased toward the starting 0.
         self.average_reward = 0.0
         self._average_weight = 0.0
+        self.reward_variance = 0.0  # optimism: the reward's running variance about that mean, the same weights
+        # temperature_unit = td-error: the running mean square TD error, by the same unbiased trick.
+        self.mean_square_td = 0.0
+        self._square_weight = 0.0
 
     # -- values ----------------------------------------------------------------
 
@@ -135,7 +146,10 @@ class Learner:
         if s.exploration == "epsilon-greedy":
             return s.exploration, s.epsilon.at(self.cycle)
         if s.exploration == "softmax":
-            return s.exploration, s.temperature.at(self.cycle)
+            temperature = s.temperature.at(self.cycle)
+            if s.temperature_unit == "td-error":
+                temperature *= math.sqrt(self.mean_square_td)
+            return s.exploration, temperature
         return "greedy", 0.0
 
     def choose(self, point, frame, candidates):
@@ -253,11 +267,16 @@ class Learner:
         (None: the episode ended, the target is the reward alone)."""
         s = self.settings
         alpha = s.alpha.at(self.cycle)
-        beta = s.reward_centering
+        beta = s.reward_centering if self.continuing else 0.0
         if beta:  # learn values of reward minus its running mean: policy-invariant for a constant mean
             self._average_weight += beta * (1.0 - self._average_weight)
-            self.average_reward += beta / self._average_weight * (reward - self.average_reward)
+            rate = beta / self._average_weight
+            deviation = reward - self.average_reward  # from the mean before this reward: the variance's own step
+            self.average_reward += rate * deviation
             reward -= self.average_reward
+            if s.optimism:
+                self.reward_variance += rate * ((1.0 - rate) * deviation * deviation - self.reward_variance)
+                reward -= s.optimism * math.sqrt(self.reward_variance)
         target = reward + s.gamma * self.value(next_primitive) if next_primitive is not None else reward
         if self._additive:
             # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
@@ -268,14 +287,17 @@ class Learner:
         else:
             # Each frame's own estimate, with the weights as they are now (Sutton & Barto's Sarsa(lambda)).
             own = [self.value(e) for e in previous]
-            if s.alpha_counts == "updates":  # each frame's step by its own value function's count
-                rates = [s.alpha.at(e.vf.count) / max(1.0, sum(map(mul, e.x, e.x))) for e in previous]
+            if s.alpha_counts == "updates" or s.sample_average_start:
+                rates = self._own_rates(previous, alpha)
             else:
                 rates = [alpha / max(1.0, sum(map(mul, e.x, e.x))) for e in previous]
         delta_p = self.td_error = target - own[-1]
         if not math.isfinite(delta_p):
             raise Divergence(f"cycle {self.cycle}: the value of {previous[-1].vf.key} diverged "
                              f"(TD error {delta_p}); lower alpha or keep normalize on")
+        if s.temperature_unit == "td-error":
+            self._square_weight += _TD_SCALE_STEP * (1.0 - self._square_weight)
+            self.mean_square_td += _TD_SCALE_STEP / self._square_weight * (delta_p * delta_p - self.mean_square_td)
         replacing = s.traces == "replacing"
         if replacing:  # the stack's own traces are replaced, not decayed: they earn no part of delta_p
             for encoding in previous:
@@ -309,6 +331,15 @@ class Learner:
                 vf.trace = [e + factor * xi for e, xi in zip(vf.trace, x)]
         if self._scale < _RESCALE:
             self._rescale()
+
+    def _own_rates(self, previous: list[Encoding], alpha: float) -> list[float]:
+        """Each frame's step size from its own value function's updates (``alpha_counts``,
+        ``sample_average_start``), normalised by its features' squared length."""
+        s = self.settings
+        steps = [s.alpha.at(e.vf.count) for e in previous] if s.alpha_counts == "updates" else [alpha] * len(previous)
+        if s.sample_average_start:  # a frame in its n-th stack moves at least 1/n of the way to its target
+            steps = [max(step, 1.0 / max(1, e.vf.count)) for step, e in zip(steps, previous)]
+        return [step / max(1.0, sum(map(mul, e.x, e.x))) for step, e in zip(steps, previous)]
 
     def _rescale(self) -> None:
         scale = self._scale
@@ -345,7 +376,8 @@ class Learner:
             {"function": e.vf.key, "raw": list(e.raw), "x": None if e.x is None else list(e.x)} for e in self._previous]
         return {"random": [version, list(internal), gauss], "cycle": self.cycle, "scale": self._scale,
                 "accumulator": self._accumulator, "previous": previous,
-                "average_reward": [self.average_reward, self._average_weight],
+                "average_reward": [self.average_reward, self._average_weight, self.reward_variance],
+                "mean_square_td": [self.mean_square_td, self._square_weight],
                 "functions": {key: vf.state() for key, vf in self.functions.items()}}
 
     def restore(self, state: dict) -> None:
@@ -353,7 +385,10 @@ class Learner:
         version, internal, gauss = state["random"]
         self.random.setstate((int(version), tuple(int(i) for i in internal), None if gauss is None else float(gauss)))
         self.cycle, self._scale, self._accumulator = int(state["cycle"]), float(state["scale"]), float(state["accumulator"])
-        self.average_reward, self._average_weight = (float(v) for v in state.get("average_reward", (0.0, 0.0)))
+        average = [float(v) for v in state.get("average_reward", (0.0, 0.0))]
+        self.average_reward, self._average_weight = average[:2]
+        self.reward_variance = average[2] if len(average) > 2 else 0.0
+        self.mean_square_td, self._square_weight = (float(v) for v in state.get("mean_square_td", (0.0, 0.0)))
         functions = {}
         for key, saved in state["functions"].items():
             vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]])
