@@ -137,3 +137,14 @@ def test_a_metric_constant_within_every_driver_has_no_ratio_rather_than_a_divisi
     for r in results:
         r["metrics"]["cutoffs"] = 0
     assert variance_ratio(results)["low"]["cutoffs"] == {"f": None, "p": None}
+
+
+def test_a_density_with_a_single_run_has_nothing_to_identify_it_against():
+    from icarus_lang.experiments.reliability import identification
+
+    one = {"job": {"study": "paper", "density": "high", "driver": "reckless"},
+           "metrics": {m: 1.0 for m in ("speed_deviation", "following_distance", "lane_changes", "speed_changes",
+                                        "cutoffs", "lane_left", "lane_center", "lane_right")}}
+    two = [{**one, "job": {**one["job"], "density": "low"}}, {**one, "job": {**one["job"], "density": "low", "driver": "safe"}}]
+    assert identification([one]) == {}
+    assert set(identification([one, *two])) == {"low"}

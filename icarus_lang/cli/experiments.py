@@ -9,6 +9,7 @@ import click
 from rich.markup import escape
 
 from icarus_lang import display
+from icarus_lang.world_loader import SHIPPED
 
 from .app import abort, console, main, warn_exploration
 from .gym import gym_options
@@ -70,7 +71,9 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
     and compare the tables' reward and behaviour (docs/worlds.md).
     """
     split = lambda text: tuple(t.strip() for t in text.split(",") if t.strip()) if text else None  # noqa: E731
-    if not is_freeway(world) or env_id or binding_file:
+    # SUMO traffic runs the paper's protocol as the freeway does; with PLAN and --reward, any world's experiment.
+    sumo = world in SHIPPED and plan is None and not rewards and not (env_id or binding_file)
+    if not (is_freeway(world) or sumo) or env_id or binding_file:
         from .world_experiment import world_experiment
 
         return world_experiment(plan, world, env_id, binding_file, rewards, config, runs, cycles, window, seed,
@@ -84,9 +87,16 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
     from icarus_lang.settings import load_settings
 
     settings = load_settings(config)
+    if sumo:
+        densities = densities or world.partition(":")[2] or None  # sumo:high: that density alone
     protocol = settings.experiment.with_options(drivers=split(drivers), runs=runs, cycles=cycles, window=window,
                                                 densities=split(densities), seed=seed, road_rage=road_rage,
-                                                fixed_policies=fixed_policies, policies=split(policies))
+                                                fixed_policies=fixed_policies, policies=split(policies),
+                                                world="sumo" if sumo else None)
+    if protocol.world == "sumo":
+        from icarus_lang.sumo import require_sumo
+
+        require_sumo()  # a missing extra said once now, not by every run
     jobs = protocol.jobs()
     warn_exploration(settings.learner, protocol.cycles, protocol.window)
     for job in jobs:  # fail early on a bad plan or reward file, before any process starts
@@ -94,8 +104,12 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
             if path and not Path(path).is_file():
                 abort(f"{path}: no such file (needed by {job.name})")
     out = Path(out_dir)
+    if protocol.world != "freeway" and click.get_current_context().get_parameter_source("out_dir") \
+            is click.core.ParameterSource.DEFAULT:
+        out = Path("results") / protocol.world  # apart from the freeway's results
     with progress() as shown:
-        task = shown.add_task("experiment", total=len(jobs), rate="", unit="run")
+        label = "experiment" if protocol.world == "freeway" else f"experiment in {protocol.world}"
+        task = shown.add_task(label, total=len(jobs), rate="", unit="run")
         started = time.perf_counter()
         on_done = counting_runs(shown, task, started)
 

@@ -6,6 +6,7 @@ registered when this package is imported::
     import gymnasium
     import icarus_lang.envs  # registers icarus/Freeway-v0
     env = gymnasium.make("icarus/Freeway-v0", reward="rewards/safe.toml", density="high")
+    env = gymnasium.make("icarus/SumoFreeway-v0", density="high")  # on SUMO traffic (the [sumo] extra)
 
 or, without the import, ``gymnasium.make("icarus_lang.envs:icarus/Freeway-v0")``.
 
@@ -28,8 +29,11 @@ from .gym_agent import GymAgent
 from .gym_world import GymWorld
 
 FREEWAY_ID = "icarus/Freeway-v0"
+SUMO_ID = "icarus/SumoFreeway-v0"  # the same env on SUMO traffic (needs the [sumo] extra, docs/sumo.md)
 
 if FREEWAY_ID not in gymnasium.registry:
     gymnasium.register(FREEWAY_ID, entry_point="icarus_lang.envs.freeway_env:FreewayEnv")
+if SUMO_ID not in gymnasium.registry:
+    gymnasium.register(SUMO_ID, entry_point="icarus_lang.envs.sumo_env:SumoFreewayEnv")
 
-__all__ = ["ACTION_NAMES", "FREEWAY_ID", "Binding", "FreewayEnv", "GymAgent", "GymWorld", "load_binding"]
+__all__ = ["ACTION_NAMES", "FREEWAY_ID", "SUMO_ID", "Binding", "FreewayEnv", "GymAgent", "GymWorld", "load_binding"]

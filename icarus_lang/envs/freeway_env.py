@@ -84,10 +84,14 @@ class FreewayEnv(gymnasium.Env):
         one, the next seed is drawn from the env's generator, itself seeded by the last ``seed`` given."""
         super().reset(seed=seed)
         world_seed = seed if seed is not None else int(self.np_random.integers(2**31))
-        self.world = FreewayWorld(self.settings, world_seed, self.warmup)
+        self.world = self.new_world(world_seed)
         self.metrics = Metrics()
         self.cycle = 0
         return self._observe(), self._info(self.world.features, refused="")
+
+    def new_world(self, seed: int):
+        """The world of a new episode (``sumo_env.py``'s is SUMO traffic)."""
+        return FreewayWorld(self.settings, seed, self.warmup)
 
     def step(self, action):
         if self.world is None:
@@ -119,8 +123,11 @@ class FreewayEnv(gymnasium.Env):
             return None
         if self.render_mode == "rgb_array":
             return picture.draw(self.world)
+        return road(self.world).plain + self.status() + "\n"
+
+    def status(self) -> str:
+        """The ``ansi`` picture's last line: the cycle, the agent's speed, lane and gap ahead."""
         world = self.world
-        gap = world.sense_distance_ahead()
-        status = (f"cycle {self.cycle}  speed {world.sense_velocity():.1f} mph  lane {LANE_NAMES[world.agent_lane]}  "
-                  f"gap ahead {'-' if gap is None else f'{gap:.0f} ft'}")
-        return road(world).plain + status + "\n"
+        gap = world.following_gap()
+        return (f"cycle {self.cycle}  speed {world.sense_velocity():.1f} mph  lane {LANE_NAMES[world.agent_lane]}  "
+                f"gap ahead {'-' if gap is None else f'{gap:.0f} ft'}")

@@ -39,6 +39,7 @@ class Job:
     window: int  #: metrics over the last this many cycles
     config: str = ""  #: TOML file with [freeway] and [learner] settings ("" for the defaults)
     policy: str = ""  #: the fixed policy that drives instead of a learner (see policies.py); "" for a trained driver
+    world: str = "freeway"  #: the world it drives in: the built-in freeway or SUMO traffic (worlds.py)
 
     @property
     def name(self) -> str:
@@ -48,8 +49,10 @@ class Job:
         return f"{self.study}/{self.density}/{self.driver}/seed{self.seed}"
 
     def to_json(self) -> dict:
-        """As saved with the run's result (a trained driver's job has no ``policy`` key)."""
+        """As saved with the run's result (a trained driver's job has no ``policy`` key, a freeway job no ``world``)."""
         data = dataclasses.asdict(self)
+        if data["world"] == "freeway":  # as the freeway's results were saved before there was a choice
+            del data["world"]
         policy = data.pop("policy")
         if not policy:
             return data
@@ -80,6 +83,7 @@ class ProtocolSettings:
     config: str = ""  #: TOML file with [freeway] and [learner] settings for every run ("" for defaults)
     fixed_policies: bool = True  #: also run ``policies`` on every study's skill, density and seeds
     policies: tuple[str, ...] = ("first", "random")  #: fixed policies: first, random, prefer-K (see policies.py)
+    world: str = "freeway"  #: where every run drives: the built-in freeway, or sumo (SUMO traffic, docs/sumo.md)
 
     def jobs(self) -> list[Job]:
         """Every run: the paper's, section 3.5's, then the fixed policies'."""
@@ -103,22 +107,24 @@ class ProtocolSettings:
         if self.road_rage:
             places.append(("road-rage", self.flexible_plan, self.road_rage_density))
         return [Job(study, plan, "", f"policy-{policy}", density, self.seed + k, self.cycles, self.window,
-                    self.config, policy)
+                    self.config, policy, self.world)
                 for study, plan, density in places for policy in self.policies for k in range(self.runs)]
 
     def _job(self, study: str, plan: str, driver: str, density: str, seed: int) -> Job:
         return Job(study, plan, str(Path(self.rewards) / f"{driver}.toml"), driver, density, seed, self.cycles,
-                   self.window, self.config)
+                   self.window, self.config, world=self.world)
 
     def with_options(self, **options) -> ProtocolSettings:
         """This protocol with the command line's options over it (None: not given); the window at most the run."""
         from .policies import check_policy
+        from .worlds import check_world
 
         changes = {k: v for k, v in options.items() if v is not None}
         protocol = dataclasses.replace(self, **changes)
         if "policies" in changes:
             for policy in protocol.policies:
                 check_policy(policy, "--policies")
+        check_world(protocol.world)
         if protocol.window > protocol.cycles:
             protocol = dataclasses.replace(protocol, window=protocol.cycles)
         return protocol
@@ -131,6 +137,7 @@ def protocol_from_table(data, file: str) -> ProtocolSettings:
     """The paper's protocol overridden by the [experiment] table of TOML file ``file``; its runs read that file's
     [freeway] and [learner] tables."""
     from .policies import check_policy
+    from .worlds import check_world
 
     if not isinstance(data, dict):
         raise ConfigError(file, "experiment", "expected a table")
@@ -144,6 +151,7 @@ def protocol_from_table(data, file: str) -> ProtocolSettings:
     protocol = build(ProtocolSettings, {k: _as_field(k, v) for k, v in data.items()}, file, "experiment.")
     for policy in protocol.policies:
         check_policy(policy, file)
+    check_world(protocol.world, file)
     return dataclasses.replace(protocol, config=file)
 
 

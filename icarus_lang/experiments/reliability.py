@@ -40,9 +40,13 @@ def _paper_runs(results: list[dict]) -> dict[str, list[dict]]:
 
 
 def identification(results: list[dict]) -> dict[str, dict]:
-    """Per density: accuracy, hits, runs, chance and the confusion matrix {true driver: {guessed: runs}}."""
+    """Per density: accuracy, hits, runs, chance and the confusion matrix {true driver: {guessed: runs}}.
+
+    A density with one run has no other to guess from, and is left out."""
     out = {}
     for density, runs in _paper_runs(results).items():
+        if len(runs) < 2:
+            continue
         drivers = [r["job"]["driver"] for r in runs]
         out[density] = nearest_centroid(drivers, [[_feature(r["metrics"], m) for m in METRICS] for r in runs])
     return out

@@ -44,6 +44,7 @@ def run_job(job: Job, root: str = ".") -> dict:
     """
     from ..freeway.features import FEATURES
     from ..rewards import load_reward
+    from .worlds import build_world
 
     settings, learner = _settings(job, root)
     read = _fingerprint(job, root, settings, learner)  # before training: a file edited meanwhile must not pass
@@ -58,7 +59,8 @@ def run_job(job: Job, root: str = ".") -> dict:
         reward = load_reward(base / job.reward, FEATURES)
         # An experiment keeps metrics, not diagnostics.
         drive = Training(base / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
-                         cycles=cycles, window=window, diagnostics=None).drive
+                         cycles=cycles, window=window, diagnostics=None,
+                         world=build_world(job.world, settings, job.seed)).drive
     means = feature_means(drive.step, cycles, window)
     seconds = time.perf_counter() - started
     result = {"job": job.to_json(), "inputs": read, "metrics": drive.metrics.summary(), "feature_means": means,
@@ -88,10 +90,10 @@ def _fixed_drive(job: Job, base: Path, settings, record_from: int):
     """A fixed policy driving the world exactly as a trained run of the same seed starts it."""
     from .. import load
     from ..freeway.run import Drive
-    from ..freeway.world import FreewayWorld
     from .policies import chooser
+    from .worlds import build_world
 
-    world = FreewayWorld(settings, job.seed)  # as freeway/train.py seeds it
+    world = build_world(job.world, settings, job.seed)  # as a trained run of the seed builds it
     program = load(base / job.plan, world.vocabulary)
     return Drive(program, world, chooser=chooser(job.policy, job.seed), record_from=record_from)
 
@@ -118,6 +120,7 @@ def inputs(job: Job, root: str = ".") -> dict[str, str]:
 def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     from .. import __version__
     from ..models import file_sha256
+    from .worlds import world_inputs
 
     base = Path(root)
     files = {"plan": job.plan, "reward": job.reward, "config": job.config}
@@ -125,7 +128,7 @@ def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__
-    return found
+    return {**found, **world_inputs(job.world)}
 
 
 @dataclass

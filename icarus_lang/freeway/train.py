@@ -53,12 +53,13 @@ class Training:
     def __init__(self, plan_file: str | Path, *, reward: RewardTable, cycles: int, seed: int = 0,
                  freeway: FreewaySettings | None = None, learner: SharshaSettings | None = None,
                  window: int | None = None, resume: Model | None = None, state: dict | None = None,
-                 diagnostics: DiagnosticsSettings | None = DiagnosticsSettings()):
-        """``freeway`` and ``learner`` settings default to the code's; ``window`` to the whole run."""
+                 diagnostics: DiagnosticsSettings | None = DiagnosticsSettings(), world=None):
+        """``freeway`` and ``learner`` settings default to the code's; ``window`` to the whole run; ``world``
+        (a world with the freeway's vocabulary, as the SUMO world) to ``FreewayWorld(freeway, seed)``."""
         freeway = freeway if freeway is not None else FreewaySettings()
         learner = learner if learner is not None else SharshaSettings()
         self.plan_file, self.reward, self.freeway, self.seed, self.cycles = str(plan_file), reward, freeway, seed, cycles
-        self.world = FreewayWorld(freeway, seed)
+        self.world = world if world is not None else FreewayWorld(freeway, seed)
         program = load(plan_file, self.world.vocabulary)
         functions = resume.functions if resume is not None and state is None else {}
         start = resume.cycles if resume is not None and state is None else 0

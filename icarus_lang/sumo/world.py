@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import atexit
 import math
-import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -50,9 +49,11 @@ class SumoWorld(DrivingWorld):
         self.seed, self.closed = seed, True
         for world in _live:
             world.close()
-        self.folder = Path(tempfile.mkdtemp(prefix="icarus-sumo-"))
-        net, routes = ring_files(self.folder, s, sumo.SUMO_HOME)
-        self.sumo.start(sumo_command(sumo.SUMO_HOME, net, routes, s, seed))
+        # SUMO reads the network and routes as it starts: their folder goes then, so that no run, however it
+        # ends (a pool worker exits without atexit, a Ctrl-C terminates it), leaves files behind.
+        with tempfile.TemporaryDirectory(prefix="icarus-sumo-") as folder:
+            net, routes = ring_files(Path(folder), s, sumo.SUMO_HOME)
+            self.sumo.start(sumo_command(sumo.SUMO_HOME, net, routes, s, seed))
         self.closed = False
         _live[:] = [self]
         # Where each edge starts on the ring, from SUMO's lane lengths (netconvert rounds them to the cm).
@@ -130,8 +131,9 @@ class SumoWorld(DrivingWorld):
         self._check_open()
         super().execute(action)
 
-    def advance(self) -> None:
-        """Set the agent's speed by its command, step SUMO once, and read the new state."""
+    def advance(self) -> dict[str, float]:
+        """Set the agent's speed by its command, step SUMO once, and read the new state; return its reward
+        features (as the freeway's world does)."""
         self._check_open()
         s, vehicle = self.settings, self.sumo.vehicle
         speed = min(max(self.v + self.command * s.dt, 0.0), s.agent.max_speed * MPH)
@@ -143,6 +145,7 @@ class SumoWorld(DrivingWorld):
         self.observe()
         self.passed_now = self._overtaken()
         self.features = self._features()
+        return self.features
 
     def feature_values(self) -> dict[str, float]:
         return self.features  # of the state the last step led to, measured once by advance()
@@ -202,6 +205,15 @@ class SumoWorld(DrivingWorld):
     def sense_lane(self):
         index = self.target_index if self.change_cycles > 0 else self.index
         return self.settings.lanes - index
+
+    @property
+    def agent_lane(self) -> int:
+        """The agent's lane counted from 0 at the left, as the freeway's metrics record it (``freeway/run.py``)."""
+        return self.sense_lane() - 1
+
+    def following_gap(self) -> float | None:
+        """The gap to the car ahead in the agent's lane, if one is within sensor range (for metrics)."""
+        return self._gap(self.ahead[0])
 
     def _car(self, neighbour):
         return None if neighbour is None else neighbour[0]
@@ -315,11 +327,11 @@ class SumoWorld(DrivingWorld):
                               "SumoWorld took its place")
 
     def close(self) -> None:
-        """End the simulation and remove its files."""
+        """End the simulation (in a process forked from the one that made it, as a pool worker, this
+        process's copy of it)."""
         if not self.closed:
             self.sumo.close()
             self.closed = True
-        shutil.rmtree(self.folder, ignore_errors=True)
         if self in _live:
             _live.remove(self)
 

@@ -1,0 +1,37 @@
+"""The worlds the paper's protocol runs in: the built-in freeway, or SUMO traffic (docs/sumo.md).
+
+Both have the freeway's vocabulary, reward features and metrics, so a job names its world and
+everything else (the skill, the drivers, the claims) is the same.
+"""
+
+from __future__ import annotations
+
+from ..errors import ConfigError
+
+WORLDS = ("freeway", "sumo")
+
+
+def check_world(name: str, file: str = "--world") -> str:
+    if name not in WORLDS:
+        raise ConfigError(file, "experiment.world", f"unknown world {name!r}; expected {' or '.join(WORLDS)}")
+    return name
+
+
+def build_world(name: str, settings, seed: int):
+    """The world ``name`` with the freeway ``settings`` (its density among them), fixed by ``seed``."""
+    if name == "sumo":
+        from ..sumo.world import SumoWorld
+
+        return SumoWorld(settings.density, seed, settings=settings)
+    from ..freeway.world import FreewayWorld
+
+    return FreewayWorld(settings, seed)
+
+
+def world_inputs(name: str) -> dict[str, str]:
+    """What a run depends on besides the package: SUMO's own version, for a SUMO run."""
+    if name != "sumo":
+        return {}
+    from ..sumo import require_sumo
+
+    return {"sumo": require_sumo()[1].__version__}
