@@ -66,3 +66,13 @@ def test_without_the_extra_making_the_env_names_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "libsumo", None)
     with pytest.raises(SumoMissing, match=r"icarus-lang\[sumo\]"):
         SumoFreewayEnv(density="low")
+
+
+def test_a_car_standing_longer_than_sumos_teleport_time_stays_on_the_road(libsumo):
+    env = SumoFreewayEnv(density="low", max_cycles=2000)
+    env.reset(seed=2)
+    for _ in range(1600):  # 320 s: SUMO's default would take a car standing for 300 s off the road
+        obs, *_ = env.step(ACTION_NAMES.index("hard-brake"))
+    assert env.world.v == 0 and env.world.sumo.simulation.getStartingTeleportNumber() == 0
+    assert "agent" in env.world.sumo.vehicle.getIDList()
+    env.close()

@@ -80,7 +80,8 @@ def claims_markdown(report: Report, protocol: ProtocolSettings, outcome: Outcome
     held = sum(c.holds is True for c in claims)
     measured = sum(c.holds is not None for c in claims)
     trained = len(split(outcome.results)[0])
-    lines = ["# Claims of Shapiro & Langley (2002), checked", "",
+    where = "" if protocol.world == "freeway" else f" on {protocol.world.upper()} traffic"
+    lines = [f"# Claims of Shapiro & Langley (2002), checked{where}", "",
              f"{trained} runs of {protocol.cycles:,} cycles, metrics over the last "
              f"{protocol.window:,}; {protocol.runs} runs per driver and density. "
              f"{held} of {measured} claims measured hold.", "",

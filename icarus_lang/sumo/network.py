@@ -70,8 +70,9 @@ def _routes(s: FreewaySettings) -> str:
 
 
 def sumo_command(sumo_home: str, net: Path, routes: Path, settings: FreewaySettings, seed: int) -> list[str]:
-    """SUMO's command line: the cycle as its step, its own seed, collisions detected at contact."""
+    """SUMO's command line: the cycle as its step, its own seed, collisions detected at contact, and no
+    teleports (SUMO would take a car that has stood for 300 s off the road, the skill's too)."""
     return [os.path.join(sumo_home, "bin", "sumo"), "-n", str(net), "-r", str(routes),
             "--step-length", str(settings.dt), "--seed", str(seed), "--no-step-log", "--no-warnings",
-            "--collision.action", "warn", "--collision.mingap-factor", "0",
+            "--collision.action", "warn", "--collision.mingap-factor", "0", "--time-to-teleport", "-1",
             "--lanechange.duration", str(settings.agent.lane_change_time)]
