@@ -44,6 +44,19 @@ def test_a_sumo_job_names_its_world_and_a_freeway_job_is_saved_as_before():
         protocol_from_table({"world": "mars"}, "x.toml")
 
 
+def test_a_saved_sumo_run_is_stale_once_what_sumo_is_given_changes(monkeypatch):
+    from icarus_lang.freeway.params import FreewaySettings
+    from icarus_lang.sumo import network
+
+    before = network.setup_digest(FreewaySettings())
+    assert network.setup_digest(FreewaySettings()) == before
+    monkeypatch.setattr(network, "NETCONVERT_OPTIONS", network.NETCONVERT_OPTIONS[:-1])
+    assert network.setup_digest(FreewaySettings()) != before
+    monkeypatch.undo()
+    monkeypatch.setattr(network, "_routes", lambda s: "<routes/>")
+    assert network.setup_digest(FreewaySettings()) != before
+
+
 def test_the_paper_protocol_on_sumo_end_to_end_on_a_pool_resumes_and_leaves_no_files(tmp_path):
     pytest.importorskip("libsumo")
     out = tmp_path / "sumo"
@@ -59,7 +72,7 @@ def test_the_paper_protocol_on_sumo_end_to_end_on_a_pool_resumes_and_leaves_no_f
         + [("road-rage", "low", "road-rage"), ("road-rage", "low", "reckless")])
     assert all(r["collisions"] == "0" for r in rows if r["driver"] == "safe")
     runs = json.loads((out / "runs.json").read_text())
-    assert all(r["job"]["world"] == "sumo" and r["inputs"]["sumo"] for r in runs)
+    assert all(r["job"]["world"] == "sumo" and r["inputs"]["sumo"] and r["inputs"]["sumo_setup"] for r in runs)
     policies = json.loads((out / "policies.json").read_text())
     assert len(policies) == 2 * 3  # first and random at both densities and on section 3.5's skill
     report = json.loads((out / "claims.json").read_text())

@@ -128,7 +128,7 @@ def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__
-    return {**found, **world_inputs(job.world)}
+    return {**found, **world_inputs(job.world, settings)}
 
 
 @dataclass

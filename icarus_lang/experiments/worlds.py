@@ -28,10 +28,11 @@ def build_world(name: str, settings, seed: int):
     return FreewayWorld(settings, seed)
 
 
-def world_inputs(name: str) -> dict[str, str]:
-    """What a run depends on besides the package: SUMO's own version, for a SUMO run."""
+def world_inputs(name: str, settings) -> dict[str, str]:
+    """What a SUMO run depends on besides the package and settings: SUMO's version and what it is given."""
     if name != "sumo":
         return {}
     from ..sumo import require_sumo
+    from ..sumo.network import setup_digest
 
-    return {"sumo": require_sumo()[1].__version__}
+    return {"sumo": require_sumo()[1].__version__, "sumo_setup": setup_digest(settings)}

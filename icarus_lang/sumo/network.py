@@ -10,6 +10,7 @@ sorts by speed into lanes.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import subprocess
@@ -24,8 +25,25 @@ EDGES = ("a", "b")
 ROUTE_LAPS = 2_000  # each route repeats its two edges this often: about 2,000 miles, far beyond any run
 
 
+NETCONVERT_OPTIONS = ("--no-internal-links", "--no-turnarounds", "--offset.disable-normalization", "--no-warnings")
+
+
 def ring_files(folder: Path, settings: FreewaySettings, sumo_home: str) -> tuple[Path, Path]:
     """Write the network (through netconvert) and the vehicle types and routes; return their paths."""
+    texts = ring_texts(settings)
+    for name, text in texts.items():
+        (folder / name).write_text(text)
+    net = folder / "ring.net.xml"
+    command = [os.path.join(sumo_home, "bin", "netconvert"), "-n", str(folder / "ring.nod.xml"),
+               "-e", str(folder / "ring.edg.xml"), "-o", str(net), *NETCONVERT_OPTIONS]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise IcarusError(f"netconvert failed building the SUMO ring: {done.stderr.strip()[-500:]}")
+    return net, folder / "ring.rou.xml"
+
+
+def ring_texts(settings: FreewaySettings) -> dict[str, str]:
+    """The nodes, edges (for netconvert) and the vehicle types and routes, by file name."""
     half = settings.road_length * FT / 2
     radius = 2 * half / (2 * math.pi)
     limit = settings.speed_mean * MPH_MS
@@ -34,22 +52,18 @@ def ring_files(folder: Path, settings: FreewaySettings, sumo_home: str) -> tuple
         points = (start + math.pi * i / 36 for i in range(37))
         return " ".join(f"{radius * math.cos(a):.3f},{radius * math.sin(a):.3f}" for a in points)
 
-    (folder / "ring.nod.xml").write_text(
-        f'<nodes><node id="n0" x="{radius:.3f}" y="0"/><node id="n1" x="{-radius:.3f}" y="0"/></nodes>\n')
+    nodes = f'<nodes><node id="n0" x="{radius:.3f}" y="0"/><node id="n1" x="{-radius:.3f}" y="0"/></nodes>\n'
     edges = "".join(f'<edge id="{e}" from="{f}" to="{t}" numLanes="{settings.lanes}" speed="{limit:.4f}" '
                     f'length="{half:.4f}" shape="{arc(a)}"/>'
                     for e, f, t, a in (("a", "n0", "n1", 0.0), ("b", "n1", "n0", math.pi)))
-    (folder / "ring.edg.xml").write_text(f"<edges>{edges}</edges>\n")
-    net = folder / "ring.net.xml"
-    command = [os.path.join(sumo_home, "bin", "netconvert"), "-n", str(folder / "ring.nod.xml"),
-               "-e", str(folder / "ring.edg.xml"), "-o", str(net), "--no-internal-links", "--no-turnarounds",
-               "--offset.disable-normalization", "--no-warnings"]
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise IcarusError(f"netconvert failed building the SUMO ring: {done.stderr.strip()[-500:]}")
-    routes = folder / "ring.rou.xml"
-    routes.write_text(_routes(settings))
-    return net, routes
+    return {"ring.nod.xml": nodes, "ring.edg.xml": f"<edges>{edges}</edges>\n", "ring.rou.xml": _routes(settings)}
+
+
+def setup_digest(settings: FreewaySettings) -> str:
+    """SHA-256 of everything this module gives SUMO besides a run's seed: a saved run is reused only while
+    it is unchanged (a new option here, such as the teleports switched off, makes saved runs stale)."""
+    parts = [*ring_texts(settings).values(), *NETCONVERT_OPTIONS, *sumo_command("", Path(), Path(), settings, 0)]
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()
 
 
 def _routes(s: FreewaySettings) -> str:
