@@ -105,3 +105,27 @@ def test_without_the_extra_the_experiment_says_which_to_install(tmp_path):
                           cwd=ROOT, capture_output=True, text=True, env=env, timeout=60)
     assert done.returncode == 1 and "Traceback" not in done.stderr and "icarus-lang[sumo]" in done.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_ctrl_c_stops_a_sumo_experiment_on_a_pool_at_once_keeping_whole_runs(tmp_path):
+    pytest.importorskip("libsumo")
+    import signal
+    import time
+
+    from test_interrupt import alive, children, environment, wait_for
+
+    out = tmp_path / "stopped"
+    process = subprocess.Popen([icarus_command(), "experiment", "--world", "sumo", "--drivers", "safe", "--runs", "20",
+                                "--cycles", "3000", "--window", "100", "--densities", "low", "--no-road-rage",
+                                "--no-fixed-policies", "--workers", "2", "--out", str(out)], cwd=ROOT,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=environment())
+    wait_for(lambda: list((out / "runs").rglob("*.json")), 60, "a first finished run")
+    workers = children(process.pid)
+    started = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err and "interrupted" in err
+    assert time.monotonic() - started < 4.0  # the queued runs are dropped, not run
+    kept = list((out / "runs").rglob("*.json"))
+    assert 0 < len(kept) < 20 and all(json.loads(p.read_text())["metrics"]["cycles"] == 100 for p in kept)
+    wait_for(lambda: not [pid for pid in workers if alive(pid)], 5, "the pool workers to exit")

@@ -66,6 +66,9 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
                out_dir, workers, backend, address, world, env_id, binding_file, rewards) -> None:
     """Reproduce the paper's experiments: train every driver many times, summarise, check the claims.
 
+    With --world sumo (or sumo:high): the same on SUMO traffic (pip install 'icarus-lang[sumo]'), its results in
+    results/sumo unless --out says otherwise.
+
     With PLAN --world MODULE:FACTORY (or --env ID --binding FILE) and --reward
     once per table: train the skill on each table --runs times in your world,
     and compare the tables' reward and behaviour (docs/worlds.md).
