@@ -165,3 +165,27 @@ def test_a_sequence_starts_again_from_its_first_step_in_a_new_episode():
     Agent(program, world).run(6)
     # Without the reset it would go on a b c a b c across the episode ends.
     assert world.done == ["a", "b", "a", "b", "a", "b"]
+
+
+class EndlessCoin(icarus_lang.World):
+    """Coin's action and reward, in a world that never ends an episode."""
+
+    def __init__(self):
+        super().__init__()
+        self.add_action("go")
+        self.add_feature("paid", lambda: 1.0)
+
+
+def test_rewards_are_centred_only_in_a_world_that_never_ends_an_episode():
+    """A constant reward per step is the task in an episodic world (Coin pays 1 per episode) and must be
+    learned as it is; in an endless one the default centring subtracts its running mean."""
+    program = "Top ()\n  :means [ go() ]\n"
+    episodic = Agent(icarus_lang.loads(program, Coin().vocabulary), Coin(), reward={"paid": 1.0})
+    endless = Agent(icarus_lang.loads(program, EndlessCoin().vocabulary), EndlessCoin(), reward={"paid": 1.0})
+    assert SharshaSettings().reward_centering > 0
+    episodic.train(50)
+    endless.train(50)
+    assert not episodic.learner.continuing and episodic.learner.average_reward == 0.0
+    assert endless.learner.continuing and endless.learner.average_reward == 1.0  # the first reward sets the mean
+    assert episodic.learner.functions["Top"].weights[0] > 0.5  # learned toward the reward of 1
+    assert abs(endless.learner.functions["Top"].weights[0]) < 1e-12  # every centred reward is 0
