@@ -158,8 +158,9 @@ class Agent:
         if settings.state_features:  # the reward's conditions, as this agent last measured them
             names = tuple(name for name in self.reward_table.weights if name in self.world.conditions)
             state = {"state": names, "read_state": lambda: [self.features[name] for name in names]}
-        # A world whose class defines episode_over can end an episode: its rewards are not centred.
-        continuing = type(self.world).episode_over is World.episode_over
+        # A world that defines episode_over (its class, or assigned to the world) can end an episode:
+        # its rewards are not centred.
+        continuing = getattr(self.world.episode_over, "__func__", None) is World.episode_over
         return Learner(settings, seed=self.seed + EXPLORATION_SEED, functions=functions if functions is not None else {},
                        cycle=cycle, continuing=continuing, **state)
 

@@ -189,3 +189,6 @@ def test_rewards_are_centred_only_in_a_world_that_never_ends_an_episode():
     assert endless.learner.continuing and endless.learner.average_reward == 1.0  # the first reward sets the mean
     assert episodic.learner.functions["Top"].weights[0] > 0.5  # learned toward the reward of 1
     assert abs(endless.learner.functions["Top"].weights[0]) < 1e-12  # every centred reward is 0
+    assigned = EndlessCoin()
+    assigned.episode_over = lambda: True  # a world built with decorators ends episodes this way
+    assert not Agent(icarus_lang.loads(program, assigned.vocabulary), assigned, reward={"paid": 1.0}).learner.continuing
