@@ -82,7 +82,7 @@ def main() -> None:
             row[1] += value
             row[2] += returns[cycle]  # the reward that followed this cycle's action, and on
     # With reward centering the values are of reward minus its mean: add the mean's share back.
-    offset = learner.average_reward / (1 - gamma) if learner_settings.reward_centering and gamma < 1 else 0.0
+    offset = learner.rewards.mean / (1 - gamma) if learner_settings.reward_centering and gamma < 1 else 0.0
     print(f"{args.driver} {args.density} seed {args.seed}: mean reward per cycle over the window "
           f"{sum(rewards[start:]) / args.window:.4g}" + (f"; values offered + {offset:.4g} (centering)" if offset else ""))
     print(f"{'option':45} {'taken (run)':>11} {'in window':>9} {'offered':>9} {'return':>9}")

@@ -185,8 +185,8 @@ def test_rewards_are_centred_only_in_a_world_that_never_ends_an_episode():
     assert SharshaSettings().reward_centering > 0
     episodic.train(50)
     endless.train(50)
-    assert not episodic.learner.continuing and episodic.learner.average_reward == 0.0
-    assert endless.learner.continuing and endless.learner.average_reward == 1.0  # the first reward sets the mean
+    assert not episodic.learner.continuing and episodic.learner.rewards.mean == 0.0
+    assert endless.learner.continuing and endless.learner.rewards.mean == 1.0  # the first reward sets the mean
     assert episodic.learner.functions["Top"].weights[0] > 0.5  # learned toward the reward of 1
     assert abs(endless.learner.functions["Top"].weights[0]) < 1e-12  # every centred reward is 0
     assigned = EndlessCoin()

@@ -35,13 +35,13 @@ def recency_weighted_mean(rewards: list[float], beta: float) -> float:
 def test_the_mean_reward_is_the_recency_weighted_mean_with_no_pull_toward_zero():
     learner, record = centred_run(0.7)
     rewards = [reward for _, _, reward in record[1:]]  # the reward that followed each cycle but the last
-    assert learner.average_reward == pytest.approx(recency_weighted_mean(rewards, BETA), abs=1e-12)
+    assert learner.rewards.mean == pytest.approx(recency_weighted_mean(rewards, BETA), abs=1e-12)
     first = Learner(SharshaSettings(reward_centering=BETA))
     world = Line()
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(CONTINUOUS, world.vocabulary), world, first)
     first.observe(interpreter.decide().stack, None)
     first.observe(interpreter.decide().stack, 3.0)
-    assert first.average_reward == 3.0  # the first reward sets the mean: it starts from no guess
+    assert first.rewards.mean == 3.0  # the first reward sets the mean: it starts from no guess
 
 
 def recency_weighted_sd(rewards: list[float], beta: float) -> float:
@@ -82,10 +82,9 @@ def test_a_checkpointed_centring_learner_continues_exactly():
     _, learner, _ = train(CONTINUOUS, settings, 300, seed=2)
     copy = Learner(settings)
     copy.restore(json.loads(json.dumps(learner.state())))
-    assert (copy.average_reward, copy._average_weight, copy.reward_variance) == \
-        (learner.average_reward, learner._average_weight, learner.reward_variance)
-    assert learner.reward_variance > 0
-    assert learner._average_weight > 0.99
+    assert copy.rewards.state() == learner.rewards.state()
+    assert learner.rewards.variance > 0
+    assert learner.rewards.weight > 0.99
 
 
 CHOOSE = "Top () :means [ go(1) go(2) go(3) go(4) ]"
@@ -277,7 +276,7 @@ def test_a_temperature_in_td_errors_is_the_same_policy_whatever_the_rewards_scal
     step = 0.002  # the unbiased recency-weighted mean of the squared errors, computed in closed form
     weights = [step * (1 - step) ** (len(errors) - 1 - i) for i in range(len(errors))]
     mean_square = sum(w * e * e for w, e in zip(weights, errors)) / sum(weights)
-    assert learner.mean_square_td == pytest.approx(mean_square, rel=1e-9)
+    assert learner.td_squares.mean == pytest.approx(mean_square, rel=1e-9)
     assert learner._explore() == ("softmax", pytest.approx(0.5 * mean_square ** 0.5, rel=1e-9))
     assert "temperature_unit" in SharshaSettings(temperature_unit="reward").check()
 

@@ -37,6 +37,7 @@ from operator import mul
 
 from ..errors import IcarusError
 from ..runtime import Action, Frame
+from .running import RunningMoments
 from .settings import SharshaSettings
 from .values import Encoder, Encoding, ValueFunction
 
@@ -82,15 +83,8 @@ class Learner:
         self.last_values: dict[int, list[tuple]] = {}  # id(choosing frame) -> [(candidate, value)], this cycle
         self.shown_values: dict[int, list[tuple]] = {}  # the same for the cycle last observed, for display
         self.td_error: float | None = None  # delta_p of the last update, for diagnostics to read
-        # Reward centering: the running mean reward, by the unbiased constant-step-size trick (Sutton &
-        # Barto, exercise 2.7): steps beta / weight, weight <- weight + beta (1 - weight), so the first
-        # reward sets the mean and none is biased toward the starting 0.
-        self.average_reward = 0.0
-        self._average_weight = 0.0
-        self.reward_variance = 0.0  # optimism: the reward's running variance about that mean, the same weights
-        # temperature_unit = td-error: the running mean square TD error, by the same unbiased trick.
-        self.mean_square_td = 0.0
-        self._square_weight = 0.0
+        self.rewards = RunningMoments(self.settings.reward_centering)  # centring's mean, optimism's variance
+        self.td_squares = RunningMoments(_TD_SCALE_STEP)  # temperature_unit = td-error: the mean square TD error
 
     # -- values ----------------------------------------------------------------
 
@@ -148,7 +142,7 @@ class Learner:
         if s.exploration == "softmax":
             temperature = s.temperature.at(self.cycle)
             if s.temperature_unit == "td-error":
-                temperature *= math.sqrt(self.mean_square_td)
+                temperature *= math.sqrt(self.td_squares.mean)
             return s.exploration, temperature
         return "greedy", 0.0
 
@@ -269,14 +263,11 @@ class Learner:
         alpha = s.alpha.at(self.cycle)
         beta = s.reward_centering if self.continuing else 0.0
         if beta:  # learn values of reward minus its running mean: policy-invariant for a constant mean
-            self._average_weight += beta * (1.0 - self._average_weight)
-            rate = beta / self._average_weight
-            deviation = reward - self.average_reward  # from the mean before this reward: the variance's own step
-            self.average_reward += rate * deviation
-            reward -= self.average_reward
+            rewards = self.rewards
+            rewards.add(reward)
+            reward -= rewards.mean
             if s.optimism:
-                self.reward_variance += rate * ((1.0 - rate) * deviation * deviation - self.reward_variance)
-                reward -= s.optimism * math.sqrt(self.reward_variance)
+                reward -= s.optimism * math.sqrt(rewards.variance)
         target = reward + s.gamma * self.value(next_primitive) if next_primitive is not None else reward
         if self._additive:
             # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
@@ -296,8 +287,7 @@ class Learner:
             raise Divergence(f"cycle {self.cycle}: the value of {previous[-1].vf.key} diverged "
                              f"(TD error {delta_p}); lower alpha or keep normalize on")
         if s.temperature_unit == "td-error":
-            self._square_weight += _TD_SCALE_STEP * (1.0 - self._square_weight)
-            self.mean_square_td += _TD_SCALE_STEP / self._square_weight * (delta_p * delta_p - self.mean_square_td)
+            self.td_squares.add(delta_p * delta_p)
         replacing = s.traces == "replacing"
         if replacing:  # the stack's own traces are replaced, not decayed: they earn no part of delta_p
             for encoding in previous:
@@ -376,8 +366,7 @@ class Learner:
             {"function": e.vf.key, "raw": list(e.raw), "x": None if e.x is None else list(e.x)} for e in self._previous]
         return {"random": [version, list(internal), gauss], "cycle": self.cycle, "scale": self._scale,
                 "accumulator": self._accumulator, "previous": previous,
-                "average_reward": [self.average_reward, self._average_weight, self.reward_variance],
-                "mean_square_td": [self.mean_square_td, self._square_weight],
+                "average_reward": self.rewards.state(), "mean_square_td": self.td_squares.state(),
                 "functions": {key: vf.state() for key, vf in self.functions.items()}}
 
     def restore(self, state: dict) -> None:
@@ -385,10 +374,8 @@ class Learner:
         version, internal, gauss = state["random"]
         self.random.setstate((int(version), tuple(int(i) for i in internal), None if gauss is None else float(gauss)))
         self.cycle, self._scale, self._accumulator = int(state["cycle"]), float(state["scale"]), float(state["accumulator"])
-        average = [float(v) for v in state.get("average_reward", (0.0, 0.0))]
-        self.average_reward, self._average_weight = average[:2]
-        self.reward_variance = average[2] if len(average) > 2 else 0.0
-        self.mean_square_td, self._square_weight = (float(v) for v in state.get("mean_square_td", (0.0, 0.0)))
+        self.rewards.restore(state.get("average_reward", (0.0, 0.0)))
+        self.td_squares.restore(state.get("mean_square_td", (0.0, 0.0)))
         functions = {}
         for key, saved in state["functions"].items():
             vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]])
