@@ -25,6 +25,16 @@ def test_train_on_cartpole_saves_a_model_that_evaluates(tmp_path):
     world = GymWorld("CartPole-v1", BINDING, seed=50)
     GymAgent.load(out, world).greedy().run(500)
     assert world.returns  # the model drives the env again, from the Python API
+    assert "reward_centering" not in result.stderr
+
+
+def test_reward_centring_asked_for_in_an_episodic_env_is_said_not_to_apply(tmp_path):
+    config = tmp_path / "centred.toml"
+    config.write_text("[learner]\nreward_centering = 0.01\n")
+    result = icarus("train", PLAN, "--env", "CartPole-v1", "--binding", BINDING, "--iterations", "300",
+                    "--window", "100", "--out", str(tmp_path / "m.json"), "--config", str(config), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert f"{config}: reward_centering is not applied: CartPole-v1 ends episodes" in result.stderr
 
 
 def test_the_binding_names_its_env_and_a_reward_table_overrides_the_bindings(tmp_path):

@@ -18,7 +18,7 @@ from icarus_lang.errors import ConfigError
 
 from .app import abort, console, print_diagnostics_report, print_warnings
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
-from .user_world import behaviour, drive_world, model_path, resume
+from .user_world import behaviour, drive_world, model_path, resume, warn_centring
 
 
 def gym_options(command):
@@ -111,6 +111,7 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     _, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
                                             f"new episodes of {env_id}")
     agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
+    warn_centring(agent, settings, env_id)
     print_warnings(agent.program)
     cycles = iterations - start
     window = min(window, cycles)
