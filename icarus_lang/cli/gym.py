@@ -16,9 +16,9 @@ import click
 from icarus_lang import display
 from icarus_lang.errors import ConfigError
 
-from .app import abort, console, print_diagnostics_report, print_warnings
+from .app import abort, console, print_diagnostics_report
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
-from .user_world import behaviour, drive_world, model_path, resume, warn_centring
+from .user_world import behaviour, drive_world, model_path, resume, start_training
 
 
 def gym_options(command):
@@ -96,7 +96,6 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
               checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
-    from icarus_lang.learning.diagnostics import DiagnosticsSettings
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward, reward_table
     from icarus_lang.settings import load_settings
@@ -111,11 +110,7 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     _, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
                                             f"new episodes of {env_id}")
     agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
-    warn_centring(agent, settings, env_id)
-    print_warnings(agent.program)
-    cycles = iterations - start
-    window = min(window, cycles)
-    agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
+    cycles, window = start_training(agent, settings, env_id, iterations, start, window)
     tally, described = Tally(world.reward_features), {"env": env_id, "binding": binding_file, "seed": seed}
     first = [0]  # the env's returns of the episodes ended in the window start at world.returns[first[0]]
 

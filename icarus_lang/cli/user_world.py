@@ -128,17 +128,24 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
     return resumed, (functions, start, learner)
 
 
-def warn_centring(agent, settings, where: str) -> None:
-    """A --config that asks for reward centring in a world that ends episodes is told it is not applied."""
+def start_training(agent, settings, where: str, iterations: int, start: int, window: int) -> tuple[int, int]:
+    """What ``icarus train`` does in any world once its agent is built: say what the settings and the program
+    need said, and record the diagnostics over the window. Returns (cycles to train, window)."""
+    from icarus_lang.learning.diagnostics import DiagnosticsSettings
+
     if "reward_centering" in settings.learner_keys and settings.learner.reward_centering and not agent.learner.continuing:
         warn(f"{settings.file}: reward_centering is not applied: {where} ends episodes, and there rewards are "
              "learned as they are (docs/worlds.md)")
+    print_warnings(agent.program)
+    cycles = iterations - start
+    window = min(window, cycles)
+    agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
+    return cycles, window
 
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Agent
-    from icarus_lang.learning.diagnostics import DiagnosticsSettings
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -153,11 +160,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
         warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
-    warn_centring(agent, settings, world_spec)
-    print_warnings(agent.program)
-    cycles = iterations - start
-    window = min(window, cycles)
-    agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
+    cycles, window = start_training(agent, settings, world_spec, iterations, start, window)
     tally = new_tally(world)
     described = {"factory": world_spec, "seed": seed}
 
