@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .check import CheckedProgram, check
@@ -161,6 +161,8 @@ class Agent:
         # A world that defines episode_over (its class, or assigned to the world) can end an episode:
         # its rewards are not centred.
         continuing = getattr(self.world.episode_over, "__func__", None) is World.episode_over
+        if not continuing:  # so that the model saved records the centring applied: none
+            settings = replace(settings, reward_centering=0.0)
         return Learner(settings, seed=self.seed + EXPLORATION_SEED, functions=functions if functions is not None else {},
                        cycle=cycle, continuing=continuing, **state)
 

@@ -188,6 +188,8 @@ def test_rewards_are_centred_only_in_a_world_that_never_ends_an_episode():
     assert not episodic.learner.continuing and episodic.learner.rewards.mean == 0.0
     assert endless.learner.continuing and endless.learner.rewards.mean == 1.0  # the first reward sets the mean
     assert episodic.learner.functions["Top"].weights[0] > 0.5  # learned toward the reward of 1
+    assert episodic.model().learner.reward_centering == 0.0  # a model records the centring applied
+    assert endless.model().learner.reward_centering == SharshaSettings().reward_centering
     assert abs(endless.learner.functions["Top"].weights[0]) < 1e-12  # every centred reward is 0
     assigned = EndlessCoin()
     assigned.episode_over = lambda: True  # a world built with decorators ends episodes this way
