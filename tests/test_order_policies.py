@@ -1,0 +1,77 @@
+"""benchmarks/order_policies.py: every distinct option order of a skill, each driven once for every table."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+from icarus_lang.choice import Candidate
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPT = ROOT / "benchmarks" / "order_policies.py"
+spec = importlib.util.spec_from_file_location("order_policies", SCRIPT)
+order_policies = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(order_policies)
+
+
+class Point:
+    def __init__(self, plan, options):
+        self.plan, self.options = plan, tuple(Site(self, i) for i in range(options))
+
+
+class Site:
+    def __init__(self, point, index):
+        self.point, self.index = point, index
+
+
+def candidates(point, indices):
+    return [Candidate(point.options[i], ()) for i in indices]
+
+
+def test_an_order_chooser_takes_the_first_applicable_option_in_its_order_and_ranks_the_rest_after():
+    ahead, behind = Point("Ahead", 4), Point("Behind", 3)
+    chooser = order_policies.OrderChooser({"Ahead": (2, 0)})
+    assert chooser.choose(ahead, None, candidates(ahead, [0, 1, 2])).site.index == 2
+    assert chooser.choose(ahead, None, candidates(ahead, [0, 1, 3])).site.index == 0
+    assert chooser.choose(ahead, None, candidates(ahead, [1, 3])).site.index == 1  # unnamed: source order
+    assert [c.site.index for c in chooser.rank(ahead, None, candidates(ahead, [3, 1, 0, 2]))] == [2, 0, 1, 3]
+    assert chooser.choose(behind, None, candidates(behind, [2, 1])).site.index == 1  # a point it does not name
+
+
+def test_orders_that_agree_up_to_an_option_that_always_applies_are_one_policy():
+    # Ahead: 4 options, option 1 applied every time the point was met (in both probes); Behind: 3, option 0 always.
+    probes = [{"met": {"Ahead": 10, "Behind": 4}, "applied": {"Ahead": {0: 3, 1: 10, 2: 5, 3: 1},
+                                                              "Behind": {0: 4, 1: 2, 2: 1}},
+               "options": {"Ahead": 4, "Behind": 3, "Other": 3}},
+              {"met": {"Ahead": 7}, "applied": {"Ahead": {0: 7, 1: 7, 2: 2}}, "options": {"Ahead": 4, "Behind": 3}}]
+    orders = order_policies.distinct_orders(probes)
+    # Ahead: the ordered subsets of {0, 2, 3} followed by 1: 1 + 3 + 6 + 6 = 16. Behind: those of {1, 2} followed by
+    # 0: 5 (a probe that never met it says nothing of it). A point never met is left out.
+    assert len(orders) == 16 * 5
+    assert len({order_policies.label(o) for o in orders}) == len(orders)
+    assert all(o["Ahead"][-1] == 1 and "Other" not in o for o in orders)
+    assert {"Ahead": (1,), "Behind": (0,)} in orders and {"Ahead": (3, 2, 0, 1), "Behind": (2, 1, 0)} in orders
+
+
+def test_an_order_from_other_seeds_names_the_same_policy_here():
+    here = [order_policies.parse_label(text) for text in
+            ("Ahead:2,3,0,1 Behind:0", "Ahead:2,1 Behind:0", "Ahead:1 Behind:1,0", "Ahead:1 Behind:1,2,0")]
+    assert order_policies.same_policy("Ahead:2,3,0,1", here) == "Ahead:2,3,0,1 Behind:0"  # unnamed: source order
+    assert order_policies.same_policy("Ahead:2,3,0", here) == "Ahead:2,3,0,1 Behind:0"  # 1 ranked after, unnamed
+    assert order_policies.same_policy("Ahead:2,1,0,3 Behind:0", here) == "Ahead:2,1 Behind:0"
+    assert order_policies.same_policy("Ahead:1", here) is None  # Behind would ignore first: not among these
+    assert order_policies.same_policy("Ahead:1 Behind:1", here) == "Ahead:1 Behind:1,0"  # then 0, before 2
+    assert order_policies.same_policy("Ahead:1 Behind:1,2", here) == "Ahead:1 Behind:1,2,0"
+
+
+def test_the_benchmark_drives_each_order_once_and_every_table_reads_its_reward(tmp_path):
+    result = subprocess.run([sys.executable, str(SCRIPT), "--densities", "low", "--seed", "3", "--runs", "1",
+                             "--cycles", "600", "--window", "300", "--probe", "600", "--workers", "1",
+                             "--drivers", "airport,crowd-lover", "--out", str(tmp_path)],
+                            capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert "| airport |" in result.stdout and "| crowd-lover |" in result.stdout
+    assert "single-run identification" in result.stdout
+    assert list(tmp_path.glob("low-3-1-600.json"))
