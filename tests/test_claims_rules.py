@@ -135,7 +135,23 @@ def test_density_means_are_over_the_drivers_run_at_both():
     low = {**LOW, "d": (100, 1, 1, 1, 1)}  # not run at high density: not counted
     high = {d: (v[0] + 1, *v[1:]) for d, v in LOW.items()}
     harder = claim(densities(low, high), "At high density it is harder")
-    assert harder.holds is True and harder.evidence == "mean over drivers: low 2, high 3"
+    assert harder.holds is True
+    assert harder.evidence == "3 of 3 drivers (holds if more than half); mean over drivers: low 2, high 3"
+
+
+def test_a_density_shift_holds_when_most_drivers_shift_whatever_one_drivers_counts_do_to_the_mean():
+    # lane changes (the third metric): a and b make fewer at high density, c makes hundreds more
+    high = {"a": (1, 100, 5, 5, 1), "b": (2, 200, 15, 6, 2), "c": (3, 300, 500, 7, 3)}
+    fewer = claim(densities(LOW, high), "At high density there are fewer lane changes")
+    assert fewer.holds is True
+    assert fewer.evidence == "2 of 3 drivers (holds if more than half); mean over drivers: low 20, high 173"
+    # only c makes fewer, by many: the mean falls, but most drivers do not
+    high = {"a": (1, 100, 10, 5, 1), "b": (2, 200, 21, 6, 2), "c": (3, 300, 1, 7, 3)}
+    assert claim(densities(LOW, high), "At high density there are fewer lane changes").holds is False
+    # half of the drivers is not most: two of four
+    low = {**LOW, "d": (4, 400, 40, 8, 4)}
+    high = {"a": (1, 100, 9, 5, 1), "b": (2, 200, 19, 6, 2), "c": (3, 300, 30, 7, 3), "d": (4, 400, 40, 8, 4)}
+    assert claim(densities(low, high), "At high density there are fewer lane changes").holds is False
 
 
 @pytest.mark.parametrize("collisions, holds", [(None, None), (0, True), (1, False)])

@@ -68,8 +68,6 @@ def test_every_claim_holds_on_results_made_to_hold():
     (("low", "airport", "cutoffs", 20), "The reckless teenager performs the most cutoffs"),
     (("low", "crowd-lover", "lane_left", 0.45), "slight preference for the middle lane"),
     (("low", "crowd-hater", "lane_right", 0.45), "strong preference for the right lane"),
-    (("high", "safe", "following_distance", 1000), "At high density following distances shrink"),
-    (("high", "airport", "lane_changes", 5000), "At high density there are fewer lane changes"),
 ])
 def test_each_claim_fails_when_its_result_is_changed(change, statement):
     summary = paper_like()

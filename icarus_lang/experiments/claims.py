@@ -155,13 +155,17 @@ def _direction(low: dict, high: dict, runs: Runs, drivers: list[str], metric: st
         return Claim(section, statement, None, f"{LABEL[metric]} was not measured at both densities")
     a = sum(low[d][metric]["mean"] for d in both) / len(both)
     b = sum(high[d][metric]["mean"] for d in both) / len(both)
+    better = (lambda h, lo: h > lo) if higher else (lambda h, lo: h < lo)
+    # The paper says these "generally" happen: of the drivers, not of their mean, which a driver's hundreds of
+    # lane changes would decide alone (counts differ across drivers by orders of magnitude).
+    shifted = sum(better(high[d][metric]["mean"], low[d][metric]["mean"]) for d in both)
     # Per seed, the mean over the drivers at each density: a paired sample of densities.
     per_seed = runs.driver_means("paper", "low", "high", both, metric)
-    better = (lambda h, lo: h > lo) if higher else (lambda h, lo: h < lo)
     paired = sign_test(per_seed, better, "low density")
     apart = runs.separated_means(per_seed)
-    return Claim(section, statement, (b > a) if higher else (b < a),
-                 f"mean over drivers: low {a:.3g}, high {b:.3g}", apart, paired)
+    return Claim(section, statement, 2 * shifted > len(both),
+                 f"{shifted} of {len(both)} drivers (holds if more than half); mean over drivers: low {a:.3g}, "
+                 f"high {b:.3g}", apart, paired)
 
 
 def _collisions(total: int | None) -> Claim:
