@@ -1,6 +1,9 @@
-"""Shared helpers: a world built from plain values, and a one-call runner."""
+"""Shared helpers: a world built from plain values, a one-call runner, and a benchmark script as a module."""
 
 from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
 
 import pytest
 
@@ -37,3 +40,12 @@ def check_errors(source: str, vocabulary, top: str | None = None) -> list[tuple[
 @pytest.fixture
 def world_of():
     return make_world
+
+
+def benchmark(name: str):
+    """``benchmarks/NAME.py``, imported as a module (the folder is not a package)."""
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
+
+from conftest import benchmark
 
 from icarus_lang.choice import Candidate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "benchmarks" / "order_policies.py"
-spec = importlib.util.spec_from_file_location("order_policies", SCRIPT)
-order_policies = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(order_policies)
+order_policies = benchmark("order_policies")
 
 
 class Point:

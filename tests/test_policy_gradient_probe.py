@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import subprocess
 import sys
 from pathlib import Path
 
+from conftest import benchmark
 from test_cli import icarus
 
 from icarus_lang.choice import Candidate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "benchmarks" / "policy_gradient_probe.py"
-spec = importlib.util.spec_from_file_location("policy_gradient_probe", SCRIPT)
-probe = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(probe)
+probe = benchmark("policy_gradient_probe")
 
 
 class Point:
