@@ -79,15 +79,14 @@ def run(task) -> dict:
     from icarus_lang.settings import load_settings
 
     driver, density, seed, args = task
-    weights = load_reward(ROOT / "rewards" / f"{driver}.toml", FEATURES).weights
+    table = load_reward(ROOT / "rewards" / f"{driver}.toml", FEATURES)
     world = build_world("freeway", load_settings(None).freeway_at(parse_density(density)), seed)
     chooser = PolicyGradient(seed, args.alpha, args.beta)
     drive = Drive(load(ROOT / args.plan, world.vocabulary), world, chooser=chooser,
                   record_from=args.cycles - args.window)
     total = 0.0
     for cycle in range(args.cycles):
-        features = drive.step().features
-        r = sum(w * features[name] for name, w in weights.items())
+        r = table.reward(drive.step().features)
         chooser.reward(r)
         if cycle >= args.cycles - args.window:
             total += r
@@ -95,11 +94,14 @@ def run(task) -> dict:
             "metrics": drive.metrics.summary(), "theta": chooser.theta}
 
 
+def fixed_feature_means(folder: Path, density: str, seed: int) -> list[dict[str, float]]:
+    """The window's mean reward features of every fixed policy an experiment drove at ``seed``."""
+    return [json.loads(path.read_text())["feature_means"]
+            for path in sorted((folder / "runs" / "policies" / "paper" / density).glob(f"*/seed{seed}.json"))]
+
+
 def fixed_rewards(folder: Path, density: str, weights: dict, seed: int) -> list[float]:
-    found = []
-    for path in sorted((folder / "runs" / "policies" / "paper" / density).glob(f"*/seed{seed}.json")):
-        found.append(window_reward(weights, json.loads(path.read_text())["feature_means"]))
-    return found
+    return [window_reward(weights, means) for means in fixed_feature_means(folder, density, seed)]
 
 
 def main() -> None:
@@ -134,10 +136,11 @@ def main() -> None:
     print("| density | driver | policy gradient | beats | SHARSHA (--against) | beats |")
     print("|---|---|---|---|---|---|")
     for den in densities:
+        fixed_means = {s: fixed_feature_means(args.against, den, s) for s in seeds}  # read once, for every table
         for driver in drivers:
             weights = load_reward(ROOT / "rewards" / f"{driver}.toml", FEATURES).weights
             mine = {r["seed"]: r["reward"] for r in results if r["driver"] == driver and r["density"] == den}
-            fixed = {s: fixed_rewards(args.against, den, weights, s) for s in seeds}
+            fixed = {s: [window_reward(weights, m) for m in fixed_means[s]] for s in seeds}
             theirs = {s: trained.get((den, driver, s)) for s in seeds}
 
             def beats(values):
