@@ -80,6 +80,19 @@ def test_each_claim_fails_when_its_result_is_changed(change, statement):
     assert len(others) <= 2  # a change touches its own claim (and at most a related one)
 
 
+@pytest.mark.parametrize("metric, value, statement", [
+    ("following_distance", 1000, "At high density following distances shrink"),
+    ("lane_changes", 5000, "At high density there are fewer lane changes"),
+])
+def test_a_density_shift_fails_when_half_the_drivers_go_the_other_way(metric, value, statement):
+    summary = paper_like()
+    for driver in ("airport", "safe", "goldfish"):  # three of six: not most
+        summary["paper"]["high"][driver][metric]["mean"] = value
+    (claim,) = [c for c in evaluate(summary, 0) if statement in c.statement]
+    assert claim.holds is False, claim
+    assert claim.evidence.startswith("3 of 6 drivers")
+
+
 def test_orderings_across_densities_and_collisions_and_road_rage():
     summary = paper_like()
     high = summary["paper"]["high"]
