@@ -1,7 +1,8 @@
 """Built-in functions, one table: name -> (function, arities).
 
 Every built-in is numeric; a missing argument (None) makes the result None,
-so that ``bind`` of it is False, as for a missing sensor value.
+so that ``bind`` of it is False, as for a missing sensor value. The one
+exception, ``or-else(x, d)``, is how a plan gives a missing value a default.
 """
 
 from __future__ import annotations
@@ -16,4 +17,8 @@ BUILTINS: dict[str, tuple[object, tuple[int, ...]]] = {
     "floor": (math.floor, (1,)),
     "ceil": (math.ceil, (1,)),
     "sign": (lambda x: (x > 0) - (x < 0), (1,)),
+    "or-else": (lambda x, default: default if x is None else x, (2,)),
 }
+
+# Built-ins that see a missing argument rather than returning None for it.
+TAKES_MISSING = frozenset({"or-else"})

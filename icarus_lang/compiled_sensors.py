@@ -81,6 +81,8 @@ class WorldReads:
         if slot is not None:
             def sensor1(fr):  # ``velocity(?c)``: one argument read straight from its slot; 1,027 (0.5%)
                 arg = fr.env[slot]
+                if arg is None:
+                    return None
                 key = (name, arg)
                 try:
                     value = cache.get(key, _MISSING)
@@ -92,6 +94,8 @@ class WorldReads:
 
         def sensor(fr):
             values = args(fr)
+            if any(v is None for v in values):  # a missing argument: the reading is missing too, as for a built-in
+                return None
             key = (name, *values)
             try:
                 value = cache.get(key, _MISSING)

@@ -23,7 +23,7 @@ from operator import itemgetter
 
 from . import collector
 from . import nodes as n
-from .builtins import BUILTINS
+from .builtins import BUILTINS, TAKES_MISSING
 from .check import CheckedProgram
 from .compiled_means import ChoicePoints
 from .compiled_plans import PlanFields
@@ -328,10 +328,11 @@ class _PlanCompiler(PlanFields, ChoicePoints, WorldReads):
 
     def builtin(self, call: n.Call):
         function, args = BUILTINS[call.name][0], self.arguments(call)
+        propagates_missing = call.name not in TAKES_MISSING
 
         def builtin(fr):
             values = args(fr)
-            if None in values:
+            if propagates_missing and None in values:
                 return None
             try:
                 return function(*values)

@@ -19,7 +19,7 @@ from numbers import Real
 import numpy as np
 
 from . import nodes as n
-from .builtins import BUILTINS
+from .builtins import BUILTINS, TAKES_MISSING
 from .choice import Candidate, ChoicePoint, FirstChooser, OptionSite, choice_point
 from .outcomes import recursive_calls
 from .runtime import UNBOUND, Action, CallSite, CompiledPlan, Decision, Frame, runtime_error
@@ -293,7 +293,7 @@ class Reference:
 
     def builtin(self, call: n.Call, fr: Frame):
         values = self.arguments(call, fr)
-        if None in values:
+        if None in values and call.name not in TAKES_MISSING:
             return None
         try:
             return BUILTINS[call.name][0](*values)
@@ -302,6 +302,8 @@ class Reference:
 
     def sensor(self, call: n.Call, fr: Frame):
         values = self.arguments(call, fr)
+        if any(v is None for v in values):  # a missing argument: the reading is missing too, as for a built-in
+            return None
         key = (call.name, *values)
         try:
             value = self.measured.get(key, _UNMEASURED)

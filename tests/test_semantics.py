@@ -49,6 +49,14 @@ RULES = [
     ("P () :requires [ o() ] :means [ go() ]", {"o": object()}, "go()"),
     ("P () :requires [ b() ] :means [ go() ]", {"b": False}, "False"),
     ("P () :requires [ b() ] :means [ go() ]", {"b": True}, "go()"),
+    # a sensor given a missing value is missing without being asked (here it would fail on None)
+    ("P () :requires [ bind (?s, add1(o())) ] :means [ go(?s) ]", {"o": None, "add1": lambda x: x + 1}, "False"),
+    ("P () :requires [ bind (?s, add1(o())) ] :means [ go(?s) ]", {"o": 2, "add1": lambda x: x + 1}, "go(3)"),
+    # or-else: the one built-in that takes a missing value
+    ("P () :requires [ bind (?x, or-else(m(), 7)) ] :means [ go(?x) ]", {"m": None}, "go(7)"),
+    ("P () :requires [ bind (?x, or-else(m(), 7)) ] :means [ go(?x) ]", {"m": 3}, "go(3)"),
+    ("P () :requires [ bind (?x, or-else(m(), m())) ] :means [ go(?x) ]", {"m": None}, "False"),
+    ("P () :means [ go(min(1000, or-else(add1(o()), 1000))) ]", {"o": None, "add1": lambda x: x + 1}, "go(1000)"),
     # bind: binds, or unifies when already bound
     ("P () :requires [ bind (?x, 3) bind (?x, 3) ] :means [ go(?x) ]", {}, "go(3)"),
     ("P () :requires [ bind (?x, 3) bind (?x, 4) ] :means [ go(?x) ]", {}, "False"),

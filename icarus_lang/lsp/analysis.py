@@ -28,6 +28,7 @@ BUILTIN_DOCS = {
     "floor": "the largest whole number not above the argument",
     "ceil": "the smallest whole number not below the argument",
     "sign": "-1, 0 or 1: the sign of a number",
+    "or-else": "its first argument, or the second where the first is missing (a sensor's None)",
 }
 FIELD_DOCS = {
     ":objective": "clause by clause: all True makes the plan True (nothing to do); an Action is returned at once",
