@@ -45,6 +45,7 @@ from icarus_lang.experiments.policies import RandomChooser, window_reward  # noq
 from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
 from icarus_lang.experiments.reliability import identification  # noqa: E402
 from icarus_lang.experiments.runner import feature_means, write_json  # noqa: E402
+from icarus_lang.experiments.summary import window_rewards  # noqa: E402
 
 
 class OrderChooser:
@@ -162,14 +163,6 @@ def run_order(task) -> dict:
             "metrics": drive.metrics.summary()}
 
 
-def trained_rewards(folder: Path) -> dict[tuple[str, str, int], float]:
-    import csv
-
-    with open(folder / "runs.csv", newline="") as f:
-        return {(r["density"], r["driver"], int(r["seed"])): float(r["window_reward"])
-                for r in csv.DictReader(f) if r["study"] == "paper"}
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--plan", default="plans/drive.icarus")
@@ -196,7 +189,7 @@ def main() -> None:
     drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
     tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     seeds = range(args.seed, args.seed + args.runs)
-    trained = trained_rewards(args.trained) if args.trained else {}
+    trained = window_rewards(args.trained / "runs.csv") if args.trained else {}
     for density in (d.strip() for d in args.densities.split(",")):
         probes = [probe(args.plan, density, s, args.probe) for s in seeds]
         orders = distinct_orders(probes)

@@ -17,7 +17,6 @@ Run:  python benchmarks/policy_gradient_probe.py --against results --seed 4000 -
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import random
@@ -32,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 from icarus_lang.agent import EXPLORATION_SEED  # noqa: E402
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
+from icarus_lang.experiments.summary import window_rewards  # noqa: E402
 from icarus_lang.learning.running import RunningMoments  # noqa: E402
 
 
@@ -125,9 +125,7 @@ def main() -> None:
     drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
     seeds = range(args.seed, args.seed + args.runs)
-    with open(args.against / "runs.csv", newline="") as f:
-        trained = {(r["density"], r["driver"], int(r["seed"])): float(r["window_reward"])
-                   for r in csv.DictReader(f) if r["study"] == "paper"}
+    trained = window_rewards(args.against / "runs.csv")
     tasks = [(d, den, s, args) for den in densities for d in drivers for s in seeds]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run, tasks))

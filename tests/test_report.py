@@ -21,7 +21,7 @@ from icarus_lang.experiments.claims import evaluate
 from icarus_lang.experiments.protocol import ProtocolSettings
 from icarus_lang.experiments.report import write_report
 from icarus_lang.experiments.runner import Outcome
-from icarus_lang.experiments.summary import summarise
+from icarus_lang.experiments.summary import runs_csv, summarise, window_rewards
 
 DRIVERS = ("airport", "safe", "goldfish", "reckless", "crowd-lover", "crowd-hater")
 
@@ -190,3 +190,24 @@ def test_the_report_is_written_when_no_run_of_a_density_ever_had_a_car_ahead(tmp
     assert shrink.holds is None and "not measured" in (tmp_path / "claims.md").read_text()
     spread = report.reliability["spread"]["high"]["safe"]["following_distance"]
     assert spread == {"n": 0, "missing": 3}
+
+
+def test_window_rewards_reads_back_what_runs_csv_wrote(tmp_path):
+    rng = random.Random(7)
+    results, expected = [], {}
+    for study in ("paper", "road-rage"):
+        for density in ("low", "high"):
+            for seed in (4, 5):
+                reward = None if (study, density, seed) == ("paper", "high", 5) else rng.uniform(-9, 9)
+                results.append({"job": {"study": study, "density": density, "driver": "safe", "seed": seed,
+                                        "cycles": 600, "window": 300},
+                                "metrics": {"lane_changes": 3, "cycles": 300}, "seconds": 1.0,
+                                "reward_mean": 0.0, "window_reward": reward})
+                if study == "paper" and reward is not None:
+                    expected[(density, "safe", seed)] = reward
+    (tmp_path / "runs.csv").write_text(runs_csv(results))
+    found = window_rewards(tmp_path / "runs.csv")
+    assert found.keys() == expected.keys()  # the other study and the run without a reward are left out
+    assert all(found[k] == pytest.approx(v, rel=1e-12) for k, v in expected.items())
+    assert window_rewards(tmp_path / "runs.csv", study="road-rage").keys() == {
+        (d, "safe", s) for d in ("low", "high") for s in (4, 5)}

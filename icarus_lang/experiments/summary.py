@@ -78,6 +78,14 @@ def runs_csv(results: list[dict]) -> str:
     return out.getvalue()
 
 
+def window_rewards(path, study: str = "paper") -> dict[tuple[str, str, int], float]:
+    """From a ``runs.csv`` that ``runs_csv`` wrote: {(density, driver, seed): mean reward per cycle over the
+    window} for one study's runs with a reward recorded."""
+    with open(path, newline="") as f:
+        return {(r["density"], r["driver"], int(r["seed"])): float(r["window_reward"])
+                for r in csv.DictReader(f) if r["study"] == study and r["window_reward"] not in ("", None)}
+
+
 def policies_csv(results: list[dict]) -> str:
     """One row per fixed-policy run: its job, metrics and (``mean:FEATURE``) each reward feature's mean over the
     window."""
