@@ -485,3 +485,24 @@ def test_compiled_idm_at_another_exponent_agrees_with_numpy_to_rounding():
         expected[3] = 5000.0
         np.testing.assert_array_equal(gap, expected - 15.0)
         compare(accel, idm_accel(v, v0, expected - 15.0, v[leader], p))
+
+
+class RecordingChooser:
+    """Takes the first option, recording the option indices offered at each choice point."""
+
+    def __init__(self):
+        self.offered: dict[str, list[int]] = {}
+
+    def choose(self, point, frame, candidates):
+        self.offered[point.plan] = [c.site.index for c in candidates]
+        return candidates[0]
+
+
+@pytest.mark.parametrize("plan", ["drive.icarus", "drive-flexible.icarus"])
+def test_a_lane_change_is_an_option_into_a_clear_lane_with_no_car_behind_there(plan):
+    world = scene()
+    assert sense(world, "lane-clear-right") is True and sense(world, "car-behind-right") is None
+    chooser = RecordingChooser()
+    program = icarus_lang.load(Path(__file__).resolve().parent.parent / "plans" / plan, world.vocabulary)
+    icarus_lang.Interpreter(program, world, chooser).decide()
+    assert chooser.offered["Avoid-trouble-ahead"] == [0, 1, 3]  # cruise, slow down, move right (left is blocked)
