@@ -272,18 +272,20 @@ class _Walk:
                     self.bind(arg, scope, top)
             self.layout.fact_binds[id(call)] = tuple(binds)
             return "boolean"
-        for arg in call.args:
-            self.value_arg(arg, scope, top)
+        kinds = [self.value_arg(arg, scope, top) for arg in call.args]
         if kind == "action":
             return "action"
         if kind == "builtin":
+            if call.name == "or-else" and kinds:  # the value or its default: a kind only where the two agree
+                return kinds[0] if len(set(kinds)) == 1 else "any"
             return "number"
         return self.checker.vocabulary.sensors[call.name].returns
 
-    def value_arg(self, arg, scope: _Scope, top: bool) -> None:
+    def value_arg(self, arg, scope: _Scope, top: bool) -> str:
         kind = self.expr(arg, scope, top)
         if kind not in VALUE_KINDS:
             self.report(f"{_describe(kind)} cannot be passed as an argument", arg.span)
+        return kind
 
     def _plan_call(self, call: n.Call, scope: _Scope, top: bool) -> str:
         outputs = []
