@@ -1,4 +1,5 @@
-"""Shared helpers: a world built from plain values, a one-call runner, and a benchmark script as a module."""
+"""Shared helpers: a world built from plain values, a one-call runner, a benchmark script as a module, and a
+choice point without a program, for testing choosers."""
 
 from __future__ import annotations
 
@@ -49,3 +50,23 @@ def benchmark(name: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+class FakePoint:
+    """A choice point as the choosers see it: its plan's name and one site per option."""
+
+    def __init__(self, plan: str, options: int):
+        self.plan, self.options = plan, tuple(FakeSite(self, i) for i in range(options))
+
+
+class FakeSite:
+    def __init__(self, point: FakePoint, index: int):
+        self.point, self.index = point, index
+
+
+def offered(point: FakePoint, indices) -> list:
+    """The candidates of ``point``'s options at ``indices``, in that order, without frames."""
+    from icarus_lang.choice import Candidate
+
+    return [Candidate(point.options[i], ()) for i in indices]
+

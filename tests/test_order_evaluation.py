@@ -12,8 +12,9 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
+from conftest import FakePoint as Point
 from conftest import benchmark
-from test_order_policies import Point, candidates
+from conftest import offered as candidates
 
 from icarus_lang.learning.settings import Schedule
 

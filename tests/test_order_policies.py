@@ -6,27 +6,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+from conftest import FakePoint as Point
 from conftest import benchmark
-
-from icarus_lang.choice import Candidate
+from conftest import offered as candidates
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "benchmarks" / "order_policies.py"
 order_policies = benchmark("order_policies")
-
-
-class Point:
-    def __init__(self, plan, options):
-        self.plan, self.options = plan, tuple(Site(self, i) for i in range(options))
-
-
-class Site:
-    def __init__(self, point, index):
-        self.point, self.index = point, index
-
-
-def candidates(point, indices):
-    return [Candidate(point.options[i], ()) for i in indices]
 
 
 def test_an_order_chooser_takes_the_first_applicable_option_in_its_order_and_ranks_the_rest_after():

@@ -7,35 +7,21 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import benchmark
+from conftest import FakePoint, benchmark, offered
 from test_cli import icarus
-
-from icarus_lang.choice import Candidate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "benchmarks" / "policy_gradient_probe.py"
 probe = benchmark("policy_gradient_probe")
 
 
-class Point:
-    plan = "Choose"
-
-    def __init__(self):
-        self.options = (Site(self, 0), Site(self, 1), Site(self, 2))
-
-
-class Site:
-    def __init__(self, point, index):
-        self.point, self.index = point, index
-
-
 def test_the_preference_of_the_option_that_pays_grows_until_it_is_nearly_always_taken():
-    point = Point()
+    point = FakePoint("Choose", 3)
     learner = probe.PolicyGradient(seed=1, alpha=0.05, beta=0.5)
-    offered = [Candidate(site, ()) for site in point.options]
+    options = offered(point, range(3))
     late = []
     for cycle in range(3000):
-        pick = learner.choose(point, None, offered).site.index
+        pick = learner.choose(point, None, options).site.index
         learner.reward(1.0 if pick == 2 else 0.0)
         if cycle >= 2500:
             late.append(pick)
@@ -48,11 +34,11 @@ def test_the_preference_of_the_option_that_pays_grows_until_it_is_nearly_always_
 
 
 def test_only_the_applicable_options_are_taken_and_moved():
-    point = Point()
+    point = FakePoint("Choose", 3)
     learner = probe.PolicyGradient(seed=2, alpha=0.05, beta=0.9)
-    offered = [Candidate(point.options[0], ()), Candidate(point.options[2], ())]
+    options = offered(point, (0, 2))
     for _ in range(200):
-        assert learner.choose(point, None, offered).site.index in (0, 2)
+        assert learner.choose(point, None, options).site.index in (0, 2)
         learner.reward(1.0)
     assert learner.theta["Choose"][1] == 0.0
 
