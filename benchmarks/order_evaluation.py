@@ -65,7 +65,7 @@ class FollowOrder:
         if epsilon and self.random.random() < epsilon:
             return candidates[self.random.randrange(len(candidates))]
         if len(candidates) > 1 and not epsilon:
-            scored = self.learner.last_values[id(frame)]
+            scored = learner.last_values[id(frame)]
             greedy = max(scored, key=lambda pair: pair[1])[0]
             self.choices += 1
             self.disagreements += greedy is not pick
@@ -125,7 +125,19 @@ def main() -> None:
     parser.add_argument("--window", type=int, default=20_000)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    orders = dict(text.split("=", 1) for text in args.order)
+    orders = {}
+    for text in args.order:
+        driver, equals, label = text.partition("=")
+        if not equals:
+            parser.error(f"--order {text!r}: expected DRIVER=LABEL, e.g. airport=Avoid-trouble-ahead:2,3,0,1")
+        if not (ROOT / "rewards" / f"{driver}.toml").is_file():
+            parser.error(f"--order {text!r}: no reward table rewards/{driver}.toml")
+        try:
+            parse_label(label)
+        except ValueError:
+            parser.error(f"--order {text!r}: expected DRIVER=PLAN:i,j,... (option indices), e.g. "
+                         "airport=Avoid-trouble-ahead:2,3,0,1")
+        orders[driver] = label
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
     tasks = [(driver, density, seed, label, args) for density in densities for driver, label in orders.items()
              for seed in range(args.seed, args.seed + args.runs)]
