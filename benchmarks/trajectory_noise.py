@@ -110,11 +110,17 @@ def main() -> None:
     args = parser.parse_args()
     if args.perturbations < 2:
         parser.error("--perturbations must be at least 2: the within-seed spread needs two runs")
-    order = parse_label(args.order) if args.order else {}
+    try:
+        order = parse_label(args.order) if args.order else {}
+        among = parse_label(args.explore_among) if args.explore_among else None
+    except ValueError:
+        parser.error("--order and --explore-among take PLAN:i,j,... (option indices), e.g. Avoid-trouble-ahead:0,1")
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
-    tables = {d.strip(): load_reward(ROOT / "rewards" / f"{d.strip()}.toml", FEATURES).weights
-              for d in args.drivers.split(",") if d.strip()}
-    among = parse_label(args.explore_among) if args.explore_among else None
+    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
+    missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]
+    if missing:
+        parser.error(f"--drivers: no reward table rewards/{missing[0]}.toml")
+    tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     tasks = [(args.plan, density, seed, p, order, among, args.cycles, args.window) for density in densities
              for seed in range(args.seed, args.seed + args.runs) for p in range(args.perturbations)]
     with ProcessPoolExecutor(args.workers) as pool:
