@@ -4,11 +4,18 @@ choice point without a program, for testing choosers."""
 from __future__ import annotations
 
 import importlib.util
+import signal
 from pathlib import Path
 
 import pytest
 
 import icarus_lang
+
+# A test run started in the background of a non-interactive shell (nohup, `&`) inherits SIGINT ignored, and so
+# would every icarus it starts: a test pressing Ctrl-C on one would wait for ever. Handled here, the children
+# start with the default again (an ignored signal survives exec, a handler does not).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def make_world(sensors: dict | None = None, actions=(), facts: dict | None = None) -> icarus_lang.World:

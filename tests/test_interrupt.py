@@ -171,7 +171,11 @@ def on_terminal(args: list[str], cwd: Path, interrupt_when: bytes | None = None)
                                env=environment(COLUMNS="120"))
     os.close(follower)
     drawn = b""
+    deadline = time.monotonic() + 300
     while True:
+        if time.monotonic() > deadline:  # fail, not hang, if the command never ends
+            process.kill()
+            raise AssertionError(f"icarus {' '.join(args)} still running after 300 s; it drew: {drawn[-2000:]!r}")
         if interrupt_when is not None and interrupt_when in drawn:
             process.send_signal(signal.SIGINT)
             interrupt_when = None
