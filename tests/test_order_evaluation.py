@@ -1,5 +1,6 @@
-"""benchmarks/order_evaluation.py and benchmarks/trajectory_noise.py: an order valued by SHARSHA, and the
-spread of one fixed policy's window reward over perturbed trajectories."""
+"""benchmarks/order_evaluation.py, trajectory_noise.py and rollout_improvement.py: an order valued by SHARSHA,
+the spread of one fixed policy's window reward over perturbed trajectories, and one step of policy improvement
+from randomized choices."""
 
 from __future__ import annotations
 
@@ -88,6 +89,7 @@ def test_the_noise_figures_are_the_spread_between_and_within_seeds():
 @pytest.mark.parametrize("script, extra", [
     ("order_evaluation.py", ["--order", "crowd-hater=Avoid-trouble-ahead:1"]),
     ("trajectory_noise.py", ["--perturbations", "2", "--drivers", "crowd-hater"]),
+    ("rollout_improvement.py", ["--drivers", "crowd-hater", "--explore", "300", "--horizon", "50", "--with-lane"]),
 ])
 def test_the_scripts_print_their_tables(script, extra):
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--seed", "5", "--runs", "1",
@@ -98,3 +100,37 @@ def test_the_scripts_print_their_tables(script, extra):
     cells = [c.strip() for c in rows[0].strip("|").split("|")]
     first_figure = cells[3] if script == "order_evaluation.py" else cells[2]  # following the order / the mean
     assert math.isfinite(float(first_figure.split()[0]))
+
+
+rollout = benchmark("rollout_improvement")
+
+
+class Frame:
+    def __init__(self, *env):
+        self.env = list(env)
+
+
+def test_randomized_improvement_fits_each_options_return_and_then_takes_the_best():
+    point = Point("Ahead", 2)
+    chooser = rollout.RandomizedImprovement(seed=4, epsilon=1.0)
+    rng = random.Random(8)
+    rewards = []
+    for cycle in range(4000):
+        chooser.cycle = cycle
+        x = rng.uniform(-1, 1)
+        pick = chooser.choose(point, Frame(None, x), candidates(point, [0, 1])).site.index
+        # option 1 pays where x > 0, option 0 where x < 0, with noise; the horizon is 1 cycle
+        rewards.append((x if pick == 1 else -x) + rng.gauss(0, 0.1))
+    chooser.fit(rewards, horizon=1)
+    assert set(chooser.models) == {("Ahead", 0), ("Ahead", 1)}
+    assert chooser.choose(point, Frame(None, 0.8), candidates(point, [0, 1])).site.index == 1
+    assert chooser.choose(point, Frame(None, -0.8), candidates(point, [0, 1])).site.index == 0
+    # a return predicted for one option only: the first applicable one is kept
+    assert chooser.choose(point, Frame(None, 0.8), candidates(point, [1])).site.index == 1
+    other = Point("Behind", 2)
+    assert chooser.choose(other, Frame(5.0), candidates(other, [1, 0])).site.index == 1  # never met: the first
+
+
+def test_a_situation_is_the_bias_the_numbers_of_the_frame_and_the_lane():
+    assert rollout.situation(Frame(None, 2, True, 1.5)) == [1.0, 0.0, 2.0, 0.0, 1.5]
+    assert rollout.situation(Frame(3.0), lane=2) == [1.0, 3.0, 0.0, 1.0, 0.0]
