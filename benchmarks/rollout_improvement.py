@@ -9,7 +9,8 @@ situation: for Avoid-trouble-ahead the time to impact, the gap, the speed deviat
 and later the discounted reward of the ``--horizon`` cycles that followed (γ 0.99). Then, per choice
 point and option, a ridge regression of that return on the situation; from then on the skill takes
 the option of highest predicted return (an option picked at random fewer than 30 times, or a choice
-point never met, keeps the first applicable one). The window is the paper's, the last 20,000 of
+point never met, keeps the first applicable one; with ``--order DRIVER=LABEL`` the base policy, explored
+and kept, is that order instead). The window is the paper's, the last 20,000 of
 32,000 cycles: the trained policy against SHARSHA's runs on the same seeds (``--trained DIR``, an
 experiment's folder).
 
@@ -31,7 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from order_policies import _drive  # noqa: E402
+from order_policies import OrderChooser, _drive, parse_label  # noqa: E402
 
 from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
 from icarus_lang.experiments.summary import window_rewards  # noqa: E402
@@ -54,9 +55,10 @@ class RandomizedImprovement:
     """First applicable option, with chance ``epsilon`` a random one (recorded), until ``fit`` is called;
     then the option of highest predicted return."""
 
-    def __init__(self, seed: int, epsilon: float, lane=None):
+    def __init__(self, seed: int, epsilon: float, lane=None, base=None):
         self.random, self.epsilon = random.Random(seed), epsilon
         self.lane = lane  # None, or a function that reads the agent's lane
+        self.base = base  # the policy improved on (an OrderChooser); None: the first applicable option
         self.cycle = 0
         self.samples: dict[tuple[str, int], list[tuple[list[float], int]]] = {}
         self.models: dict[tuple[str, int], np.ndarray] | None = None
@@ -68,12 +70,15 @@ class RandomizedImprovement:
                 pick = candidates[self.random.randrange(len(candidates))]
                 self.samples.setdefault((point.plan, pick.site.index), []).append((self._situation(frame), self.cycle))
                 return pick
-            return candidates[0]
+            return self._base(point, frame, candidates)
         scored = [(self._predict(point.plan, c.site.index, frame), i) for i, c in enumerate(candidates)]
         known = [(value, -i) for value, i in scored if value is not None]
         if len(known) < 2:
-            return candidates[0]
+            return self._base(point, frame, candidates)
         return candidates[-max(known)[1]]
+
+    def _base(self, point, frame, candidates):
+        return candidates[0] if self.base is None else self.base.choose(point, frame, candidates)
 
     def _situation(self, frame) -> list[float]:
         return situation(frame, None if self.lane is None else self.lane())
@@ -115,7 +120,9 @@ class RandomizedImprovement:
 def run(task) -> dict:
     driver, density, seed, args = task
     weights = load_reward(ROOT / "rewards" / f"{driver}.toml", FEATURES).weights
-    chooser = RandomizedImprovement(seed + 7919, args.epsilon)
+    label = dict(text.split("=", 1) for text in args.order).get(driver)
+    base = OrderChooser(parse_label(label)) if label else None
+    chooser = RandomizedImprovement(seed + 7919, args.epsilon, base=base)
     drive = _drive(args.plan, density, seed, chooser, args.cycles - args.window)
     if args.with_lane:
         chooser.lane = drive.world.sensor_functions["lane"]
@@ -145,6 +152,9 @@ def main() -> None:
     parser.add_argument("--explore", type=int, default=12_000, help="cycles of randomized choices before the fit")
     parser.add_argument("--epsilon", type=float, default=0.5, help="chance of a random pick while exploring")
     parser.add_argument("--horizon", type=int, default=300, help="cycles of reward a pick's return counts")
+    parser.add_argument("--order", action="append", default=[],
+                        help="DRIVER=LABEL: improve on that order (order_policies.py's label) for that driver "
+                             "instead of the first applicable option (repeatable)")
     parser.add_argument("--with-lane", action="store_true", help="the situation also says which lane the agent is in")
     parser.add_argument("--trained", type=Path, default=None, help="an experiment's folder on the same seeds")
     parser.add_argument("--workers", type=int, default=2)
@@ -155,6 +165,14 @@ def main() -> None:
     missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]
     if missing:
         parser.error(f"--drivers: no reward table rewards/{missing[0]}.toml")
+    for text in args.order:
+        driver, equals, label = text.partition("=")
+        try:
+            parse_label(label)
+        except ValueError:
+            equals = ""
+        if not equals or driver not in drivers:
+            parser.error(f"--order {text!r}: expected DRIVER=PLAN:i,j,... for one of --drivers")
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
     trained = window_rewards(args.trained / "runs.csv") if args.trained else {}
     tasks = [(d, den, s, args) for den in densities for d in drivers for s in range(args.seed, args.seed + args.runs)]

@@ -89,7 +89,8 @@ def test_the_noise_figures_are_the_spread_between_and_within_seeds():
 @pytest.mark.parametrize("script, extra", [
     ("order_evaluation.py", ["--order", "crowd-hater=Avoid-trouble-ahead:1"]),
     ("trajectory_noise.py", ["--perturbations", "2", "--drivers", "crowd-hater"]),
-    ("rollout_improvement.py", ["--drivers", "crowd-hater", "--explore", "300", "--horizon", "50", "--with-lane"]),
+    ("rollout_improvement.py", ["--drivers", "crowd-hater", "--explore", "300", "--horizon", "50", "--with-lane",
+                                "--order", "crowd-hater=Avoid-trouble-ahead:1"]),
 ])
 def test_the_scripts_print_their_tables(script, extra):
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--seed", "5", "--runs", "1",
@@ -129,6 +130,14 @@ def test_randomized_improvement_fits_each_options_return_and_then_takes_the_best
     assert chooser.choose(point, Frame(None, 0.8), candidates(point, [1])).site.index == 1
     other = Point("Behind", 2)
     assert chooser.choose(other, Frame(5.0), candidates(other, [1, 0])).site.index == 1  # never met: the first
+
+
+def test_randomized_improvement_keeps_its_base_order_where_it_has_no_model():
+    point = Point("Ahead", 3)
+    chooser = rollout.RandomizedImprovement(seed=4, epsilon=0.0, base=OrderChooser({"Ahead": (2, 0)}))
+    assert chooser.choose(point, Frame(1.0), candidates(point, [0, 1, 2])).site.index == 2  # exploring: the base
+    chooser.fit([0.0] * 10, horizon=1)  # no picks recorded: no model
+    assert chooser.choose(point, Frame(1.0), candidates(point, [0, 1])).site.index == 0
 
 
 def test_a_situation_is_the_bias_the_numbers_of_the_frame_and_the_lane():
