@@ -8,11 +8,12 @@ a uniformly random one; at each random pick it records the choice point's numeri
 situation: for Avoid-trouble-ahead the time to impact, the gap, the speed deviation) and the option,
 and later the discounted reward of the ``--horizon`` cycles that followed (γ 0.99). Then, per choice
 point and option, a ridge regression of that return on the situation; from then on the skill takes
-the option of highest predicted return (an option picked at random fewer than 30 times, or a choice
-point never met, keeps the first applicable one; with ``--order DRIVER=LABEL`` the base policy, explored
-and kept, is that order instead). The window is the paper's, the last 20,000 of
-32,000 cycles: the trained policy against SHARSHA's runs on the same seeds (``--trained DIR``, an
-experiment's folder).
+the option of highest predicted return. An option picked at random fewer than 30 times has no
+regression and is not a candidate; where fewer than two of the applicable options have one (a choice
+point never met, say), the skill keeps the base policy's pick: the first applicable option, or with
+``--order DRIVER=LABEL`` that order, which is then also what the exploring phase follows. The window
+is the paper's, the last 20,000 of 32,000 cycles: the trained policy against SHARSHA's runs on the
+same seeds (``--trained DIR``, an experiment's folder).
 
 Run:  python benchmarks/rollout_improvement.py --densities low --seed 4000 --runs 5 --trained RESULTS
 """
