@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from order_policies import OrderChooser, parse_label  # noqa: E402
+from order_policies import OrderChooser, driver_orders, parse_label  # noqa: E402
 
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
 from icarus_lang.freeway.run import parse_density  # noqa: E402
@@ -125,19 +125,7 @@ def main() -> None:
     parser.add_argument("--window", type=int, default=20_000)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    orders = {}
-    for text in args.order:
-        driver, equals, label = text.partition("=")
-        if not equals:
-            parser.error(f"--order {text!r}: expected DRIVER=LABEL, e.g. airport=Avoid-trouble-ahead:2,3,0,1")
-        if not (ROOT / "rewards" / f"{driver}.toml").is_file():
-            parser.error(f"--order {text!r}: no reward table rewards/{driver}.toml")
-        try:
-            parse_label(label)
-        except ValueError:
-            parser.error(f"--order {text!r}: expected DRIVER=PLAN:i,j,... (option indices), e.g. "
-                         "airport=Avoid-trouble-ahead:2,3,0,1")
-        orders[driver] = label
+    orders = driver_orders(parser, args.order)
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
     tasks = [(driver, density, seed, label, args) for density in densities for driver, label in orders.items()
              for seed in range(args.seed, args.seed + args.runs)]

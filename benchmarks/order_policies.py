@@ -127,6 +127,33 @@ def parse_label(text: str) -> dict[str, tuple[int, ...]]:
     return {name: tuple(int(i) for i in o.split(",")) for name, o in (part.split(":") for part in text.split())}
 
 
+def check_tables(parser, drivers) -> None:
+    """A usage error for the first of ``drivers`` with no reward table in rewards/."""
+    missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]
+    if missing:
+        parser.error(f"no reward table rewards/{missing[0]}.toml")
+
+
+def driver_orders(parser, texts: list[str], drivers=None) -> dict[str, str]:
+    """``--order DRIVER=LABEL`` options as {driver: label}; a usage error for one that is malformed, names no
+    reward table, or (given ``drivers``) names a driver not among them."""
+    orders = {}
+    for text in texts:
+        driver, equals, text_label = text.partition("=")
+        try:
+            parse_label(text_label)
+        except ValueError:
+            equals = ""
+        if not equals:
+            parser.error(f"--order {text!r}: expected DRIVER=PLAN:i,j,... (option indices), e.g. "
+                         "airport=Avoid-trouble-ahead:2,3,0,1")
+        if drivers is not None and driver not in drivers:
+            parser.error(f"--order {text!r}: {driver} is not one of --drivers")
+        check_tables(parser, [driver])
+        orders[driver] = text_label
+    return orders
+
+
 def same_policy(text: str, orders: list[dict[str, tuple[int, ...]]]) -> str | None:
     """The label, among ``orders``, of the policy another seed set's order label names: a choice point it
     does not name keeps source order, and an order is cut where the enumerated ones are."""

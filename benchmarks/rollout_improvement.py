@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from order_policies import OrderChooser, _drive, parse_label  # noqa: E402
+from order_policies import OrderChooser, _drive, check_tables, driver_orders, parse_label  # noqa: E402
 
 from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
 from icarus_lang.experiments.summary import window_rewards  # noqa: E402
@@ -119,9 +119,8 @@ class RandomizedImprovement:
 
 
 def run(task) -> dict:
-    driver, density, seed, args = task
-    weights = load_reward(ROOT / "rewards" / f"{driver}.toml", FEATURES).weights
-    label = dict(text.split("=", 1) for text in args.order).get(driver)
+    driver, density, seed, label, args = task
+    table = load_reward(ROOT / "rewards" / f"{driver}.toml", FEATURES)
     base = OrderChooser(parse_label(label)) if label else None
     chooser = RandomizedImprovement(seed + 7919, args.epsilon, base=base)
     drive = _drive(args.plan, density, seed, chooser, args.cycles - args.window)
@@ -130,15 +129,14 @@ def run(task) -> dict:
     rewards, window = [], 0.0
     for cycle in range(args.cycles):
         chooser.cycle = cycle
-        features = drive.step().features
-        reward = sum(w * features[name] for name, w in weights.items())
+        reward = table.reward(drive.step().features)
         rewards.append(reward)
         if cycle + 1 == args.explore:
             chooser.fit(rewards, args.horizon)
         if cycle >= args.cycles - args.window:
             window += reward
     return {"driver": driver, "density": density, "seed": seed, "reward": window / args.window,
-            "lane_changes": drive.metrics.summary()["lane_changes"], "models": len(chooser.models or {})}
+            "lane_changes": drive.metrics.summary()["lane_changes"]}
 
 
 def main() -> None:
@@ -163,20 +161,12 @@ def main() -> None:
     if not 0 < args.explore <= args.cycles - args.window:
         parser.error("--explore must end before the window begins")
     drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
-    missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]
-    if missing:
-        parser.error(f"--drivers: no reward table rewards/{missing[0]}.toml")
-    for text in args.order:
-        driver, equals, label = text.partition("=")
-        try:
-            parse_label(label)
-        except ValueError:
-            equals = ""
-        if not equals or driver not in drivers:
-            parser.error(f"--order {text!r}: expected DRIVER=PLAN:i,j,... for one of --drivers")
+    check_tables(parser, drivers)
+    orders = driver_orders(parser, args.order, drivers)
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
     trained = window_rewards(args.trained / "runs.csv") if args.trained else {}
-    tasks = [(d, den, s, args) for den in densities for d in drivers for s in range(args.seed, args.seed + args.runs)]
+    tasks = [(d, den, s, orders.get(d), args) for den in densities for d in drivers
+             for s in range(args.seed, args.seed + args.runs)]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run, tasks))
     print(f"window reward per cycle, mean (min / max) over seeds {args.seed}-{args.seed + args.runs - 1}; "

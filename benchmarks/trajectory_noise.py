@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from order_policies import OrderChooser, _drive, parse_label  # noqa: E402
+from order_policies import OrderChooser, _drive, check_tables, parse_label  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
@@ -117,9 +117,7 @@ def main() -> None:
         parser.error("--order and --explore-among take PLAN:i,j,... (option indices), e.g. Avoid-trouble-ahead:0,1")
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
     drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
-    missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]
-    if missing:
-        parser.error(f"--drivers: no reward table rewards/{missing[0]}.toml")
+    check_tables(parser, drivers)
     tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     tasks = [(args.plan, density, seed, p, order, among, args.cycles, args.window) for density in densities
              for seed in range(args.seed, args.seed + args.runs) for p in range(args.perturbations)]

@@ -76,4 +76,3 @@ def offered(point: FakePoint, indices) -> list:
     from icarus_lang.choice import Candidate
 
     return [Candidate(point.options[i], ()) for i in indices]
-
