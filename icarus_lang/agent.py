@@ -262,11 +262,13 @@ class Agent:
     def greedy(self, world: World | None = None) -> Agent:
         """A frozen copy for evaluation: the option of highest learned value at every choice point, nothing
         learned. It acts in ``world`` (default: this agent's own, which it moves on). A fresh agent's copy
-        is the untrained skill: every value is 0, so it takes the first applicable option."""
+        is the untrained skill: every value is 0, so it takes the first applicable option. The copy is of
+        this agent's class (a GymAgent's is a GymAgent), whose constructor takes the Agent's arguments."""
         world = world if world is not None else self.world
+        kind = type(self)
         if self.learner is None:
-            return Agent(self.program, world, reward=self.reward_table, seed=self.seed)
-        copy = Agent(self.program, world, reward=self.reward_table, seed=self.seed,
+            return kind(self.program, world, reward=self.reward_table, seed=self.seed)
+        copy = kind(self.program, world, reward=self.reward_table, seed=self.seed,
                      learner=self.learner.settings.frozen(), functions=self.trained_functions(),
                      cycle=self.learner.cycle)
         copy.plan_file, copy.plan_sha256 = self.plan_file, self.plan_sha256

@@ -20,5 +20,6 @@ BUILTINS: dict[str, tuple[object, tuple[int, ...]]] = {
     "or-else": (lambda x, default: default if x is None else x, (2,)),
 }
 
-# Built-ins that see a missing argument rather than returning None for it.
+# Built-ins that see a missing argument rather than returning None for it. Each returns one of its
+# arguments, so the checker gives the call their kind where they agree (not "number").
 TAKES_MISSING = frozenset({"or-else"})

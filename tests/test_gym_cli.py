@@ -23,7 +23,9 @@ def test_train_on_cartpole_saves_a_model_that_evaluates(tmp_path):
     assert model["world"] == {"env": "CartPole-v1", "binding": BINDING, "seed": 0}
     assert model["reward"]["weights"] == {"failure": -1.0}  # the binding's [reward]
     world = GymWorld("CartPole-v1", BINDING, seed=50)
-    GymAgent.load(out, world).greedy().run(500)
+    frozen = GymAgent.load(out, world).greedy()
+    assert type(frozen) is GymAgent and frozen.learner.settings.learn is False
+    frozen.run(500)
     assert world.returns  # the model drives the env again, from the Python API
     assert "reward_centering" not in result.stderr
 
