@@ -277,7 +277,9 @@ def test_reward_search_writes_the_best_table_and_resumes(tmp_path):
     baseline = trials[0]["weights"]  # the shipped road-rage table, evaluated first
     assert baseline == load_reward(ROOT / "rewards" / "road-rage.toml", FEATURES).weights
     summary = json.loads((out / "best.json").read_text())
-    assert summary["best"]["score"] == max(t["score"] for t in trials)
+    feasible = [t for t in trials if t["shortfall"] <= 0]  # the space says must_beat: the best that out-earns them
+    best = max(feasible, key=lambda t: t["score"]) if feasible else min(trials, key=lambda t: t["shortfall"])
+    assert summary["best"]["trial"] == best["trial"]
     more = icarus(*args, "--trials", "4", cwd=ROOT)
     assert more.returncode == 0 and len(json.loads((out / "trials.json").read_text())) == 4
     # Resuming another protocol in the same folder would reuse runs made for the old one: refused.
@@ -291,6 +293,34 @@ def test_reward_search_writes_the_best_table_and_resumes(tmp_path):
     assert elsewhere.returncode == 1 and "holds the study 'road rage', not 'tailgater'" in elsewhere.stderr
 
 
+def test_a_search_that_must_beat_fixed_policies_scores_each_table_against_their_runs(tmp_path):
+    pytest.importorskip("optuna")
+    space = tmp_path / "space.toml"
+    space.write_text('[search]\nname = "cutter"\nplan = "plans/drive-flexible.icarus"\nmust_beat = ["first", "random"]\n'
+                     "[search.objective]\ncutoffs = 1.0\n[search.weights]\ncutoff = [0.0, 50.0]\nlane-change = [-20.0, 20.0]\n"
+                     "speed-deviation = [-0.5, 0.0]\n")
+    out = tmp_path / "search"
+    result = icarus("search", str(space), "--runs", "2", "--cycles", "400", "--window", "200", "--out", str(out),
+                    "--workers", "2", "--trials", "4", cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    runs = [json.loads(p.read_text()) for p in (out / "runs").rglob("*.json")]
+    fixed = {policy: [r["feature_means"] for r in runs if r["job"].get("policy") == policy] for policy in ("first", "random")}
+    assert [len(v) for v in fixed.values()] == [2, 2]  # one run a seed, shared by every trial
+    trials = json.loads((out / "trials.json").read_text())
+    for trial in trials:
+        mine = [r for r in runs if r["job"]["driver"] == f"trial-{trial['trial']:04d}"]
+        trained = sum(r["window_reward"] for r in mine) / 2
+        earned = [sum(sum(w * means[f] for f, w in trial["weights"].items()) for means in fixed[p]) / 2 for p in fixed]
+        assert trial["rewards"]["trained"] == pytest.approx(trained)
+        assert trial["shortfall"] == pytest.approx(max(earned) - trained)
+    feasible = [t for t in trials if t["shortfall"] <= 0]
+    best = json.loads((out / "best.json").read_text())
+    expected = max(feasible, key=lambda t: t["score"]) if feasible else min(trials, key=lambda t: t["shortfall"])
+    assert best["best"]["trial"] == expected["trial"] and best["feasible"] == len(feasible)
+    assert "reward per cycle: trained" in (out / "best.toml").read_text()
+    assert ("no trial's trained runs out-earned first, random" in result.stderr) == (not feasible)
+
+
 def test_search_space_errors(tmp_path):
     from icarus_lang.errors import ConfigError
     from icarus_lang.experiments.search import load_space
@@ -299,6 +329,10 @@ def test_search_space_errors(tmp_path):
     for text, key in [("[search.weights]\nspeed = [0, 1]\n[search.objective]\ncutoffs = 1\n", "search.weights.speed"),
                       ("[search.weights]\ncutoff = [1, 0]\n[search.objective]\ncutoffs = 1\n", "search.weights.cutoff"),
                       ("[search.weights]\ncutoff = [0, 1]\n[search.objective]\ncuts = 1\n", "search.objective.cuts"),
+                      ("[search]\nmust_beat = \"first\"\n[search.weights]\ncutoff = [0, 1]\n[search.objective]\ncutoffs = 1\n",
+                       "search.must_beat"),
+                      ("[search]\nmust_beat = [\"fastest\"]\n[search.weights]\ncutoff = [0, 1]\n[search.objective]\ncutoffs = 1\n",
+                       "search.must_beat"),
                       ("[other]\n", "search")]:
         path.write_text(text)
         with pytest.raises(ConfigError) as raised:

@@ -11,7 +11,7 @@ from rich.markup import escape
 from icarus_lang import display
 from icarus_lang.world_loader import SHIPPED
 
-from .app import abort, console, main, warn_exploration
+from .app import abort, console, main, warn, warn_exploration
 from .gym import gym_options
 from .progress import counting_runs, progress
 from .user_world import is_freeway, world_option
@@ -177,14 +177,19 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     from rich.table import Table
 
     table = Table(title=f"reward search: {space.name}", title_justify="left")
-    for column in ("table", "score", *space.objective, "weights"):
+    earned = ["reward per cycle: trained, " + ", ".join(space.must_beat)] if space.must_beat else []
+    for column in ("table", "score", *space.objective, *earned, "weights"):
         table.add_column(column)
     rows = [("best", result["best"])] + ([("baseline", result["baseline"])] if result["baseline"] else [])
     for label, row in rows:
         metrics = row["metrics"]
+        rewards = [", ".join(f"{v:.3g}" for v in row["rewards"].values())] if earned else []
         table.add_row(f"{label} (trial {row['trial']})", f"{row['score']:.4g}",
                       *[f"{metrics.get(m):.3g}" if metrics.get(m) is not None else "-" for m in space.objective],
-                      ", ".join(f"{k} {v:+.3g}" for k, v in row["weights"].items()))
+                      *rewards, ", ".join(f"{k} {v:+.3g}" for k, v in row["weights"].items()))
     console.print(table)
+    if space.must_beat and not result["feasible"]:
+        warn(f"no trial's trained runs out-earned {', '.join(space.must_beat)} on its own reward: the table "
+             "shown came closest, and its behaviour is partly the learner's mistakes")
     console.print(f"best reward table written to [bold]{escape(str(Path(out_dir) / 'best.toml'))}[/] "
                   f"({result['trials']} trials)", highlight=False)

@@ -55,10 +55,10 @@ class PreferChooser:
         return sorted(candidates, key=lambda c: c.site.index != self.index)  # stable: the rest keep source order
 
 
-def check_policy(name: str, file: str = "--policies") -> str:
+def check_policy(name: str, file: str = "--policies", key: str = "experiment.policies") -> str:
     if name in ("first", "random") or _PREFER.fullmatch(name):
         return name
-    raise ConfigError(file, "experiment.policies", f"unknown fixed policy {name!r}; expected first, random or "
+    raise ConfigError(file, key, f"unknown fixed policy {name!r}; expected first, random or "
                       "prefer-K (K an option's 0-based index)")
 
 

@@ -5,6 +5,15 @@ sum of behaviour metrics to maximise (e.g. cutoffs up, following distance
 down). Optuna's TPE sampler proposes weight tables; each is trained like
 any experiment run (in parallel, resumable, one result file per run), and
 the best table is written as a reward TOML beside its measured metrics.
+
+A table can make the behaviour asked for without being what its trained
+driver prefers: the learner may miss the table's optimum and drive that way
+by its mistakes. ``must_beat`` lists fixed policies (policies.py) that a
+table's trained runs must out-earn on the table's own reward, over the same
+seeds: their runs are made once, and any table's reward for them follows
+from their mean features. Tables that fall short are constraints violated
+for Optuna's TPE (``Trial.set_constraint``), and the best table is the best of
+those that do not.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
 from ..learning.settings import SharshaSettings
 from ..models import file_sha256
+from .policies import check_policy, window_reward
 from .protocol import Job
 from .runner import ray_session, run_jobs, write_json, write_text
 from .summary import mean_ci
@@ -37,6 +47,7 @@ class Space:
     plan: str = "plans/drive-flexible.icarus"
     density: str = "low"
     baseline: str = ""  # a reward table to evaluate first, to beat (e.g. rewards/road-rage.toml)
+    must_beat: tuple[str, ...] = ()  # fixed policies the trained runs must out-earn on the table's own reward
     extra: dict = field(default_factory=dict)
 
 
@@ -45,7 +56,7 @@ def load_space(path: str | Path) -> Space:
     data = read_toml(path).get("search")
     if not isinstance(data, dict):
         raise ConfigError(file, "search", "missing: add a [search] table with [search.weights] and [search.objective]")
-    known = {"name", "plan", "density", "baseline", "weights", "objective"}
+    known = {"name", "plan", "density", "baseline", "weights", "objective", "must_beat"}
     for key in data:
         if key not in known:
             raise ConfigError(file, f"search.{key}", f"unknown key; expected {', '.join(sorted(known))}")
@@ -68,8 +79,13 @@ def load_space(path: str | Path) -> Space:
         objective[metric] = float(coefficient)
     if not objective:
         raise ConfigError(file, "search.objective", "expected at least one metric = coefficient")
+    must_beat = data.get("must_beat", [])
+    if not isinstance(must_beat, list) or not all(isinstance(p, str) for p in must_beat):
+        raise ConfigError(file, "search.must_beat", 'expected a list of fixed policies, e.g. ["first", "random"]')
+    for policy in must_beat:
+        check_policy(policy, file, "search.must_beat")
     return Space(str(data.get("name", Path(path).stem)), weights, objective, str(data.get("plan", Space.plan)),
-                 str(data.get("density", "low")), str(data.get("baseline", "")))
+                 str(data.get("density", "low")), str(data.get("baseline", "")), tuple(must_beat))
 
 
 def score(space: Space, results: list[dict]) -> float:
@@ -110,6 +126,8 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
              "plan": space.plan, "plan_sha256": file_sha256(space.plan), "density": space.density,
              "runs": runs, "cycles": cycles, "window": window, "seed": seed,
              "learner": asdict(SharshaSettings()), "version": __version__}
+    if space.must_beat:  # only then: a study made before must_beat existed resumes
+        setup["must_beat"] = list(space.must_beat)
     if not study.trials:
         study.set_user_attr("setup", setup)
     elif study.user_attrs.get("setup") != setup:
@@ -126,11 +144,34 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
         baseline = read_toml(space.baseline).get("weights", {})
         study.enqueue_trial({f: min(max(float(baseline.get(f, 0.0)), lo), hi) for f, (lo, hi) in space.weights.items()})
     with _backend(backend, address) as cpus:
+        fixed = _fixed_runs(space, out, runs, cycles, window, seed, workers, backend, address)
         batch = max(1, workers or cpus)
         while complete() < trials:
             _batch(study, space, out, min(batch, trials - complete()), runs, cycles, window, seed, workers, backend,
-                   address, on_trial)
+                   address, on_trial, fixed)
     return _write_outcome(space, study, out)
+
+
+def _fixed_runs(space: Space, out: Path, runs: int, cycles: int, window: int, seed: int, workers: int | None,
+               backend: str, address: str | None) -> dict[str, list[dict]]:
+    """Each ``must_beat`` policy's runs on the trials' skill, density and seeds: policy -> feature means per run."""
+    jobs = [Job("search", space.plan, "", f"policy-{policy}", space.density, seed + k, cycles, window, policy=policy)
+            for policy in space.must_beat for k in range(runs)]
+    if not jobs:
+        return {}
+    outcome = run_jobs(jobs, out, ".", workers, backend, address)
+    if outcome.failures:
+        raise IcarusError(f"a fixed-policy run failed: {outcome.failures[0].error}")
+    return {policy: [r["feature_means"] for r in outcome.results if r["job"].get("policy") == policy]
+            for policy in space.must_beat}
+
+
+def shortfall(weights: dict[str, float], results: list[dict], fixed: dict[str, list[dict]]) -> tuple[float, dict]:
+    """How far the trained runs' mean window reward falls below the best fixed policy's on the same table
+    (<= 0: they out-earn every one), and each policy's mean reward under the table."""
+    trained = sum(r["window_reward"] for r in results) / len(results)
+    earned = {policy: sum(window_reward(weights, means) for means in runs) / len(runs) for policy, runs in fixed.items()}
+    return max(earned.values()) - trained, {"trained": trained, **earned}
 
 
 def sampler(seed: int, finished: int):
@@ -159,7 +200,7 @@ def _backend(backend: str, address: str | None):
 
 
 def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, window: int, seed: int,
-           workers: int | None, backend: str, address: str | None, on_trial) -> None:
+           workers: int | None, backend: str, address: str | None, on_trial, fixed: dict[str, list[dict]]) -> None:
     """Ask ``size`` trials, train their runs together, tell their scores (or their failure)."""
     from optuna.trial import TrialState
 
@@ -188,9 +229,22 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
         results = [r for r in outcome.results if Job.from_json(r["job"]) in trial_jobs]
         value = score(space, results)
         trial.set_user_attr("metrics", _means(results))
+        if fixed:
+            short, rewards = shortfall(weights, results, fixed)
+            trial.set_user_attr("shortfall", short)
+            trial.set_constraint("shortfall", short)  # > 0: infeasible, for TPE
+            trial.set_user_attr("rewards", rewards)
         study.tell(trial, value)
         if on_trial:
             on_trial(number, weights, value)
+
+
+def _row(trial) -> dict:
+    row = {"trial": trial.number, "score": trial.value, "weights": trial.params,
+           "metrics": trial.user_attrs.get("metrics", {})}
+    if "shortfall" in trial.user_attrs:
+        row.update(shortfall=trial.user_attrs["shortfall"], rewards=trial.user_attrs["rewards"])
+    return row
 
 
 def _means(results: list[dict]) -> dict[str, float | None]:
@@ -204,19 +258,24 @@ def _means(results: list[dict]) -> dict[str, float | None]:
 
 def _write_outcome(space: Space, study, out: Path) -> dict:
     finished = [t for t in study.trials if t.state.is_finished() and t.value is not None]
-    best = max(finished, key=lambda t: t.value)
-    rows = [{"trial": t.number, "score": t.value, "weights": t.params, "metrics": t.user_attrs.get("metrics", {})}
-            for t in finished]
+    feasible = [t for t in finished if t.user_attrs.get("shortfall", 0.0) <= 0]
+    # None out-earns the fixed policies: the one closest to doing so, said to fall short.
+    best = max(feasible, key=lambda t: t.value) if feasible else min(finished, key=lambda t: t.user_attrs["shortfall"])
+    rows = [_row(t) for t in finished]
     write_json(out / "trials.json", rows)
     baseline = rows[0] if space.baseline and rows else None  # enqueued first, and again if it was lost to a kill
     note = (f"Found by icarus search ({len(rows)} trials) for: "
             + ", ".join(f"{c:+g} x {m}" for m, c in space.objective.items())
             + f"\nscore {best.value:.4g}; metrics: "
             + ", ".join(f"{k} {v:.3g}" for k, v in best.user_attrs.get("metrics", {}).items() if v is not None))
+    if space.must_beat:
+        rewards = best.user_attrs["rewards"]
+        note += ("\nreward per cycle: " + ", ".join(f"{k} {v:.3g}" for k, v in rewards.items())
+                 + ("" if feasible else f"\nno trial's trained runs out-earned {', '.join(space.must_beat)}: "
+                    "this one came closest"))
     write_text(out / "best.toml", reward_toml(f"{space.name} (searched)", "the best reward table the search found",
                                               dict(best.params), note))
-    result = {"best": {"trial": best.number, "score": best.value, "weights": best.params,
-                       "metrics": best.user_attrs.get("metrics", {})},
-              "baseline": baseline, "trials": len(rows)}
+    result = {"best": _row(best), "baseline": baseline, "trials": len(rows), "must_beat": list(space.must_beat),
+              "feasible": len(feasible)}
     write_json(out / "best.json", result)
     return result
