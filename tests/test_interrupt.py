@@ -306,5 +306,5 @@ def test_a_ray_search_starts_ray_once_and_sizes_its_batches_by_the_cluster(tmp_p
     result = search.run_search(space, tmp_path / "s", trials=4, runs=1, cycles=60, window=30, seed=0, workers=None,
                                backend="ray")
     assert len(started) == 1 and not ray.is_initialized()  # started once, and stopped at the end
-    assert batches == [(3, True), (1, True)]
+    assert batches == [(2, True), (3, True), (1, True)]  # the must_beat policies' runs (one a seed), then trials
     assert result["trials"] == 4

@@ -167,10 +167,10 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
         task = shown.add_task(f"searching {space.name}", total=trials, rate="", unit="trial")
         best = {"score": None}
 
-        def on_trial(number, weights, score):
-            if best["score"] is None or score > best["score"]:
+        def on_trial(number, weights, score, feasible):
+            if feasible and (best["score"] is None or score > best["score"]):
                 best["score"] = score
-            shown.update(task, advance=1, rate=f"best score {best['score']:.4g}")
+            shown.update(task, advance=1, rate="" if best["score"] is None else f"best score {best['score']:.4g}")
 
         result = run_search(space, Path(out_dir), trials, runs, cycles, min(window, cycles),
                             seed, workers, backend, address, on_trial)

@@ -106,8 +106,11 @@ def reward_toml(name: str, description: str, weights: dict[str, float], note: st
 
 def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, window: int, seed: int,
                workers: int | None, backend: str = "local", address: str | None = None,
-               on_trial: Callable[[int, dict, float], None] | None = None) -> dict:
-    """Run the search; return {"best": ..., "baseline": ..., "trials": [...]} (also written to out/)."""
+               on_trial: Callable[[int, dict, float, bool], None] | None = None) -> dict:
+    """Run the search; return {"best": ..., "baseline": ..., "trials": [...]} (also written to out/).
+
+    ``on_trial(number, weights, score, feasible)`` is told of each trial as it ends (feasible: it out-earned
+    the ``must_beat`` policies, or there are none)."""
     try:
         import optuna
     except ImportError:
@@ -227,7 +230,7 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
         raise
     for number, (trial, weights, trial_jobs) in by_trial.items():
         results = [r for r in outcome.results if Job.from_json(r["job"]) in trial_jobs]
-        value = score(space, results)
+        value, short = score(space, results), 0.0
         trial.set_user_attr("metrics", _means(results))
         if fixed:
             short, rewards = shortfall(weights, results, fixed)
@@ -236,7 +239,7 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
             trial.set_user_attr("rewards", rewards)
         study.tell(trial, value)
         if on_trial:
-            on_trial(number, weights, value)
+            on_trial(number, weights, value, short <= 0)
 
 
 def _row(trial) -> dict:
