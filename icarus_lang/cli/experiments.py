@@ -153,7 +153,9 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
 
     SPACE is a TOML file with a [search] table: the plan, a weight range per
     reward feature, and the objective as coefficients on behaviour metrics
-    (see rewards/search/road-rage.toml).
+    (see rewards/search/road-rage.toml). With must_beat = ["first", "random"]
+    a table counts only if its trained runs earn more of its own reward than
+    those fixed policies on the same seeds.
     """
     from icarus_lang.experiments.search import load_space, run_search
     from icarus_lang.learning import SharshaSettings
