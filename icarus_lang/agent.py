@@ -263,7 +263,8 @@ class Agent:
         """A frozen copy for evaluation: the option of highest learned value at every choice point, nothing
         learned. It acts in ``world`` (default: this agent's own, which it moves on). A fresh agent's copy
         is the untrained skill: every value is 0, so it takes the first applicable option. The copy is of
-        this agent's class (a GymAgent's is a GymAgent), whose constructor takes the Agent's arguments."""
+        this agent's class (a GymAgent's is a GymAgent, so ``world`` must suit that class too), whose
+        constructor takes the Agent's arguments."""
         world = world if world is not None else self.world
         kind = type(self)
         if self.learner is None:

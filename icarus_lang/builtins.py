@@ -20,6 +20,8 @@ BUILTINS: dict[str, tuple[object, tuple[int, ...]]] = {
     "or-else": (lambda x, default: default if x is None else x, (2,)),
 }
 
-# Built-ins that see a missing argument rather than returning None for it. Each returns one of its
-# arguments, so the checker gives the call their kind where they agree (not "number").
+# Built-ins that see a missing argument rather than returning None for it.
 TAKES_MISSING = frozenset({"or-else"})
+# Built-ins that return one of their arguments: the checker gives the call their kind where they agree,
+# not "number".
+RETURNS_ARGUMENT = frozenset({"or-else"})

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from . import collector
 from . import nodes as n
-from .builtins import BUILTINS, TAKES_MISSING
+from .builtins import BUILTINS, RETURNS_ARGUMENT
 from .checked import CheckedProgram, Layout, kind_of_name
 from .errors import Diagnostic, IcarusCheckError, SourceLines
 from .outcomes import reachability
@@ -276,7 +276,7 @@ class _Walk:
         if kind == "action":
             return "action"
         if kind == "builtin":
-            if call.name in TAKES_MISSING and kinds:  # one argument passed through: a kind where they agree
+            if call.name in RETURNS_ARGUMENT and kinds:  # one argument passed through: a kind where they agree
                 return kinds[0] if len(set(kinds)) == 1 else "any"
             return "number"
         return self.checker.vocabulary.sensors[call.name].returns

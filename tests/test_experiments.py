@@ -274,10 +274,10 @@ def test_reward_search_writes_the_best_table_and_resumes(tmp_path):
     assert set(best.weights) == set(space["search"]["weights"])
     trials = json.loads((out / "trials.json").read_text())
     assert len(trials) == 3
-    baseline = trials[0]["weights"]  # the shipped road-rage table, evaluated first
-    assert baseline == load_reward(ROOT / "rewards" / "road-rage.toml", FEATURES).weights
+    baseline = trials[0]["weights"]  # the space's baseline table, evaluated first
+    assert baseline == load_reward(ROOT / space["search"]["baseline"], FEATURES).weights
     summary = json.loads((out / "best.json").read_text())
-    feasible = [t for t in trials if t["shortfall"] <= 0]  # the space says must_beat: the best that out-earns them
+    feasible = [t for t in trials if t["shortfall"] < 0]  # the space says must_beat: the best that out-earns them
     best = max(feasible, key=lambda t: t["score"]) if feasible else min(trials, key=lambda t: t["shortfall"])
     assert summary["best"]["trial"] == best["trial"]
     more = icarus(*args, "--trials", "4", cwd=ROOT)
@@ -313,12 +313,23 @@ def test_a_search_that_must_beat_fixed_policies_scores_each_table_against_their_
         earned = [sum(sum(w * means[f] for f, w in trial["weights"].items()) for means in fixed[p]) / 2 for p in fixed]
         assert trial["rewards"]["trained"] == pytest.approx(trained)
         assert trial["shortfall"] == pytest.approx(max(earned) - trained)
-    feasible = [t for t in trials if t["shortfall"] <= 0]
+    feasible = [t for t in trials if t["shortfall"] < 0]
     best = json.loads((out / "best.json").read_text())
     expected = max(feasible, key=lambda t: t["score"]) if feasible else min(trials, key=lambda t: t["shortfall"])
     assert best["best"]["trial"] == expected["trial"] and best["feasible"] == len(feasible)
     assert "reward per cycle: trained" in (out / "best.toml").read_text()
     assert ("no trial's trained runs out-earned first, random" in result.stderr) == (not feasible)
+    import optuna  # the sampler sees the shortfall as the trial's constraint: above 0 is infeasible
+    study = optuna.load_study(study_name="cutter", storage=f"sqlite:///{out / 'study.db'}")
+    by_number = {t["trial"]: t["shortfall"] for t in trials}
+    for trial in study.trials:
+        assert trial.constraints["shortfall"] == pytest.approx(by_number[trial.number], abs=1e-9)
+        assert (trial.constraints["shortfall"] > 0) == (by_number[trial.number] >= 0)
+    # The same folder with the constraint dropped is another search, and the refusal says what changed.
+    space.write_text(space.read_text().replace('must_beat = ["first", "random"]\n', ""))
+    other = icarus("search", str(space), "--runs", "2", "--cycles", "400", "--window", "200", "--out", str(out),
+                   "--trials", "5", cwd=ROOT)
+    assert other.returncode == 1 and "different search (changed: must_beat)" in other.stderr
 
 
 def test_search_space_errors(tmp_path):
@@ -333,6 +344,8 @@ def test_search_space_errors(tmp_path):
                        "search.must_beat"),
                       ("[search]\nmust_beat = [\"fastest\"]\n[search.weights]\ncutoff = [0, 1]\n[search.objective]\ncutoffs = 1\n",
                        "search.must_beat"),
+                      ("[search]\nmust_beat = [\"first\", \"first\"]\n[search.weights]\ncutoff = [0, 1]\n"
+                       "[search.objective]\ncutoffs = 1\n", "search.must_beat"),
                       ("[other]\n", "search")]:
         path.write_text(text)
         with pytest.raises(ConfigError) as raised:

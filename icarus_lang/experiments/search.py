@@ -84,6 +84,8 @@ def load_space(path: str | Path) -> Space:
         raise ConfigError(file, "search.must_beat", 'expected a list of fixed policies, e.g. ["first", "random"]')
     for policy in must_beat:
         check_policy(policy, file, "search.must_beat")
+    if len(set(must_beat)) < len(must_beat):
+        raise ConfigError(file, "search.must_beat", "expected each fixed policy once")
     return Space(str(data.get("name", Path(path).stem)), weights, objective, str(data.get("plan", Space.plan)),
                  str(data.get("density", "low")), str(data.get("baseline", "")), tuple(must_beat))
 
@@ -107,7 +109,8 @@ def reward_toml(name: str, description: str, weights: dict[str, float], note: st
 def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, window: int, seed: int,
                workers: int | None, backend: str = "local", address: str | None = None,
                on_trial: Callable[[int, dict, float, bool], None] | None = None) -> dict:
-    """Run the search; return {"best": ..., "baseline": ..., "trials": [...]} (also written to out/).
+    """Run the search; return {"best": row, "baseline": row or None, "trials": count, "must_beat": [...],
+    "feasible": count or None} (also written to out/best.json; ``feasible`` is None without ``must_beat``).
 
     ``on_trial(number, weights, score, feasible)`` is told of each trial as it ends (feasible: it out-earned
     the ``must_beat`` policies, or there are none)."""
@@ -135,7 +138,7 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
         study.set_user_attr("setup", setup)
     elif study.user_attrs.get("setup") != setup:
         before = study.user_attrs.get("setup") or {}
-        changed = sorted(k for k in setup if before.get(k) != setup[k])
+        changed = sorted(k for k in setup.keys() | before.keys() if before.get(k) != setup.get(k))
         raise IcarusError(f"{out} holds a study of a different search (changed: {', '.join(changed)}); "
                           "use another --out, or delete that folder to start again")
     from optuna.trial import TrialState
@@ -235,11 +238,12 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
         if fixed:
             short, rewards = shortfall(weights, results, fixed)
             trial.set_user_attr("shortfall", short)
-            trial.set_constraint("shortfall", short)  # > 0: infeasible, for TPE
+            # A tie is no win (as in the experiment's policy check), but Optuna counts <= 0 feasible.
+            trial.set_constraint("shortfall", short if short < 0 else max(short, 1e-12))
             trial.set_user_attr("rewards", rewards)
         study.tell(trial, value)
         if on_trial:
-            on_trial(number, weights, value, short <= 0)
+            on_trial(number, weights, value, not fixed or short < 0)
 
 
 def _row(trial) -> dict:
@@ -261,7 +265,7 @@ def _means(results: list[dict]) -> dict[str, float | None]:
 
 def _write_outcome(space: Space, study, out: Path) -> dict:
     finished = [t for t in study.trials if t.state.is_finished() and t.value is not None]
-    feasible = [t for t in finished if t.user_attrs.get("shortfall", 0.0) <= 0]
+    feasible = [t for t in finished if t.user_attrs.get("shortfall", -1.0) < 0]
     # None out-earns the fixed policies: the one closest to doing so, said to fall short.
     best = max(feasible, key=lambda t: t.value) if feasible else min(finished, key=lambda t: t.user_attrs["shortfall"])
     rows = [_row(t) for t in finished]
@@ -279,6 +283,6 @@ def _write_outcome(space: Space, study, out: Path) -> dict:
     write_text(out / "best.toml", reward_toml(f"{space.name} (searched)", "the best reward table the search found",
                                               dict(best.params), note))
     result = {"best": _row(best), "baseline": baseline, "trials": len(rows), "must_beat": list(space.must_beat),
-              "feasible": len(feasible)}
+              "feasible": len(feasible) if space.must_beat else None}
     write_json(out / "best.json", result)
     return result
