@@ -133,6 +133,29 @@ def test_quality_pairs_by_seed_and_reports_the_best_prefer_policy():
     assert row["seeds"] == 6
 
 
+def test_the_gap_to_a_fixed_policy_is_split_by_reward_feature_and_the_shortfalls_are_listed():
+    from icarus_lang.experiments.policies import shortfall_markdown
+
+    weights = {"nearby-cars": 1.0, "speed-deviation": -0.5, "cutoff": 0.0}
+    mine = [{"nearby-cars": 2.0, "speed-deviation": 4.0, "cutoff": 1.0}, {"nearby-cars": 1.0, "speed-deviation": 2.0, "cutoff": 0.0}]
+    first = [{"nearby-cars": 3.0, "speed-deviation": 1.0, "cutoff": 0.0}, {"nearby-cars": 2.0, "speed-deviation": 1.0, "cutoff": 0.0}]
+    rand = [{"nearby-cars": 0.0, "speed-deviation": 9.0, "cutoff": 0.0}] * 2
+    reward = lambda means: sum(w * means[f] for f, w in weights.items())  # noqa: E731
+    trained = [{"job": job(driver="crowd-lover", seed=s, density="low").to_json(), "window_reward": reward(m),
+                "weights": weights, "feature_means": m} for s, m in enumerate(mine)]
+    fixed = [{"job": job(driver=f"policy-{p}", policy=p, seed=s, density="low", reward="").to_json(), "feature_means": m}
+             for p, runs in (("first", first), ("random", rand)) for s, m in enumerate(runs)]
+    (row,) = quality(trained, fixed)
+    # By hand: nearby-cars (2-3 + 1-2)/2 = -1; speed-deviation -0.5 (4-1 + 2-1)/2 = -1; the zero weight is left out.
+    assert row["fixed"]["first"]["by_feature"] == pytest.approx({"nearby-cars": -1.0, "speed-deviation": -1.0})
+    assert sum(row["fixed"]["first"]["by_feature"].values()) == pytest.approx(row["trained"]["mean"] - row["fixed"]["first"]["mean"])
+    assert row["fixed"]["random"]["by_feature"] == pytest.approx({"nearby-cars": 1.5, "speed-deviation": 3.0})
+    lines = shortfall_markdown([row], shown=1)
+    # Only the policy the trained one trails is listed: its costliest feature, then what the rest add.
+    assert [line for line in lines if line.startswith("- ")] == [
+        "- paper, low, crowd-lover, against first: nearby-cars -1, the other features -1 (gap -2 a cycle)"]
+
+
 def test_an_unknown_fixed_policy_is_a_clean_error_naming_where_it_came_from(tmp_path):
     from test_cli import icarus
 

@@ -87,7 +87,9 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
 
     ``trained`` and ``fixed`` are run results; a trained result without feature means (saved by an
     older version) is left out. The best ``prefer-K`` policy per driver (by mean) is reported as
-    ``best prefer``, its name in ``best_prefer``.
+    ``best prefer``, its name in ``best_prefer``. Where the trained runs have feature means too, each
+    fixed policy's ``by_feature`` splits the gap by reward feature: the mean over the common seeds of
+    weight x (trained mean - fixed mean), which sums to the gap in window reward.
     """
     by_seed: dict[tuple, dict[str, dict]] = {}
     for r in fixed:
@@ -119,11 +121,18 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
         row = {"study": study, "density": density, "driver": driver, "trained": _spread(list(mine.values())),
                "fixed": {}, "seeds": len(common), "best_prefer": best,
                "beats_all": sum(all(mine[s] > v[s] for v in shown.values()) for s in common) if shown else None}
+        features = {r["job"]["seed"]: r["feature_means"] for r in runs if "feature_means" in r}
         for policy, values in shown.items():
             wins = sum(mine[s] > values[s] for s in values)
             row["fixed"][policy] = {**_spread(list(values.values())), "trained_wins": wins,
                                     "ties": sum(mine[s] == values[s] for s in values),
                                     "improvement": improvement([mine[s] for s in values], list(values.values()))}
+            name = best if policy == "best prefer" else policy
+            paired = [s for s in values if s in features]
+            if paired:
+                row["fixed"][policy]["by_feature"] = {
+                    f: statistics.fmean(w * (features[s][f] - policies[name][s]["feature_means"][f]) for s in paired)
+                    for f, w in weights.items() if w}
         rows.append(row)
     return rows
 
@@ -155,4 +164,25 @@ def quality_markdown(rows: list[dict]) -> list[str]:
         beats = "-" if r["beats_all"] is None else f"{r['beats_all']} of {r['seeds']} seeds"
         lines.append(f"| {r['study']} | {r['density']} | {r['driver']} | {t['mean']:.3g} ({t['min']:.3g} / "
                      f"{t['median']:.3g} / {t['max']:.3g}) | " + " | ".join(cells) + f" | {beats} |")
-    return [*lines, ""]
+    return [*lines, "", *shortfall_markdown(rows)]
+
+
+def shortfall_markdown(rows: list[dict], shown: int = 2) -> list[str]:
+    """Where a trained policy earns less than a fixed one on average: the reward features behind the gap."""
+    lines = []
+    for r in rows:
+        for policy, found in r["fixed"].items():
+            gap = r["trained"]["mean"] - found["mean"]
+            if gap >= 0 or "by_feature" not in found:
+                continue
+            ranked = sorted(found["by_feature"].items(), key=lambda item: item[1])
+            worst = [(f, v) for f, v in ranked[:shown] if v < 0]
+            rest = sum(v for f, v in ranked) - sum(v for f, v in worst)
+            parts = [f"{f} {v:+.3g}" for f, v in worst] + ([f"the other features {rest:+.3g}"] if len(ranked) > len(worst) else [])
+            lines.append(f"- {r['study']}, {r['density']}, {r['driver']}, against {policy}: " + ", ".join(parts)
+                         + f" (gap {gap:+.3g} a cycle)")
+    if not lines:
+        return []
+    return ["Where the trained policy earns less than a fixed one (means over the seeds): the reward features "
+            "that cost it most, weight x (trained mean - fixed mean) per cycle, and what the others add.", "",
+            *lines, ""]
