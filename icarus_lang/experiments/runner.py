@@ -281,6 +281,7 @@ def _worker_start(parent: int) -> None:
 def _stop(pool: ProcessPoolExecutor) -> None:
     """Drop the queued jobs and end the running ones now (Python 3.14 has pool.terminate_workers)."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)  # shutdown() forgets it
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
@@ -289,6 +290,10 @@ def _stop(pool: ProcessPoolExecutor) -> None:
         if process.is_alive():
             process.kill()
             process.join(5)
+    # Let the pool's manager thread finish closing its wakeup pipe now: on Python 3.11, interpreter exit
+    # otherwise races it and can write to the closed pipe ("Bad file descriptor" at shutdown).
+    if manager is not None:
+        manager.join(5)
 
 
 def _guarded(job: Job, root: str, run=None):
