@@ -174,7 +174,7 @@ def _fixed_runs(space: Space, out: Path, runs: int, cycles: int, window: int, se
 
 def shortfall(weights: dict[str, float], results: list[dict], fixed: dict[str, list[dict]]) -> tuple[float, dict]:
     """How far the trained runs' mean window reward falls below the best fixed policy's on the same table
-    (<= 0: they out-earn every one), and each policy's mean reward under the table."""
+    (< 0: they out-earn every one), and each policy's mean reward under the table."""
     trained = sum(r["window_reward"] for r in results) / len(results)
     earned = {policy: sum(window_reward(weights, means) for means in runs) / len(runs) for policy, runs in fixed.items()}
     return max(earned.values()) - trained, {"trained": trained, **earned}
@@ -233,7 +233,7 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
         raise
     for number, (trial, weights, trial_jobs) in by_trial.items():
         results = [r for r in outcome.results if Job.from_json(r["job"]) in trial_jobs]
-        value, short = score(space, results), 0.0
+        value = score(space, results)
         trial.set_user_attr("metrics", _means(results))
         if fixed:
             short, rewards = shortfall(weights, results, fixed)
@@ -243,7 +243,12 @@ def _batch(study, space: Space, out: Path, size: int, runs: int, cycles: int, wi
             trial.set_user_attr("rewards", rewards)
         study.tell(trial, value)
         if on_trial:
-            on_trial(number, weights, value, not fixed or short < 0)
+            on_trial(number, weights, value, _feasible(trial))
+
+
+def _feasible(trial) -> bool:
+    """The trial out-earned the ``must_beat`` policies (a tie is no win), or the space has none."""
+    return trial.user_attrs.get("shortfall", -1.0) < 0
 
 
 def _row(trial) -> dict:
@@ -265,7 +270,7 @@ def _means(results: list[dict]) -> dict[str, float | None]:
 
 def _write_outcome(space: Space, study, out: Path) -> dict:
     finished = [t for t in study.trials if t.state.is_finished() and t.value is not None]
-    feasible = [t for t in finished if t.user_attrs.get("shortfall", -1.0) < 0]
+    feasible = [t for t in finished if _feasible(t)]
     # None out-earns the fixed policies: the one closest to doing so, said to fall short.
     best = max(feasible, key=lambda t: t.value) if feasible else min(finished, key=lambda t: t.user_attrs["shortfall"])
     rows = [_row(t) for t in finished]
