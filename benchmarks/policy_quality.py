@@ -46,23 +46,34 @@ def table(rows: list[dict]) -> str:
     return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip() for line in lines)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def protocol_parser(description: str) -> argparse.ArgumentParser:
+    """The options that say which runs to make: drivers, densities, seeds, cycles, window, workers, out, config."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--drivers", default=",".join(PAPER_DRIVERS), help="reward tables (file stems in rewards/)")
     parser.add_argument("--densities", default="low,high")
     parser.add_argument("--seed", type=int, default=0, help="the first seed; runs use seed .. seed + runs - 1")
     parser.add_argument("--runs", type=int, default=5, help="seeds per driver and density")
     parser.add_argument("--cycles", type=int, default=32_000)
     parser.add_argument("--window", type=int, default=20_000, help="reward over the last this many cycles")
-    parser.add_argument("--policies", default="first,random", help="fixed policies: first, random, prefer-K")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: every core)")
     parser.add_argument("--out", default=None, help="folder for the runs (default: a temporary one)")
     parser.add_argument("--config", default="", help="TOML file with [learner] (and [freeway]) settings, e.g. a variant")
+    return parser
+
+
+def protocol_from(args: argparse.Namespace, policies: tuple[str, ...]) -> ProtocolSettings:
+    """The runs ``protocol_parser``'s options ask for, the fixed ``policies`` among them."""
+    return ProtocolSettings().with_options(drivers=names(args.drivers), densities=names(args.densities),
+                                           seed=args.seed, runs=args.runs, cycles=args.cycles, window=args.window,
+                                           road_rage=False, policies=policies, fixed_policies=True,
+                                           config=args.config)
+
+
+def main() -> None:
+    parser = protocol_parser(__doc__.splitlines()[0])
+    parser.add_argument("--policies", default="first,random", help="fixed policies: first, random, prefer-K")
     args = parser.parse_args()
-    protocol = ProtocolSettings().with_options(drivers=names(args.drivers), densities=names(args.densities),
-                                               seed=args.seed, runs=args.runs, cycles=args.cycles, window=args.window,
-                                               road_rage=False, policies=names(args.policies), fixed_policies=True,
-                                               config=args.config)
+    protocol = protocol_from(args, names(args.policies))
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(args.out) if args.out else Path(scratch)
         started = time.perf_counter()

@@ -46,7 +46,7 @@ def run_job(job: Job, root: str = ".") -> dict:
     from ..rewards import load_reward
     from .worlds import build_world
 
-    settings, learner = _settings(job, root)
+    settings, learner = job_settings(job, root)
     read = _fingerprint(job, root, settings, learner)  # before training: a file edited meanwhile must not pass
     base = Path(root)
     cycles, window = job.cycles, min(job.window, job.cycles)
@@ -98,7 +98,7 @@ def _fixed_drive(job: Job, base: Path, settings, record_from: int):
     return Drive(program, world, chooser=chooser(job.policy, job.seed), record_from=record_from)
 
 
-def _settings(job: Job, root: str):
+def job_settings(job: Job, root: str):
     """The freeway and learner settings a job runs with: its config file over the code's defaults."""
     from ..freeway.run import parse_density
     from ..settings import load_settings
@@ -114,7 +114,7 @@ def inputs(job: Job, root: str = ".") -> dict[str, str]:
     default in the code counts, not only an edited config) and the
     package's version.
     """
-    return _fingerprint(job, root, *_settings(job, root))
+    return _fingerprint(job, root, *job_settings(job, root))
 
 
 def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:

@@ -1,0 +1,147 @@
+"""The policy a user gets: each trained driver's final model driven frozen from the seed's start, against fixed policies.
+
+The experiment's policy-quality check (``claims.md``) measures a trained
+driver over the last 20,000 cycles of its own training run, where the
+first 12,000 cycles explored: where exploration left the car (its lane,
+the traffic around it) is where the window starts. A fixed policy's window
+starts where its own choices led. This benchmark also drives each trained
+run's final model as ``icarus run --model`` does (greedy, learning off,
+normalisation frozen) on a fresh world of the same seed for the same
+cycles, and measures the same window, so that the trained policy and the
+fixed ones are compared like for like: each drives the seed from its start.
+
+Run:  python benchmarks/frozen_policy.py [--drivers airport,safe] [--densities low] [--seed 4000] [--runs 5]
+          [--cycles 32000] [--window 20000] [--workers 2] [--out FOLDER] [--config learner.toml]
+Runs are saved under --out (a temporary folder by default); rerunning with the same --out reuses them.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from policy_quality import protocol_from, protocol_parser  # noqa: E402
+
+from icarus_lang.experiments.policies import window_reward  # noqa: E402
+from icarus_lang.experiments.protocol import Job  # noqa: E402
+from icarus_lang.experiments.runner import feature_means, run_job, write_json  # noqa: E402
+
+
+def run(job: Job) -> dict:
+    """A fixed policy's run as the experiment makes it; a trained run, then its final model driven frozen."""
+    if job.policy:
+        return run_job(job, str(ROOT))
+    from icarus_lang import load
+    from icarus_lang.experiments.runner import job_settings
+    from icarus_lang.freeway.features import FEATURES
+    from icarus_lang.freeway.run import Drive
+    from icarus_lang.freeway.train import Training, evaluation_learner
+    from icarus_lang.freeway.world import FreewayWorld
+    from icarus_lang.rewards import load_reward
+
+    settings, learner = job_settings(job, str(ROOT))
+    reward = load_reward(ROOT / job.reward, FEATURES)
+    training = Training(ROOT / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
+                        cycles=job.cycles, window=job.window, diagnostics=None)
+    trained = feature_means(training.drive.step, job.cycles, job.window)
+    model = training.model()
+    world = FreewayWorld(settings, job.seed)  # the seed's traffic from its start, as the fixed policies see it
+    frozen = Drive(load(ROOT / job.plan, world.vocabulary), world, record_from=job.cycles - job.window,
+                   learner=evaluation_learner(model, world, job.seed))
+    evaluated = feature_means(frozen.step, job.cycles, job.window)
+    # The same training to the window's start, then learning off: the window of the values reached then.
+    stopped = Training(ROOT / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
+                       cycles=job.cycles, window=job.window, diagnostics=None)
+    halted = feature_means(halting(stopped, job.cycles - job.window), job.cycles, job.window)
+    weights = dict(reward.weights)
+    return {"job": job.to_json(), "weights": weights, "trained": window_reward(weights, trained),
+            "frozen": window_reward(weights, evaluated), "halted": window_reward(weights, halted),
+            "trained_metrics": training.drive.metrics.summary(), "frozen_metrics": frozen.metrics.summary(),
+            "halted_metrics": stopped.drive.metrics.summary(), "feature_means": trained,
+            "frozen_feature_means": evaluated, "halted_feature_means": halted}
+
+
+def halting(training, at: int):
+    """``training``'s step, which turns learning off (greedy, values and statistics left as they are) at cycle ``at``."""
+    def step():
+        if training.cycle == at:
+            learner = training.learner
+            learner.finite()  # every trace folded into its weights: with learning off, values are the weights
+            learner.settings = learner.settings.frozen()
+        return training.step()
+    return step
+
+
+def spread(values: list[float]) -> str:
+    return f"{statistics.fmean(values):.3g} ({min(values):.3g} / {statistics.median(values):.3g} / {max(values):.3g})"
+
+
+def report(results: list[dict], policies: tuple[str, ...]) -> str:
+    fixed = {(r["job"]["density"], r["job"]["policy"], r["job"]["seed"]): r["feature_means"]
+             for r in results if r["job"].get("policy")}
+    lines = ["| density | driver | trained, its training window | beats both | learning off from the window's start "
+             "| beats both | frozen, from the seed's start | beats both | " + " | ".join(policies)
+             + " | frozen lane changes (median) |", "|" + "---|" * (9 + len(policies))]
+    cells = {}
+    for r in results:
+        if r["job"].get("policy"):
+            continue
+        j = r["job"]
+        cells.setdefault((j["density"], j["driver"]), []).append(r)
+    for (density, driver), runs in cells.items():
+        rows = {"trained": [], "halted": [], "frozen": []}
+        wins = dict.fromkeys(rows, 0)
+        by_policy = {p: [] for p in policies}
+        for r in runs:
+            seed = r["job"]["seed"]
+            others = [window_reward(r["weights"], fixed[(density, p, seed)]) for p in policies]
+            for p, value in zip(policies, others):
+                by_policy[p].append(value)
+            for kind in rows:
+                rows[kind].append(r[kind])
+                wins[kind] += r[kind] > max(others)
+        n = len(runs)
+        changes = statistics.median(r["frozen_metrics"]["lane_changes"] for r in runs)
+        lines.append(f"| {density} | {driver} | "
+                     + "".join(f"{spread(rows[kind])} | {wins[kind]}/{n} | " for kind in rows)
+                     + " | ".join(spread(by_policy[p]) for p in policies) + f" | {changes:g} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    args = protocol_parser(__doc__.splitlines()[0]).parse_args()
+    policies = ("first", "random")
+    protocol = protocol_from(args, policies)
+    with tempfile.TemporaryDirectory() as scratch:
+        out = Path(args.out) if args.out else Path(scratch)
+        jobs = protocol.jobs()
+        results, pending = [], []
+        for job in jobs:
+            path = out / f"{job.name}.json"
+            saved = json.loads(path.read_text()) if path.exists() else None
+            if saved and saved["job"] == job.to_json():
+                results.append(saved)
+            else:
+                pending.append(job)
+        started = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            for job, result in zip(pending, pool.map(run, pending)):
+                write_json(out / f"{job.name}.json", result)
+                results.append(result)
+        seconds = time.perf_counter() - started
+    print(f"window reward per cycle (mean (min / median / max) over seeds {args.seed}-{args.seed + args.runs - 1}): "
+          f"the last {args.window:,} of {args.cycles:,} cycles; {len(pending)} runs made in {seconds:.0f} s")
+    print(report(results, policies))
+
+
+if __name__ == "__main__":
+    main()
