@@ -102,4 +102,9 @@ def _coerce(kind, value, file: str, where: str):
         if not isinstance(value, str):
             raise ConfigError(file, where, f"expected a string, not {shown(value)}")
         return value
+    if typing.get_origin(kind) is tuple:  # tuple[X, ...]: an array of X
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(file, where, f"expected an array, not {shown(value)}")
+        item = typing.get_args(kind)[0]
+        return tuple(_coerce(item, v, file, f"{where}[{i}]") for i, v in enumerate(value))
     return value

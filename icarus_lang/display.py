@@ -95,10 +95,11 @@ def value_formula(vf, terms: int = 4) -> str:
     """A value function as ``0.52 + 1.3 z(?tti) - 0.4 z(?rd) ...`` (z: normalised), largest terms first."""
     parts = [f"{vf.weights[0]:.3g}"]
     ranked = sorted(range(1, len(vf.weights)), key=lambda i: -abs(vf.weights[i]))
+    labels = [f"[{name}]" if vf.bins else f"z({name})" for name, _ in vf.terms()]  # binned: an indicator
     for i in ranked[:terms]:
         if vf.weights[i]:
             sign = "-" if vf.weights[i] < 0 else "+"
-            parts.append(f"{sign} {abs(vf.weights[i]):.3g} z({vf.names[i]})")
+            parts.append(f"{sign} {abs(vf.weights[i]):.3g} {labels[i]}")
     if len(ranked) > terms:
         parts.append("...")
     return " ".join(parts)
@@ -262,23 +263,26 @@ def choice_functions(checked: CheckedProgram, functions: dict) -> list[tuple[str
 def coefficients_table(checked: CheckedProgram, functions: dict, top: int = 0) -> Table:
     """Learned coefficients per choice point and option, with the normalisation statistics.
 
-    Coefficients multiply normalised features ((x - mean) / std); ``top`` > 0
+    Coefficients multiply normalised features ((x - mean) / std), or with ``feature_bins`` the
+    indicators of their bins; ``top`` > 0
     keeps each option's largest ones by magnitude. Each option heads its own
     rows, so that the feature names get the width (and wrap rather than being cut).
     """
-    table = Table(title="learned values: coefficient of each normalised feature", title_justify="left")
+    what = "feature's bins" if any(vf.bins for vf in functions.values()) else "feature"
+    table = Table(title=f"learned values: coefficient of each normalised {what}", title_justify="left")
     table.add_column("choice point › option: feature", overflow="fold", ratio=1)
     for column in ("coefficient", "mean", "std"):
         table.add_column(column, justify="right", no_wrap=True)
     for point, option, vf in choice_functions(checked, functions):
-        std = vf.std()
+        std, terms = vf.std(), vf.terms()
         rows = list(enumerate(vf.weights))
         if top:
             rows = [rows[0]] + sorted(rows[1:], key=lambda r: -abs(r[1]))[:top - 1]
         table.add_row(Text.assemble((point, "bold cyan"), " › ", (option, "yellow")), end_section=False)
         for i, w in rows:
-            stats = ("", "") if i == 0 else (f"{vf.mean[i]:.3g}", f"{std[i]:.3g}")
-            table.add_row(Text("  " + vf.names[i]), f"{w:+.4f}", *stats)
+            name, feature = terms[i]
+            stats = ("", "") if feature == 0 else (f"{vf.mean[feature]:.3g}", f"{std[feature]:.3g}")
+            table.add_row(Text("  " + name), f"{w:+.4f}", *stats)
     return table
 
 

@@ -51,7 +51,9 @@ class Model:
             "format": FORMAT, "version": VERSION,
             "plan": {"file": self.plan_file, "sha256": self.plan_sha256},
             "reward": self.reward, "seed": self.seed, "cycles": self.cycles,
-            "learner": dataclasses.asdict(self.learner), "world": self.world, "metrics": self.metrics,
+            # As the file reads back (feature_bins' tuple a list), so that a model compares equal to its file.
+            "learner": json.loads(json.dumps(dataclasses.asdict(self.learner))), "world": self.world,
+            "metrics": self.metrics,
             "value_functions": {key: vf.to_json() for key, vf in sorted(self.functions.items())},
         }
 

@@ -13,6 +13,7 @@ from rich.console import Console
 import icarus_lang
 from icarus_lang import cli, display
 from icarus_lang.freeway.vocabulary import freeway_vocabulary
+from icarus_lang.learning.values import ValueFunction
 from icarus_lang.runtime import Action
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -30,14 +31,13 @@ def test_action_arguments_show_without_float_noise():
     assert display.action(Action("say", ("hi", 3), None, None)) == "say('hi', 3)"
 
 
-class _Values:
-    """A learned value function as the table reads it."""
-
-    def __init__(self, names, weights, mean, std):
-        self.names, self.weights, self.mean, self._std, self.count = names, weights, mean, std, 10
-
-    def std(self):
-        return self._std
+def _values(name: str, weights: list[float], rows: list[list[float]]) -> ValueFunction:
+    """A learned value function: these weights, its statistics those of these observations."""
+    vf = ValueFunction("shown", ["bias", name])
+    vf.weights = weights
+    for row in rows:
+        vf.observe(row)
+    return vf
 
 
 def test_the_coefficient_table_keeps_whole_names_at_80_columns():
@@ -49,7 +49,7 @@ def test_the_coefficient_table_keeps_whole_names_at_80_columns():
     program = icarus_lang.loads(source, world.vocabulary)
     key = "Top>Avoid-trouble-ahead-of-the-car@means/0>Move-into-the-left-lane@means/0"
     feature = "Avoid-trouble-ahead-of-the-car.?time-to-impact-ahead"
-    functions = {key: _Values(["bias", feature], [0.5, -1.25], [0.0, 4.5], [0.0, 2.0])}
+    functions = {key: _values(feature, [0.5, -1.25], [[1.0, 2.5], [1.0, 6.5]])}  # mean 4.5, std 2
     text = rendered(display.coefficients_table(program, functions))
     assert max(len(line) for line in text.splitlines()) <= 80
     assert "…" not in text

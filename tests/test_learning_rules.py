@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
 import re
 from pathlib import Path
@@ -402,6 +403,8 @@ def test_the_documented_defaults_are_the_codes():
             assert (value.start, value.end, value.shape) == (float(start), float(end), shape), name
             if cycles:
                 assert value.cycles == int(cycles.replace(",", "")), name
+        elif isinstance(value, tuple):  # an array, as a TOML file writes it
+            assert json.loads(text.split()[0]) == list(value), name
         elif isinstance(value, bool):
             assert text == str(value).lower(), name
         elif isinstance(value, str):

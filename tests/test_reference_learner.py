@@ -53,7 +53,14 @@ def shadowed(driver: str, density: str, settings: SharshaSettings, cycles: int, 
                                                              ("airport", "high", "replacing", "additive"),
                                                              ("goldfish", "high", "replacing", "separate")])
 def test_fast_learner_equals_eager_reference_on_the_driving_skill(driver, density, traces, values):
-    settings = dataclasses.replace(SharshaSettings(), traces=traces, values=values)
+    equal_to_the_reference(driver, density, dataclasses.replace(SharshaSettings(), traces=traces, values=values))
+
+
+def test_fast_learner_equals_eager_reference_with_binned_features():
+    equal_to_the_reference("reckless", "high", dataclasses.replace(SharshaSettings(), feature_bins=(-1.0, 0.0, 1.0)))
+
+
+def equal_to_the_reference(driver: str, density: str, settings: SharshaSettings):
     functions, reference, depths = shadowed(driver, density, settings, 2_000)
     assert max(depths) >= 4  # stacks of four frames and more: Drive > plan > option > action
     assert set(reference.w) <= set(functions) and len(reference.w) >= 8

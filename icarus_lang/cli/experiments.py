@@ -40,7 +40,7 @@ def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str,
 @click.argument("plan", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
               help="TOML file: an [experiment] table (drivers, runs, cycles, window, densities, plan, ...), "
-                   "and [freeway] and [learner] settings for every run ([learner] only in a world of yours).")
+                   "and [freeway] and [learner] settings for every run (in a world of yours, [learner] alone).")
 @click.option("--drivers", help="Comma-separated reward table names (default: the paper's six).")
 @click.option("--runs", type=click.IntRange(1), help="Runs per driver and density (default 10).")
 @click.option("--cycles", type=click.IntRange(1), help="Cycles per run (default 32,000).")

@@ -134,6 +134,7 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
              "learner": asdict(SharshaSettings()), "version": __version__}
     if space.must_beat:  # only then: a study made before must_beat existed resumes
         setup["must_beat"] = list(space.must_beat)
+    setup = json.loads(json.dumps(setup))  # as the study stores it: tuples become lists
     if not study.trials:
         study.set_user_attr("setup", setup)
     elif study.user_attrs.get("setup") != setup:

@@ -225,7 +225,7 @@ class Diagnostics:
         """The weights the learner values ``key``'s features by now (its pending trace terms included),
         read through Learner.value on unit vectors: values are linear in the features."""
         vf = self.learner.functions[key]
-        n = len(vf.names)
+        n = vf.width
         probe = Encoding(vf, [])
         unit = [0.0] * n
         weights = np.empty(n)

@@ -7,6 +7,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from .values import MAX_BINS
+
 EXPLORATION = ("epsilon-greedy", "softmax", "greedy")
 VALUES = ("additive", "separate")
 TRACES = ("accumulating", "replacing")
@@ -93,6 +95,12 @@ class SharshaSettings:
     # lover and hater and hurt the airport driver and the goldfish at fresh seeds (docs/learning.md).
     state_features: bool = False  #: every value function also sees the current values of the reward table's conditions
     normalize: bool = True  #: normalise features by running mean and standard deviation
+    # Linear in a normalised feature, a value can only rise or only fall with it: a gap best neither
+    # short nor long, or a closing speed that matters only past some point, cannot be valued. One-hot
+    # bins of standard deviations (tile coding with one tiling: Sutton & Barto 2018, 9.5.4) can; measured
+    # at design seeds, they made single runs show their driver more often and did not make the trained
+    # policy win more (docs/learning.md, "Binned features").
+    feature_bins: tuple[float, ...] = ()  #: with normalize: each normalised feature is coded one-hot into the bins between these edges (standard deviations, increasing), e.g. [-2, -1, 0, 1, 2]; empty: linear
     clip: float = 5.0  #: normalised features are clipped to [-clip, clip]
     learn: bool = True  #: update values and normalisation statistics (False: evaluate a trained model)
 
@@ -138,6 +146,14 @@ class SharshaSettings:
             return "trust_updates counts the options' observations, which need normalize on"
         if self.clip <= 0:
             return "clip must be positive"
+        if self.feature_bins:
+            edges = self.feature_bins
+            if not self.normalize:
+                return "feature_bins code normalised features: they need normalize on"
+            if len(edges) > MAX_BINS:
+                return f"feature_bins: at most {MAX_BINS} edges"
+            if any(a >= b for a, b in zip(edges, edges[1:])):
+                return "feature_bins must be increasing"
         return None
 
     def frozen(self) -> SharshaSettings:

@@ -39,7 +39,7 @@ from ..errors import IcarusError
 from ..runtime import Action, Frame
 from .running import RunningMoments
 from .settings import SharshaSettings
-from .values import Encoder, Encoding, ValueFunction
+from .values import Encoder, Encoding, ValueFunction, bin_edges
 
 # Fold the decay factor into the traces, and restart the accumulator, once the factor is this
 # small: the accumulator must stay of the size of its increments, or (A - A_last) loses them
@@ -72,7 +72,7 @@ class Learner:
         self.settings = settings or SharshaSettings()
         self.continuing = continuing
         self.functions: dict[str, ValueFunction] = functions if functions is not None else {}
-        self.encoder = Encoder(self.functions, state, read_state)
+        self.encoder = Encoder(self.functions, state, read_state, self.settings.feature_bins)
         self._additive = self.settings.values == "additive"
         self._balanced = self.settings.exploring_pick == "least-tried"
         self.random = random.Random(seed)
@@ -221,10 +221,10 @@ class Learner:
         encoding = self.encoder.encode(probe)
         if taken is not None:
             taken.append(encoding.vf.count)
-        x = list(self._features(encoding))
         if unknown:  # not yet bound: at their mean, i.e. 0 once normalised
-            x[len(x) - unknown:] = [0.0] * unknown
-        encoding.x = x
+            s = self.settings
+            encoding.x = (encoding.vf.normalise(encoding.raw, s.clip, unknown) if s.normalize
+                          else encoding.raw[:-unknown] + [0.0] * unknown)
         return self.value(encoding)
 
     # -- learning ------------------------------------------------------------------
@@ -378,12 +378,13 @@ class Learner:
         self.td_squares.restore(state.get("mean_square_td", (0.0, 0.0)))
         functions = {}
         for key, saved in state["functions"].items():
-            vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]])
+            vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]],
+                                                bin_edges(saved.get("bins", []), key))
             vf.restore(saved)
         self.functions.clear()  # the same dict: a model holding it sees the restored functions
         self.functions.update(functions)
         # Its calling paths are found again on first use; what it reads of the world stays.
-        self.encoder = Encoder(self.functions, self.encoder.state, self.encoder._read_state)
+        self.encoder = Encoder(self.functions, self.encoder.state, self.encoder._read_state, self.encoder.bins)
         self._previous = None
         if state["previous"] is not None:
             self._previous = []

@@ -14,6 +14,7 @@ feature layout is fixed.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Callable
 
 import numpy as np
@@ -52,16 +53,22 @@ class ValueFunction:
     pairwise update of Welford's sums): per observation that costs a list
     append, not two passes over the features. The mean and scale applied are
     refreshed from them every REFRESH observations.
+
+    With ``bins`` (edges in standard deviations, increasing), each normalised
+    feature after the bias is coded one-hot into the bins between them, so
+    that the value can rise and fall with it: the weights are then one per
+    bin (:meth:`terms` names them).
     """
 
-    __slots__ = ("key", "names", "weights", "trace", "mark", "count", "_mean", "_m2", "_pending", "_centre",
-                 "_scale", "_stamp")
+    __slots__ = ("key", "names", "bins", "weights", "trace", "mark", "count", "_mean", "_m2", "_pending",
+                 "_centre", "_scale", "_stamp")
 
-    def __init__(self, key: str, names: list[str]):
+    def __init__(self, key: str, names: list[str], bins: tuple[float, ...] = ()):
         self.key = key
         self.names = names
+        self.bins = tuple(bins)
         n = len(names)
-        self.weights = [0.0] * n
+        self.weights = [0.0] * self.width
         self.trace: list[float] | None = None  # scaled trace (see Learner), None when zero
         self.mark = 0.0  # the learner's accumulator when the trace was last folded into the weights
         self.count = 0  # observations, the pending ones included
@@ -115,31 +122,64 @@ class ValueFunction:
         self._scale[0] = 1.0
         self._stamp = self.count
 
-    def normalise(self, x: list[float], clip: float) -> list[float]:
-        """(x - mean) / std per feature, clipped to [-clip, clip]; the bias stays 1."""
+    @property
+    def width(self) -> int:
+        """How many weights: one per feature, or with bins the bias and one per bin of each other feature."""
+        n = len(self.names)
+        return 1 + (n - 1) * (len(self.bins) + 1) if self.bins and n else n
+
+    def terms(self) -> list[tuple[str, int]]:
+        """Per weight, what it multiplies (a feature's name, with its bin when binned) and that feature's index."""
+        if not self.bins:
+            return [(name, i) for i, name in enumerate(self.names)]
+        edges = [f"{edge:g}" for edge in self.bins]
+        ranges = [f"< {edges[0]}", *(f"in [{a}, {b})" for a, b in zip(edges, edges[1:])), f">= {edges[-1]}"]
+        return [(self.names[0], 0)] + [(f"{name} {where}", i) for i, name in enumerate(self.names) if i
+                                       for where in ranges]
+
+    def normalise(self, x: list[float], clip: float, unknown: int = 0) -> list[float]:
+        """(x - mean) / std per feature, clipped to [-clip, clip]; the bias stays 1.
+
+        The last ``unknown`` features are taken at their mean (0). With bins,
+        each normalised feature then becomes its bin's indicator; one that has
+        not varied (scale 0) codes as no bin, so that it adds nothing, as it
+        does unbinned.
+        """
         if self._stamp < 0 or self.count - self._stamp >= REFRESH:
             self._refresh()
         low = -clip
-        return [low if (z := (xi - ci) * si) < low else clip if z > clip else z
-                for xi, ci, si in zip(x, self._centre, self._scale)]
+        z = [low if (v := (xi - ci) * si) < low else clip if v > clip else v
+             for xi, ci, si in zip(x, self._centre, self._scale)]
+        if unknown:
+            z[len(z) - unknown:] = [0.0] * unknown
+        if not self.bins:
+            return z
+        edges, k, coded = self.bins, len(self.bins) + 1, [1.0]
+        for zi, si in zip(z[1:], self._scale[1:]):
+            code = [0.0] * k
+            if si:
+                code[bisect_right(edges, zi)] = 1.0
+            coded += code
+        return coded
 
     def to_json(self) -> dict:
         if self._stamp < 0:
             self._refresh()
         # "applied" is the centre and scale the weights were last trained against (refreshed
         # every REFRESH observations), so a loaded model values frames exactly as it did.
-        return {"features": self.names, "weights": self.weights,
+        binned = {"bins": list(self.bins)} if self.bins else {}  # absent: linear, as before bins existed
+        return {"features": self.names, **binned, "weights": self.weights,
                 "normalization": {"count": self.count, "mean": self.mean, "m2": self.m2, "std": self.std(),
                                   "applied": {"at": self._stamp, "centre": self._centre, "scale": self._scale}}}
 
     @classmethod
     def from_json(cls, key: str, data: dict) -> ValueFunction:
-        vf = cls(key, [str(name) for name in data["features"]])
+        vf = cls(key, [str(name) for name in data["features"]], bin_edges(data.get("bins", []), key))
         vf.weights = [float(w) for w in data["weights"]]
         norm = data["normalization"]
         vf.count = int(norm["count"])
         vf._mean, vf._m2 = [float(v) for v in norm["mean"]], [float(v) for v in norm["m2"]]
-        if not (len(vf.weights) == len(vf._mean) == len(vf._m2) == len(vf.names)):
+        if not (len(vf._mean) == len(vf._m2) == len(vf.names)) or len(vf.weights) != vf.width:
             raise ValueError(f"value function {key}: features, weights and statistics differ in length")
         if not all(map(math.isfinite, vf.weights + vf.mean + vf.m2)):
             raise ValueError(f"value function {key}: a number is not finite")
@@ -159,23 +199,24 @@ class ValueFunction:
         """
         applied = None if self._stamp < 0 else {"at": self._stamp, "centre": list(self._centre),
                                                 "scale": list(self._scale)}
-        return {"names": list(self.names), "weights": list(self.weights),
+        return {"names": list(self.names), "bins": list(self.bins), "weights": list(self.weights),
                 "trace": None if self.trace is None else list(self.trace), "mark": self.mark, "count": self.count,
                 "mean": list(self._mean), "m2": list(self._m2), "pending": [list(row) for row in self._pending],
                 "applied": applied}
 
     def restore(self, state: dict) -> None:
-        """Take the state :meth:`state` described (for a function with the same feature names)."""
-        def floats(values):
+        """Take the state :meth:`state` described (for a function with the same feature names and bins)."""
+        def floats(values, n=len(self.names)):
             values = [float(v) for v in values]
-            if len(values) != len(self.names):
-                raise ValueError(f"value function {self.key}: {len(values)} numbers for {len(self.names)} features")
+            if len(values) != n:
+                raise ValueError(f"value function {self.key}: {len(values)} numbers for {n}")
             return values
 
-        if [str(name) for name in state["names"]] != self.names:
+        if [str(name) for name in state["names"]] != self.names or \
+                bin_edges(state.get("bins", []), self.key) != self.bins:
             raise ValueError(f"value function {self.key}: its features differ from the checkpoint's")
-        self.weights = floats(state["weights"])
-        self.trace = None if state["trace"] is None else floats(state["trace"])
+        self.weights = floats(state["weights"], self.width)
+        self.trace = None if state["trace"] is None else floats(state["trace"], self.width)
         self.mark, self.count = float(state["mark"]), int(state["count"])
         self._mean, self._m2 = floats(state["mean"]), floats(state["m2"])
         self._pending = [floats(row) for row in state["pending"]]
@@ -184,6 +225,19 @@ class ValueFunction:
             self._stamp = -1
         else:
             self._stamp, self._centre, self._scale = int(applied["at"]), floats(applied["centre"]), floats(applied["scale"])
+
+MAX_BINS = 64  # edges a value function may have: each multiplies its weights
+
+
+def bin_edges(values, key: str) -> tuple[float, ...]:
+    """A saved function's bin edges, checked: at most MAX_BINS finite numbers, increasing."""
+    if len(values) > MAX_BINS:
+        raise ValueError(f"value function {key}: more than {MAX_BINS} bin edges")
+    edges = tuple(float(v) for v in values)
+    if not all(map(math.isfinite, edges)) or any(a >= b for a, b in zip(edges, edges[1:])):
+        raise ValueError(f"value function {key}: bin edges must be finite and increasing")
+    return edges
+
 
 class Encoding:
     """A frame as the learner sees it: its value function, raw features and caller (cached per cycle)."""
@@ -204,8 +258,9 @@ class Encoder:
     """
 
     def __init__(self, functions: dict[str, ValueFunction], state: tuple[str, ...] = (),
-                 read_state: Callable[[], list[float]] | None = None):
+                 read_state: Callable[[], list[float]] | None = None, bins: tuple[float, ...] = ()):
         self.functions = functions  # key -> ValueFunction, shared with the learner and the model file
+        self.bins = tuple(bins)  # the bin edges of every function it makes (SharshaSettings.feature_bins)
         self.state, self._read_state = tuple(state), read_state
         if self.state and read_state is None:
             raise ValueError("state features need a function that reads them")
@@ -274,7 +329,7 @@ class Encoder:
                 names += [f"{node.plan.name}.{node.plan.slot_names[s]}" for s in node.plan.numeric_slots]
         key = ">".join(labels)
         vf = self.functions.get(key)
-        if vf is None or vf.names != names:
-            vf = self.functions[key] = ValueFunction(key, names)
+        if vf is None or vf.names != names or vf.bins != self.bins:
+            vf = self.functions[key] = ValueFunction(key, names, self.bins)
         self._paths[path] = vf
         return vf

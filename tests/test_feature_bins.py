@@ -1,0 +1,129 @@
+"""Binned features (``feature_bins``): each normalised feature coded one-hot into bins of standard deviations."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from icarus_lang import checkpoint
+from icarus_lang.display import coefficients_table
+from icarus_lang.errors import ConfigError
+from icarus_lang.freeway.features import FEATURES
+from icarus_lang.freeway.params import FreewaySettings
+from icarus_lang.freeway.train import Training
+from icarus_lang.learning import SharshaSettings
+from icarus_lang.learning.values import ValueFunction
+from icarus_lang.models import load_model, save_model
+from icarus_lang.rewards import load_reward
+from icarus_lang.settings import load_settings
+
+EDGES = (-2.0, -1.0, 0.0, 1.0, 2.0)
+BINNED = dataclasses.replace(SharshaSettings(), feature_bins=EDGES)
+
+
+def observed(rows, bins=EDGES) -> ValueFunction:
+    vf = ValueFunction("P", ["bias", "a", "b", "flat"], bins)
+    for row in rows:
+        vf.observe(row)
+    return vf
+
+
+def test_each_feature_becomes_the_indicator_of_its_bin_as_numpy_digitizes_it():
+    rng = np.random.default_rng(0)
+    rows = np.column_stack([np.ones(64), rng.normal(5, 3, 64), rng.exponential(2, 64), np.full(64, 7.0)])
+    vf = observed(rows.tolist())
+    assert vf.width == 1 + 3 * 6 and len(vf.weights) == vf.width
+    mean, std = rows.mean(axis=0), rows.std(axis=0)
+    for x in rows[:20]:
+        coded = vf.normalise(list(x), clip=5.0)
+        z = np.clip((x[1:3] - mean[1:3]) / std[1:3], -5, 5)
+        expected = [1.0]
+        for bin_ in np.digitize(z, EDGES):  # edges[i-1] <= z < edges[i]
+            expected += [1.0 if i == bin_ else 0.0 for i in range(6)]
+        expected += [0.0] * 6  # "flat" has not varied: no bin, so it adds nothing, as unbinned
+        assert coded == pytest.approx(expected)
+
+
+def test_a_feature_not_yet_bound_is_taken_at_its_mean():
+    rows = [[1.0, float(i), float(i * i), 7.0] for i in range(64)]
+    vf = observed(rows)
+    coded = vf.normalise([1.0, 0.0, 0.0, 7.0], clip=5.0, unknown=2)  # b and flat unknown
+    assert coded[1 + 6:1 + 12] == [0, 0, 0, 1, 0, 0]  # b at its mean: the bin [0, 1)
+    assert coded[1:7] == [0, 1, 0, 0, 0, 0]  # a = 0 is 1.7 standard deviations below its mean 31.5
+
+
+def test_settings_and_config_files_check_the_edges(tmp_path):
+    assert BINNED.check() is None
+    assert "increasing" in dataclasses.replace(BINNED, feature_bins=(1.0, 0.0)).check()
+    assert "normalize" in dataclasses.replace(BINNED, normalize=False).check()
+    good = tmp_path / "good.toml"
+    good.write_text("[learner]\nfeature_bins = [-1, 0, 1.5]\n")
+    assert load_settings(good).learner.feature_bins == (-1.0, 0.0, 1.5)
+    for text, expected in [('feature_bins = "wide"', "expected an array"),
+                           ("feature_bins = [0, true]", "feature_bins[1]"),
+                           ("feature_bins = [2, 1]", "increasing"),
+                           (f"feature_bins = {list(range(65))}", "at most 64")]:
+        bad = tmp_path / "bad.toml"
+        bad.write_text(f"[learner]\n{text}\n")
+        with pytest.raises(ConfigError, match=r"feature_bins") as error:
+            load_settings(bad)
+        assert expected in str(error.value)
+
+
+def trained(cycles: int = 800) -> Training:
+    reward = load_reward("rewards/crowd-hater.toml", FEATURES)
+    training = Training("plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density("high"),
+                        learner=BINNED, seed=2, cycles=cycles, diagnostics=None)
+    for _ in range(cycles):
+        training.step()
+    return training
+
+
+def test_a_binned_model_saves_loads_and_shows_its_bins(tmp_path):
+    training = trained()
+    functions = training.learner.functions
+    assert all(vf.bins == EDGES and len(vf.weights) == vf.width for vf in functions.values())
+    assert any(any(w for w in vf.weights[1:]) for vf in functions.values())  # bins learned, not only biases
+    path, saved = tmp_path / "model.json", training.model()  # its traces folded into the weights
+    save_model(saved, path)
+    model = load_model(path, "plans/drive.icarus")
+    assert model.learner.feature_bins == EDGES and model.functions.keys() == functions.keys()
+    for key, vf in saved.functions.items():
+        loaded = model.functions[key]
+        assert loaded.bins == EDGES and loaded.weights == vf.weights
+        raw = [1.0] + vf.mean[1:]
+        assert loaded.normalise(raw, 5.0) == vf.normalise(raw, 5.0)
+    table = coefficients_table(training.drive.program, model.functions).columns[0]._cells
+    assert any("in [-1, 0)" in str(cell) for cell in table) and any(">= 2" in str(cell) for cell in table)
+
+    data = json.loads(path.read_text())
+    key = next(k for k, vf in data["value_functions"].items() if len(vf["features"]) > 1)
+    data["value_functions"][key]["bins"] = [0, 0]
+    path.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match="increasing"):
+        load_model(path, "plans/drive.icarus")
+    data["value_functions"][key]["bins"] = [0]  # fewer bins than its weights were coded for
+    path.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match="differ in length"):
+        load_model(path, "plans/drive.icarus")
+
+
+def test_a_binned_run_resumed_from_its_checkpoint_is_the_run_never_stopped():
+    reward, freeway = load_reward("rewards/crowd-hater.toml", FEATURES), FreewaySettings().with_density("high")
+    ident = checkpoint.identity("plans/drive.icarus", reward, freeway, BINNED, 2)
+
+    def run(state=None, stop=1_200):
+        training = Training("plans/drive.icarus", reward=reward, freeway=freeway, learner=BINNED, seed=2,
+                            cycles=1_200, state=state, diagnostics=None)
+        while training.cycle < stop:
+            training.step()
+        return training
+
+    whole = run()
+    half = json.loads(json.dumps(checkpoint.capture(run(stop=600), ident)))  # as a checkpoint file holds it
+    assert any(saved["bins"] == list(EDGES) for saved in half["learner"]["functions"].values())
+    resumed = run(state=half)
+    assert resumed.model().to_json() == whole.model().to_json()
