@@ -226,6 +226,7 @@ class ValueFunction:
         else:
             self._stamp, self._centre, self._scale = int(applied["at"]), floats(applied["centre"]), floats(applied["scale"])
 
+
 MAX_BINS = 64  # edges a value function may have: each multiplies its weights
 
 
