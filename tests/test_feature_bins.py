@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from icarus_lang.models import load_model, save_model
 from icarus_lang.rewards import load_reward
 from icarus_lang.settings import load_settings
 
+ROOT = Path(__file__).resolve().parent.parent
 EDGES = (-2.0, -1.0, 0.0, 1.0, 2.0)
 BINNED = dataclasses.replace(SharshaSettings(), feature_bins=EDGES)
 
@@ -127,3 +129,21 @@ def test_a_binned_run_resumed_from_its_checkpoint_is_the_run_never_stopped():
     assert any(saved["bins"] == list(EDGES) for saved in half["learner"]["functions"].values())
     resumed = run(state=half)
     assert resumed.model().to_json() == whole.model().to_json()
+
+
+def test_resuming_with_other_bins_warns_that_the_values_start_again(tmp_path):
+    from test_cli import icarus
+
+    config, model = tmp_path / "bins.toml", tmp_path / "m.json"
+    config.write_text("[learner]\nfeature_bins = [-1, 1]\n")
+    common = ["train", "plans/drive.icarus", "--reward", "rewards/safe.toml", "--window", "100", "--out", str(model)]
+    first = icarus(*common, "--iterations", "300", "--config", str(config), cwd=ROOT)
+    assert first.returncode == 0, first.stderr
+    same = icarus(*common, "--iterations", "400", "--resume", str(model), cwd=ROOT)  # the model's bins kept
+    assert same.returncode == 0 and "start again at zero" not in same.stderr
+    config.write_text("[learner]\nfeature_bins = [0]\n")
+    other = icarus(*common, "--iterations", "500", "--resume", str(model), "--config", str(config), cwd=ROOT)
+    assert other.returncode == 0, other.stderr
+    assert "trained with feature_bins = [-1.0, 1.0], the learner now has [0.0]: they start again at zero" in \
+        " ".join(other.stderr.split())
+    assert json.loads(model.read_text())["learner"]["feature_bins"] == [0.0]
