@@ -44,7 +44,8 @@ ROOT = Path(__file__).resolve().parent.parent
 TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "learning": (("icarus_lang/learning/sharsha.py", "icarus_lang/learning/values.py",
                   "icarus_lang/learning/settings.py"),
-                 ("tests/test_learning_rules.py", "tests/test_learning.py", "tests/test_learner_options.py")),
+                 ("tests/test_learning_rules.py", "tests/test_learning.py", "tests/test_learner_options.py",
+                  "tests/test_feature_bins.py")),
     "compiler": (("icarus_lang/compiler.py", "icarus_lang/compiled_plans.py", "icarus_lang/compiled_means.py",
                   "icarus_lang/compiled_sensors.py"),
                  ("tests/test_compiler_rules.py", "tests/test_semantics.py", "tests/test_reference_evaluator.py")),

@@ -147,8 +147,12 @@ def resumed_learner(resume: Resume) -> SharshaSettings:
         return resume.model.learner
     from .learning.settings import SharshaSettings
 
-    return build(SharshaSettings, resume.state["identity"].get("learner", {}), resume.state["file"],
-                 "identity.learner.")
+    learner = build(SharshaSettings, resume.state["identity"].get("learner", {}), resume.state["file"],
+                    "identity.learner.")
+    problem = learner.check()
+    if problem:
+        raise ConfigError(resume.state["file"], "identity.learner", problem)
+    return learner
 
 
 def match(resume: Resume, current: dict) -> Resume:

@@ -162,8 +162,11 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
                       data.get("world", {}), int(data.get("seed", 0)), int(data.get("cycles", 0)),
                       data.get("metrics", {}))
-    except (KeyError, TypeError, ValueError) as error:
+    except (KeyError, TypeError, ValueError, OverflowError) as error:
         raise ConfigError(file, "", f"malformed model: {error}") from None
+    problem = learner.check()  # a model's settings are a user's file too: bins without normalising, say
+    if problem:
+        raise ConfigError(file, "learner", problem)
     if data["version"] == 1 and plan_file is not None:
         model.functions = _structural_keys(model, plan_file, file)
     return model

@@ -8,14 +8,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import make_world
 
+import icarus_lang
 from icarus_lang import checkpoint
-from icarus_lang.display import coefficients_table
+from icarus_lang.display import coefficients_table, value_formula
 from icarus_lang.errors import ConfigError
 from icarus_lang.freeway.features import FEATURES
 from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.train import Training
-from icarus_lang.learning import SharshaSettings
+from icarus_lang.learning import Learner, SharshaSettings
 from icarus_lang.learning.values import ValueFunction
 from icarus_lang.models import load_model, save_model
 from icarus_lang.rewards import load_reward
@@ -96,8 +98,10 @@ def test_a_binned_model_saves_loads_and_shows_its_bins(tmp_path):
     for key, vf in saved.functions.items():
         loaded = model.functions[key]
         assert loaded.bins == EDGES and loaded.weights == vf.weights
-        raw = [1.0] + vf.mean[1:]
-        assert loaded.normalise(raw, 5.0) == vf.normalise(raw, 5.0)
+        std = vf.std()
+        for shift in (-2.5, -0.5, 0.3, 1.7):  # in every bin, not only the mean's
+            raw = [1.0] + [m + shift * sd for m, sd in zip(vf.mean[1:], std[1:])]
+            assert loaded.normalise(raw, 5.0) == vf.normalise(raw, 5.0)
     table = coefficients_table(training.drive.program, model.functions).columns[0]._cells
     assert any("in [-1, 0)" in str(cell) for cell in table) and any(">= 2" in str(cell) for cell in table)
 
@@ -147,3 +151,67 @@ def test_resuming_with_other_bins_warns_that_the_values_start_again(tmp_path):
     assert "trained with feature_bins = [-1.0, 1.0], the learner now has [0.0]: they start again at zero" in \
         " ".join(other.stderr.split())
     assert json.loads(model.read_text())["learner"]["feature_bins"] == [0.0]
+
+
+UNKNOWN = """
+Top () :means commit [ Sub(1) Sub(2) Sub(3) ]
+Sub (?x) :requires [ bind (?y, 10 * ?x) bind (?z, ?x + 100) ] :means [ go(?x) ]
+"""
+
+
+@pytest.mark.parametrize("normalize", [True, False])
+def test_commit_values_a_callee_with_its_unbound_variables_at_their_mean(normalize):
+    """Binned: ?y and ?z, not bound before investigation, fall in the bin of 0; unnormalised, they count 0."""
+    world = make_world({}, ("go",))
+    edges = (-1.0, 0.0, 1.0)
+    settings = SharshaSettings(exploration="greedy", normalize=normalize, clip=100.0, learn=False,
+                               feature_bins=edges if normalize else ())
+    learner = Learner(settings)
+    interpreter = icarus_lang.Interpreter(icarus_lang.loads(UNKNOWN, world.vocabulary), world, learner)
+    learner.observe(interpreter.decide().stack, None)
+    subs = sorted((vf for vf in learner.functions.values() if vf.names[1:] == ["Sub.?x", "Sub.?y", "Sub.?z"]),
+                  key=lambda vf: vf.key)
+    assert len(subs) == 3
+    rng = np.random.default_rng(4)
+    stats = []
+    for vf in subs:
+        rows = np.column_stack([np.ones(400), rng.uniform(0, 5, 400), rng.uniform(-3, 9, 400), rng.uniform(2, 4, 400)])
+        for row in rows:
+            vf.observe(row.tolist())
+        vf.weights = rng.normal(size=vf.width).tolist()
+        stats.append(rows)
+    interpreter.decide()
+    (offered,) = learner.last_values.values()
+    for (candidate, value), vf, rows in zip(offered, subs, stats):
+        (x,) = candidate.args
+        w = vf.weights
+        if normalize:
+            z = (x - rows[:, 1].mean()) / rows[:, 1].std()
+            k = len(edges) + 1
+            zero = int(np.digitize(0.0, edges))  # the bin of a feature at its mean
+            expected = w[0] + w[1 + int(np.digitize(z, edges))] + w[1 + k + zero] + w[1 + 2 * k + zero]
+        else:
+            expected = w[0] + w[1] * x  # ?y and ?z count 0
+        assert value == pytest.approx(expected, rel=1e-9)
+
+
+def test_a_model_file_with_bins_it_cannot_use_is_refused(tmp_path):
+    path = tmp_path / "model.json"
+    save_model(trained(300).model(), path)
+    data = json.loads(path.read_text())
+    for change, expected in [(lambda d: d["learner"].update(normalize=False), "need normalize on"),
+                             (lambda d: d["learner"].update(feature_bins=[1, 0]), "increasing"),
+                             (lambda d: next(iter(d["value_functions"].values())).update(bins="012"), "list of numbers"),
+                             (lambda d: next(iter(d["value_functions"].values())).update(bins=[10**400]), "malformed")]:
+        broken = json.loads(json.dumps(data))
+        change(broken)
+        path.write_text(json.dumps(broken))
+        with pytest.raises(ConfigError, match=expected):
+            load_model(path, "plans/drive.icarus")
+
+
+def test_the_value_formula_names_each_bin():
+    vf = observed([[1.0, float(i), float(i % 7), 7.0] for i in range(64)])
+    vf.weights = [0.5] + [0.0] * (vf.width - 1)
+    vf.weights[1 + 6 + 3] = -2.0  # b in [0, 1)
+    assert value_formula(vf) == "0.5 - 2 [b in [0, 1)] ..."  # the zero weights not shown

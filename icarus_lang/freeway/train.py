@@ -98,7 +98,7 @@ class Training:
                              ("learner", self.learner), ("drive", self.drive)):
             try:
                 holder.restore(state[part])
-            except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+            except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
                 raise ConfigError(file, part, f"malformed training checkpoint: {error}") from None
 
     def report(self) -> Report | None:

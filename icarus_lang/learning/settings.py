@@ -97,9 +97,9 @@ class SharshaSettings:
     normalize: bool = True  #: normalise features by running mean and standard deviation
     # Linear in a normalised feature, a value can only rise or only fall with it: a gap best neither
     # short nor long, or a closing speed that matters only past some point, cannot be valued. One-hot
-    # bins of standard deviations (tile coding with one tiling: Sutton & Barto 2018, 9.5.4) can; measured
-    # at design seeds, they made single runs show their driver more often and did not make the trained
-    # policy win more (docs/learning.md, "Binned features").
+    # bins of standard deviations (tile coding with one tiling: Sutton & Barto 2018, 9.5.4) can. Measured,
+    # they ended most of the goldfish's chatter and did not make the trained policy win more seeds, at
+    # design seeds or fresh ones (docs/learning.md, "Binned features").
     feature_bins: tuple[float, ...] = ()  #: with normalize: each normalised feature is coded one-hot into the bins between these edges (standard deviations, increasing), e.g. [-2, -1, 0, 1, 2]; empty: linear
     clip: float = 5.0  #: normalised features are clipped to [-clip, clip]
     learn: bool = True  #: update values and normalisation statistics (False: evaluate a trained model)

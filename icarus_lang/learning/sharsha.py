@@ -380,6 +380,8 @@ class Learner:
         for key, saved in state["functions"].items():
             vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]],
                                                 bin_edges(saved.get("bins", []), key))
+            if vf.bins != self.settings.feature_bins:  # the encoder would start it again: not this run's state
+                raise ValueError(f"value function {key}: its bins differ from the learner's feature_bins")
             vf.restore(saved)
         self.functions.clear()  # the same dict: a model holding it sees the restored functions
         self.functions.update(functions)

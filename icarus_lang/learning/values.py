@@ -231,7 +231,9 @@ MAX_BINS = 64  # edges a value function may have: each multiplies its weights
 
 
 def bin_edges(values, key: str) -> tuple[float, ...]:
-    """A saved function's bin edges, checked: at most MAX_BINS finite numbers, increasing."""
+    """A saved function's bin edges, checked: a list of at most MAX_BINS finite numbers, increasing."""
+    if not isinstance(values, list) or not all(type(v) in (int, float) for v in values):
+        raise ValueError(f"value function {key}: bin edges must be a list of numbers")
     if len(values) > MAX_BINS:
         raise ValueError(f"value function {key}: more than {MAX_BINS} bin edges")
     edges = tuple(float(v) for v in values)
