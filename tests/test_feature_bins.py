@@ -40,6 +40,9 @@ def test_each_feature_becomes_the_indicator_of_its_bin_as_numpy_digitizes_it():
     rows = np.column_stack([np.ones(64), rng.normal(5, 3, 64), rng.exponential(2, 64), np.full(64, 7.0)])
     vf = observed(rows.tolist())
     assert vf.width == 1 + 3 * 6 and len(vf.weights) == vf.width
+    terms = vf.terms()
+    assert len(terms) == vf.width and terms[0] == ("bias", 0)
+    assert terms[1] == ("a < -2", 1) and terms[8] == ("b in [-2, -1)", 2) and terms[-1] == ("flat >= 2", 3)
     mean, std = rows.mean(axis=0), rows.std(axis=0)
     for x in rows[:20]:
         coded = vf.normalise(list(x), clip=5.0)
@@ -62,6 +65,8 @@ def test_a_feature_not_yet_bound_is_taken_at_its_mean():
 def test_settings_and_config_files_check_the_edges(tmp_path):
     assert BINNED.check() is None
     assert "increasing" in dataclasses.replace(BINNED, feature_bins=(1.0, 0.0)).check()
+    assert "increasing" in dataclasses.replace(BINNED, feature_bins=(0.0, 0.0)).check()  # strictly
+    assert dataclasses.replace(BINNED, feature_bins=tuple(map(float, range(64)))).check() is None  # 64: the most
     assert "normalize" in dataclasses.replace(BINNED, normalize=False).check()
     good = tmp_path / "good.toml"
     good.write_text("[learner]\nfeature_bins = [-1, 0, 1.5]\n")
@@ -202,6 +207,7 @@ def test_a_model_file_with_bins_it_cannot_use_is_refused(tmp_path):
     for change, expected in [(lambda d: d["learner"].update(normalize=False), "need normalize on"),
                              (lambda d: d["learner"].update(feature_bins=[1, 0]), "increasing"),
                              (lambda d: next(iter(d["value_functions"].values())).update(bins="012"), "list of numbers"),
+                             (lambda d: next(iter(d["value_functions"].values())).update(bins=[True]), "list of numbers"),
                              (lambda d: next(iter(d["value_functions"].values())).update(bins=[10**400]), "malformed")]:
         broken = json.loads(json.dumps(data))
         change(broken)
