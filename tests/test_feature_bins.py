@@ -8,16 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import make_world
+from test_learning_rules import commit_options
 
-import icarus_lang
 from icarus_lang import checkpoint
 from icarus_lang.display import coefficients_table, value_formula
 from icarus_lang.errors import ConfigError
 from icarus_lang.freeway.features import FEATURES
 from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.train import Training
-from icarus_lang.learning import Learner, SharshaSettings
+from icarus_lang.learning import SharshaSettings
 from icarus_lang.learning.values import ValueFunction
 from icarus_lang.models import load_model, save_model
 from icarus_lang.rewards import load_reward
@@ -158,35 +157,13 @@ def test_resuming_with_other_bins_warns_that_the_values_start_again(tmp_path):
     assert json.loads(model.read_text())["learner"]["feature_bins"] == [0.0]
 
 
-UNKNOWN = """
-Top () :means commit [ Sub(1) Sub(2) Sub(3) ]
-Sub (?x) :requires [ bind (?y, 10 * ?x) bind (?z, ?x + 100) ] :means [ go(?x) ]
-"""
-
-
 @pytest.mark.parametrize("normalize", [True, False])
 def test_commit_values_a_callee_with_its_unbound_variables_at_their_mean(normalize):
     """Binned: ?y and ?z, not bound before investigation, fall in the bin of 0; unnormalised, they count 0."""
-    world = make_world({}, ("go",))
     edges = (-1.0, 0.0, 1.0)
     settings = SharshaSettings(exploration="greedy", normalize=normalize, clip=100.0, learn=False,
                                feature_bins=edges if normalize else ())
-    learner = Learner(settings)
-    interpreter = icarus_lang.Interpreter(icarus_lang.loads(UNKNOWN, world.vocabulary), world, learner)
-    learner.observe(interpreter.decide().stack, None)
-    subs = sorted((vf for vf in learner.functions.values() if vf.names[1:] == ["Sub.?x", "Sub.?y", "Sub.?z"]),
-                  key=lambda vf: vf.key)
-    assert len(subs) == 3
-    rng = np.random.default_rng(4)
-    stats = []
-    for vf in subs:
-        rows = np.column_stack([np.ones(400), rng.uniform(0, 5, 400), rng.uniform(-3, 9, 400), rng.uniform(2, 4, 400)])
-        for row in rows:
-            vf.observe(row.tolist())
-        vf.weights = rng.normal(size=vf.width).tolist()
-        stats.append(rows)
-    interpreter.decide()
-    (offered,) = learner.last_values.values()
+    _, offered, subs, stats = commit_options(settings, lambda vf, rng: rng.normal(size=vf.width).tolist())
     for (candidate, value), vf, rows in zip(offered, subs, stats):
         (x,) = candidate.args
         w = vf.weights

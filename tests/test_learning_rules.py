@@ -258,26 +258,35 @@ Sub (?x) :requires [ bind (?y, 10 * ?x) bind (?z, ?x + 100) ] :means [ go(?x) ]
 """
 
 
-def test_commit_values_an_option_by_its_arguments_with_its_other_features_at_their_mean():
+def commit_options(settings: SharshaSettings, weights):
+    """UNKNOWN's three Sub options offered in commit mode, each option's path with statistics of its own
+    (400 observations) and the weights ``weights(vf, rng)`` gives it: the decision, the options offered
+    with their values, the paths' value functions and their observations."""
     world = make_world({}, ("go",))
-    learner = Learner(SharshaSettings(exploration="greedy", normalize=True, clip=100.0, learn=False))
+    learner = Learner(settings)
     interpreter = icarus_lang.Interpreter(icarus_lang.loads(UNKNOWN, world.vocabulary), world, learner)
     learner.observe(interpreter.decide().stack, None)
     subs = sorted((vf for vf in learner.functions.values() if vf.names[1:] == ["Sub.?x", "Sub.?y", "Sub.?z"]),
                   key=lambda vf: vf.key)
     assert len(subs) == 3
     rng = np.random.default_rng(4)
-    weights = [0.5, 1.0, -2.0, 3.0]
     stats = []
-    for vf in subs:  # each option's path has statistics of its own
+    for vf in subs:
         rows = np.column_stack([np.ones(400), rng.uniform(0, 5, 400), rng.uniform(-3, 9, 400), rng.uniform(2, 4, 400)])
         for row in rows:
             vf.observe(row.tolist())
-        vf.weights = list(weights)
+        vf.weights = weights(vf, rng)
         stats.append(rows)
     decision = interpreter.decide()
     (offered,) = learner.last_values.values()
-    for (candidate, value), vf, rows in zip(offered, subs, stats):
+    return decision, offered, subs, stats
+
+
+def test_commit_values_an_option_by_its_arguments_with_its_other_features_at_their_mean():
+    weights = [0.5, 1.0, -2.0, 3.0]
+    settings = SharshaSettings(exploration="greedy", normalize=True, clip=100.0, learn=False)
+    decision, offered, _, stats = commit_options(settings, lambda vf, rng: list(weights))
+    for (candidate, value), rows in zip(offered, stats):
         (x,) = candidate.args
         z = (x - rows[:, 1].mean()) / rows[:, 1].std()
         # ?y and ?z are not bound before investigation: 0 once normalised, whatever their raw 0 would give
