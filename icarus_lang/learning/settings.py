@@ -7,7 +7,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from .values import MAX_BINS
+from .values import bins_problem
 
 EXPLORATION = ("epsilon-greedy", "softmax", "greedy")
 VALUES = ("additive", "separate")
@@ -147,13 +147,11 @@ class SharshaSettings:
         if self.clip <= 0:
             return "clip must be positive"
         if self.feature_bins:
-            edges = self.feature_bins
             if not self.normalize:
                 return "feature_bins code normalised features: they need normalize on"
-            if len(edges) > MAX_BINS:
-                return f"feature_bins: at most {MAX_BINS} edges"
-            if any(a >= b for a, b in zip(edges, edges[1:])):
-                return "feature_bins must be increasing"
+            problem = bins_problem(self.feature_bins)
+            if problem:
+                return f"feature_bins: {problem}"
         return None
 
     def frozen(self) -> SharshaSettings:

@@ -230,15 +230,23 @@ class ValueFunction:
 MAX_BINS = 64  # edges a value function may have: each multiplies its weights
 
 
+def bins_problem(edges: tuple[float, ...]) -> str | None:
+    """What is wrong with these bin edges (at most MAX_BINS, finite, increasing), or None."""
+    if len(edges) > MAX_BINS:
+        return f"at most {MAX_BINS} edges, not {len(edges)}"
+    if not all(map(math.isfinite, edges)) or any(a >= b for a, b in zip(edges, edges[1:])):
+        return "edges must be finite and increasing"
+    return None
+
+
 def bin_edges(values, key: str) -> tuple[float, ...]:
-    """A saved function's bin edges, checked: a list of at most MAX_BINS finite numbers, increasing."""
+    """A saved function's bin edges, checked: a list of numbers that :func:`bins_problem` accepts."""
     if not isinstance(values, list) or not all(type(v) in (int, float) for v in values):
         raise ValueError(f"value function {key}: bin edges must be a list of numbers")
-    if len(values) > MAX_BINS:
-        raise ValueError(f"value function {key}: more than {MAX_BINS} bin edges")
     edges = tuple(float(v) for v in values)
-    if not all(map(math.isfinite, edges)) or any(a >= b for a, b in zip(edges, edges[1:])):
-        raise ValueError(f"value function {key}: bin edges must be finite and increasing")
+    problem = bins_problem(edges)
+    if problem:
+        raise ValueError(f"value function {key}: bins: {problem}")
     return edges
 
 
