@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .config import build
+from .config import build_checked
 from .errors import ConfigError
 from .models import Model, file_sha256, load_model, read_versioned_json, write_atomically
 
@@ -147,12 +147,8 @@ def resumed_learner(resume: Resume) -> SharshaSettings:
         return resume.model.learner
     from .learning.settings import SharshaSettings
 
-    learner = build(SharshaSettings, resume.state["identity"].get("learner", {}), resume.state["file"],
-                    "identity.learner.")
-    problem = learner.check()
-    if problem:
-        raise ConfigError(resume.state["file"], "identity.learner", problem)
-    return learner
+    return build_checked(SharshaSettings, resume.state["identity"].get("learner", {}), resume.state["file"],
+                         "identity.learner.")
 
 
 def match(resume: Resume, current: dict) -> Resume:

@@ -61,6 +61,16 @@ def build(cls, data: dict, file: str, prefix: str = ""):
                           f"missing {', '.join(missing)}" if missing else str(error)) from None
 
 
+def build_checked(cls, data, file: str, prefix: str):
+    """:func:`build`, then the settings' own ``check()`` of how their fields go together: a problem is a
+    ConfigError at the table (``prefix`` without its dot)."""
+    settings = build(cls, data, file, prefix)
+    problem = settings.check()
+    if problem:
+        raise ConfigError(file, prefix.rstrip("."), problem)
+    return settings
+
+
 def is_finite_number(value) -> bool:
     """A TOML int or float that is a finite float (an int of 309 digits or more is not)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):

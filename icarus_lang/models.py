@@ -17,7 +17,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import build
+from .config import build_checked
 from .errors import ConfigError
 from .learning.settings import SharshaSettings
 from .learning.values import ValueFunction
@@ -156,17 +156,15 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
     try:
         plan = data["plan"]
         # Models saved before state features and centring were defaults were trained without them.
-        learner = build(SharshaSettings, {"state_features": False, "reward_centering": 0.0, **data["learner"]}, file,
-                        "learner.")
+        # Checked too: a model's settings are a user's file (bins without normalising, say).
+        learner = build_checked(SharshaSettings, {"state_features": False, "reward_centering": 0.0,
+                                                  **data["learner"]}, file, "learner.")
         functions = {key: ValueFunction.from_json(key, vf) for key, vf in data["value_functions"].items()}
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
                       data.get("world", {}), int(data.get("seed", 0)), int(data.get("cycles", 0)),
                       data.get("metrics", {}))
     except (KeyError, TypeError, ValueError, OverflowError) as error:
         raise ConfigError(file, "", f"malformed model: {error}") from None
-    problem = learner.check()  # a model's settings are a user's file too: bins without normalising, say
-    if problem:
-        raise ConfigError(file, "learner", problem)
     if data["version"] == 1 and plan_file is not None:
         model.functions = _structural_keys(model, plan_file, file)
     return model

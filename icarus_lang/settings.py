@@ -14,7 +14,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import build, read_toml
+from .config import build, build_checked, read_toml
 from .errors import ConfigError
 from .experiments.protocol import ProtocolSettings, protocol_from_table
 from .freeway.params import FreewaySettings
@@ -66,9 +66,6 @@ def load_settings(path: str | Path | None, tables: tuple[str, ...] = TABLES) -> 
     if freeway.lanes != 3:
         raise ConfigError(file, "freeway.lanes", "the freeway world has 3 lanes")
     table = data.get("learner", {})
-    learner = build(SharshaSettings, table, file, "learner.")
-    problem = learner.check()
-    if problem:
-        raise ConfigError(file, "learner", problem)
+    learner = build_checked(SharshaSettings, table, file, "learner.")
     experiment = protocol_from_table(data.get("experiment", {}), file)
     return Settings(freeway, learner, experiment, file, tuple(key.replace("-", "_") for key in table))
