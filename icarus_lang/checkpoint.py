@@ -19,14 +19,13 @@ a new run of the world.
 
 from __future__ import annotations
 
-import dataclasses
 import glob
 import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .config import build_checked
+from .config import as_json, build_checked
 from .errors import ConfigError
 from .models import Model, file_sha256, load_model, read_versioned_json, write_atomically
 
@@ -64,9 +63,8 @@ def remove_leftovers(model_path: str | Path) -> None:
 def identity(plan_file: str | Path, reward: RewardTable, freeway: FreewaySettings, learner: SharshaSettings,
              seed: int) -> dict:
     """What makes two training runs the same run: a checkpoint continues only the run it came from."""
-    settings = {"plan_sha256": file_sha256(plan_file), "reward": dict(reward.weights), "seed": seed,
-                "freeway": dataclasses.asdict(freeway), "learner": dataclasses.asdict(learner)}
-    return json.loads(json.dumps(settings))  # as read back from a file: tuples become lists
+    return {"plan_sha256": file_sha256(plan_file), "reward": dict(reward.weights), "seed": seed,
+            "freeway": as_json(freeway), "learner": as_json(learner)}
 
 
 def _flatten(value, prefix: str = "") -> dict:

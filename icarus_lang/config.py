@@ -71,6 +71,21 @@ def build_checked(cls, data, file: str, prefix: str):
     return settings
 
 
+def as_json(settings) -> dict:
+    """A settings dataclass as a JSON file holds it, the inverse of :func:`build`: nested dataclasses as
+    tables, tuples (``feature_bins``) as lists. Models, checkpoints and search studies store this form, so
+    what they compare with what they read back is equal exactly when the settings are."""
+    return _plain(dataclasses.asdict(settings))
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    return value
+
+
 def is_finite_number(value) -> bool:
     """A TOML int or float that is a finite float (an int of 309 digits or more is not)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -9,7 +9,6 @@ and ``learning/paths.py`` says which of its value functions still fit).
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import os
@@ -17,7 +16,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import build_checked
+from .config import as_json, build_checked
 from .errors import ConfigError
 from .learning.settings import SharshaSettings
 from .learning.values import ValueFunction
@@ -51,8 +50,7 @@ class Model:
             "format": FORMAT, "version": VERSION,
             "plan": {"file": self.plan_file, "sha256": self.plan_sha256},
             "reward": self.reward, "seed": self.seed, "cycles": self.cycles,
-            # As the file reads back (feature_bins' tuple a list), so that a model compares equal to its file.
-            "learner": json.loads(json.dumps(dataclasses.asdict(self.learner))), "world": self.world,
+            "learner": as_json(self.learner), "world": self.world,  # as the file reads back
             "metrics": self.metrics,
             "value_functions": {key: vf.to_json() for key, vf in sorted(self.functions.items())},
         }

@@ -24,10 +24,11 @@ import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from ..config import as_json
 from ..errors import IcarusError
 from ..models import write_atomically
 from .protocol import Job
@@ -125,7 +126,7 @@ def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     base = Path(root)
     files = {"plan": job.plan, "reward": job.reward, "config": job.config}
     found = {name: file_sha256(base / path) for name, path in files.items() if path}
-    text = json.dumps({"freeway": asdict(settings), "learner": asdict(learner)}, sort_keys=True)
+    text = json.dumps({"freeway": as_json(settings), "learner": as_json(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__
     return {**found, **world_inputs(job.world, settings)}

@@ -22,11 +22,11 @@ import json
 import os
 from collections.abc import Callable
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from ..config import read_toml
+from ..config import as_json, read_toml
 from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
 from ..learning.settings import SharshaSettings
@@ -131,10 +131,9 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
     setup = {"weights": {f: list(b) for f, b in space.weights.items()}, "objective": space.objective,
              "plan": space.plan, "plan_sha256": file_sha256(space.plan), "density": space.density,
              "runs": runs, "cycles": cycles, "window": window, "seed": seed,
-             "learner": asdict(SharshaSettings()), "version": __version__}
+             "learner": as_json(SharshaSettings()), "version": __version__}
     if space.must_beat:  # only then: a study made before must_beat existed resumes
         setup["must_beat"] = list(space.must_beat)
-    setup = json.loads(json.dumps(setup))  # as the study stores it: tuples become lists
     if not study.trials:
         study.set_user_attr("setup", setup)
     elif study.user_attrs.get("setup") != setup:
