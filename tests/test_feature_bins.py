@@ -81,6 +81,16 @@ def test_settings_and_config_files_check_the_edges(tmp_path):
         assert expected in str(error.value)
 
 
+def test_settings_as_a_file_holds_them_build_back_to_the_same_settings():
+    from icarus_lang.config import as_json, build
+
+    settings = dataclasses.replace(BINNED, gamma=0.95, epsilon=dataclasses.replace(BINNED.epsilon, shape="exponential"))
+    stored = as_json(settings)
+    assert stored == json.loads(json.dumps(stored)) and stored["feature_bins"] == list(EDGES)
+    assert build(SharshaSettings, stored, "model.json") == settings
+    assert build(FreewaySettings, as_json(FreewaySettings()), "model.json") == FreewaySettings()
+
+
 def trained(cycles: int = 800) -> Training:
     reward = load_reward("rewards/crowd-hater.toml", FEATURES)
     training = Training("plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density("high"),
@@ -137,6 +147,24 @@ def test_a_binned_run_resumed_from_its_checkpoint_is_the_run_never_stopped():
     assert any(saved["bins"] == list(EDGES) for saved in half["learner"]["functions"].values())
     resumed = run(state=half)
     assert resumed.model().to_json() == whole.model().to_json()
+
+
+def test_other_bins_start_the_binned_values_again_and_keep_a_bias_alone():
+    model = trained().model()
+    alone = {key: vf.weights for key, vf in model.functions.items() if len(vf.names) == 1}
+    binned = {key for key, vf in model.functions.items() if len(vf.names) > 1}
+    assert alone and binned
+    frozen = dataclasses.replace(BINNED, feature_bins=(0.0,), learn=False)  # nothing learned: what is kept shows
+    training = Training("plans/drive.icarus", reward=load_reward("rewards/crowd-hater.toml", FEATURES),
+                        freeway=FreewaySettings().with_density("high"), learner=frozen, seed=2,
+                        cycles=model.cycles + 400, resume=model, diagnostics=None)
+    for _ in range(400):
+        training.step()
+    met = training.learner.encoder._paths.values()
+    kept = [vf for vf in met if vf.key in alone]
+    assert kept and all(vf.weights == alone[vf.key] and vf.bins == (0.0,) for vf in kept)
+    again = [vf for vf in met if vf.key in binned]
+    assert again and all(vf.bins == (0.0,) and vf.weights == [0.0] * vf.width for vf in again)
 
 
 def test_resuming_with_other_bins_warns_that_the_values_start_again(tmp_path):

@@ -117,6 +117,14 @@ def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):
                     str(model), "--out", str(out), "--config", LEARNER, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "no checkpoint of its state" in result.stderr and json.loads(out.read_text())["cycles"] == 6500
+    assert "start again at zero" not in result.stderr  # the model's bins (none) kept
+    binned = tmp_path / "binned.toml"
+    binned.write_text(ROOM.joinpath("learner.toml").read_text() + "feature_bins = [0]\n")
+    rebinned = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "6100", "--resume",
+                      str(model), "--out", str(tmp_path / "binned.json"), "--config", str(binned), cwd=tmp_path)
+    assert rebinned.returncode == 0, rebinned.stderr
+    assert "trained with feature_bins = [], the learner now has [0.0]: they start again at zero" in \
+        " ".join(rebinned.stderr.split())
     again = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "6000", "--resume",
                    str(model), "--out", str(out), cwd=tmp_path)
     assert again.returncode == 1 and "has trained 6,000 cycles already" in again.stderr

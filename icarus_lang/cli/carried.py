@@ -7,7 +7,7 @@ from pathlib import Path
 
 from rich.markup import escape
 
-from .app import abort, errors
+from .app import abort, errors, warn
 
 SHOWN = 4  # vanished value functions named in the note; the rest are counted
 
@@ -37,3 +37,14 @@ def fit_model(model, program, plan_file: str | Path, model_file: str | Path) -> 
         if len(carried.vanished) > SHOWN:
             lines.append(f"  ... and {len(carried.vanished) - SHOWN:,} more")
     errors.print("[cyan]note:[/] " + escape("\n".join(lines)), highlight=False, soft_wrap=True)
+
+
+def warn_rebinned(functions: dict, learner, model_file: str | Path) -> None:
+    """Say on stderr how many of a resumed model's value functions start again at zero because the learner
+    bins their features otherwise (``feature_bins``) than they were trained with; a bias alone keeps its value."""
+    from icarus_lang.learning.values import binnable
+
+    rebinned = [vf for vf in functions.values() if vf.bins != learner.feature_bins and binnable(vf)]
+    if rebinned:
+        warn(f"{model_file}: {len(rebinned):,} value functions were trained with feature_bins = "
+             f"{list(rebinned[0].bins)}, the learner now has {list(learner.feature_bins)}: they start again at zero")

@@ -26,6 +26,7 @@ from .app import (
     warn,
     warn_exploration,
 )
+from .carried import fit_model, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, world_option
@@ -91,16 +92,11 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str, se
     if resume and resume.model:
         from icarus_lang.freeway.vocabulary import freeway_vocabulary
 
-        from .carried import fit_model
-
         fit_model(resume.model, icarus_lang.load(file, freeway_vocabulary()), file, resume_file)
     learner = settings.learner_over(checkpoints.resumed_learner(resume)) if resume else settings.learner
     warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
-    rebinned = [vf for vf in resume.model.functions.values() if vf.bins != learner.feature_bins] \
-        if resume and resume.model else []
-    if rebinned:
-        warn(f"{resume_file}: {len(rebinned):,} value functions were trained with feature_bins = "
-             f"{list(rebinned[0].bins)}, the learner now has {list(learner.feature_bins)}: they start again at zero")
+    if resume and resume.model:
+        warn_rebinned(resume.model.functions, learner, resume_file)
     out = model_path(out_file, resume_file, reward_file, seed)
     checkpoints.remove_leftovers(out)
     identity = checkpoints.identity(file, reward, freeway, learner, seed)

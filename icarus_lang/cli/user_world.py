@@ -19,6 +19,7 @@ import click
 from icarus_lang import display
 
 from .app import abort, console, errors, print_diagnostics_report, print_warnings, warn, warn_exploration
+from .carried import warn_rebinned
 from .progress import progress
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 
@@ -121,6 +122,7 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
         resumed = load_model(resume_file, file)
         functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
         warn(f"{resume_file}'s values train on in {where} (a user world has no checkpoint of its state)")
+        warn_rebinned(functions, learner, resume_file)
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")

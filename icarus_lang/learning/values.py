@@ -230,6 +230,11 @@ class ValueFunction:
 MAX_BINS = 64  # edges a value function may have: each multiplies its weights
 
 
+def binnable(vf: ValueFunction) -> bool:
+    """Whether other bin edges would change ``vf``'s weights: it has a feature besides the bias."""
+    return len(vf.names) > 1
+
+
 def bins_problem(edges: tuple[float, ...]) -> str | None:
     """What is wrong with these bin edges (at most MAX_BINS, finite, increasing), or None."""
     if len(edges) > MAX_BINS:
@@ -340,6 +345,8 @@ class Encoder:
                 names += [f"{node.plan.name}.{node.plan.slot_names[s]}" for s in node.plan.numeric_slots]
         key = ">".join(labels)
         vf = self.functions.get(key)
+        if vf is not None and vf.names == names and vf.bins != self.bins and not binnable(vf):
+            vf.bins = self.bins  # a bias alone is one weight however the rest is binned: it keeps what it learned
         if vf is None or vf.names != names or vf.bins != self.bins:
             vf = self.functions[key] = ValueFunction(key, names, self.bins)
         self._paths[path] = vf
