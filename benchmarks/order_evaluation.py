@@ -104,7 +104,7 @@ def run(task: tuple) -> dict:
     interpreter.chooser = training.drive.learner = frozen
     greedy = reward_per_cycle(training, args.window, args.window)
     interpreter.chooser = training.drive.learner = learner
-    learner._previous = None  # the stack it last saw is 20,000 cycles old: no update across the gap
+    training.drive.reward = None  # the stack the learner last saw is 20,000 cycles old: no update across the gap
     continued = reward_per_cycle(training, args.cycles, args.window)
     return {"driver": driver, "density": density, "seed": seed, "order": label, "evaluated": evaluated,
             "disagreement": disagreement, "greedy": greedy, "continued": continued}
