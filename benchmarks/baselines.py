@@ -20,6 +20,8 @@ import sys
 import time
 from pathlib import Path
 
+from run_options import check_tables  # benchmarks/, the script's folder, is on the path
+
 from icarus_lang.experiments.baseline_report import write_report
 from icarus_lang.experiments.baselines import FLAT, LEARNERS, BaselineJob, ExtraMissing, flat_modules, run
 from icarus_lang.experiments.protocol import PAPER_DRIVERS
@@ -73,9 +75,7 @@ def parse(argv: list[str] | None):
     for hyper in args.hyperparameters:
         if hyper not in ("default", "tuned"):
             parser.error(f"--hyperparameters: {hyper!r} is none of default, tuned, both")
-    for driver in args.drivers:
-        if not (ROOT / "rewards" / f"{driver}.toml").is_file():
-            parser.error(f"--drivers: no reward table rewards/{driver}.toml")
+    check_tables(parser, args.drivers)
     if not (ROOT / args.plan).is_file():
         parser.error(f"--plan: no file {args.plan}")
     if args.cycles < 1 or not 0 < args.window or args.block < 1:

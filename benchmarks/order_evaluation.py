@@ -37,6 +37,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from order_policies import OrderChooser, driver_orders, parse_label  # noqa: E402
+from run_options import add_run_options  # noqa: E402
 
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
 from icarus_lang.freeway.run import parse_density  # noqa: E402
@@ -116,14 +117,8 @@ def spread(values: list[float]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plan", default="plans/drive.icarus")
+    add_run_options(parser, densities="low", workers=2, drivers=False)
     parser.add_argument("--order", action="append", required=True, help="DRIVER=LABEL (repeatable)")
-    parser.add_argument("--densities", default="low")
-    parser.add_argument("--seed", type=int, default=0, help="the first seed; runs use seed .. seed + runs - 1")
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--cycles", type=int, default=32_000)
-    parser.add_argument("--window", type=int, default=20_000)
-    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     orders = driver_orders(parser, args.order)
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]

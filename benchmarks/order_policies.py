@@ -40,9 +40,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from run_options import add_run_options, check_tables  # noqa: E402
 
 from icarus_lang.experiments.policies import RandomChooser, window_reward  # noqa: E402
-from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
 from icarus_lang.experiments.reliability import identification  # noqa: E402
 from icarus_lang.experiments.runner import feature_means, write_json  # noqa: E402
 from icarus_lang.experiments.summary import window_rewards  # noqa: E402
@@ -127,13 +129,6 @@ def parse_label(text: str) -> dict[str, tuple[int, ...]]:
     return {name: tuple(int(i) for i in o.split(",")) for name, o in (part.split(":") for part in text.split())}
 
 
-def check_tables(parser, drivers) -> None:
-    """A usage error for the first of ``drivers`` with no reward table in rewards/."""
-    missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]
-    if missing:
-        parser.error(f"no reward table rewards/{missing[0]}.toml")
-
-
 def driver_orders(parser, texts: list[str], drivers=None) -> dict[str, str]:
     """``--order DRIVER=LABEL`` options as {driver: label}; a usage error for one that is malformed, names no
     reward table, or (given ``drivers``) names a driver not among them."""
@@ -192,15 +187,8 @@ def run_order(task) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plan", default="plans/drive.icarus")
-    parser.add_argument("--drivers", default=",".join(PAPER_DRIVERS), help="reward tables (file stems in rewards/)")
-    parser.add_argument("--densities", default="low,high")
-    parser.add_argument("--seed", type=int, default=0, help="the first seed; runs use seed .. seed + runs - 1")
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--cycles", type=int, default=32_000)
-    parser.add_argument("--window", type=int, default=20_000)
+    add_run_options(parser, densities="low,high", workers=None)
     parser.add_argument("--probe", type=int, default=8_000, help="cycles of the random policy that find the choices")
-    parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--trained", type=Path, default=None, help="an experiment's folder, to compare its runs.csv")
     parser.add_argument("--choose-on", type=Path, nargs="*", default=(),
                         help="files of runs an earlier call saved (other seeds; DENSITY-*.json, used for that density): "

@@ -22,9 +22,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from run_options import add_run_options  # noqa: E402
 
 from icarus_lang.experiments.policies import cell, quality  # noqa: E402
-from icarus_lang.experiments.protocol import PAPER_DRIVERS, ProtocolSettings  # noqa: E402
+from icarus_lang.experiments.protocol import ProtocolSettings  # noqa: E402
 from icarus_lang.experiments.report import split  # noqa: E402
 from icarus_lang.experiments.runner import run_jobs  # noqa: E402
 
@@ -48,14 +51,8 @@ def table(rows: list[dict]) -> str:
 
 def protocol_parser(description: str) -> argparse.ArgumentParser:
     """The options that say which runs to make: drivers, densities, seeds, cycles, window, workers, out, config."""
-    parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--drivers", default=",".join(PAPER_DRIVERS), help="reward tables (file stems in rewards/)")
-    parser.add_argument("--densities", default="low,high")
-    parser.add_argument("--seed", type=int, default=0, help="the first seed; runs use seed .. seed + runs - 1")
-    parser.add_argument("--runs", type=int, default=5, help="seeds per driver and density")
-    parser.add_argument("--cycles", type=int, default=32_000)
-    parser.add_argument("--window", type=int, default=20_000, help="reward over the last this many cycles")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: every core)")
+    parser = add_run_options(argparse.ArgumentParser(description=description), densities="low,high", workers=None,
+                             plan=False)
     parser.add_argument("--out", default=None, help="folder for the runs (default: a temporary one)")
     parser.add_argument("--config", default="", help="TOML file with [learner] (and [freeway]) settings, e.g. a variant")
     return parser

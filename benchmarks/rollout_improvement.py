@@ -33,9 +33,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from order_policies import OrderChooser, _drive, check_tables, driver_orders, parse_label  # noqa: E402
+from order_policies import OrderChooser, _drive, driver_orders, parse_label  # noqa: E402
+from run_options import add_run_options, check_tables  # noqa: E402
 
-from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
 from icarus_lang.experiments.summary import window_rewards  # noqa: E402
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
 from icarus_lang.rewards import load_reward  # noqa: E402
@@ -141,13 +141,7 @@ def run(task) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plan", default="plans/drive.icarus")
-    parser.add_argument("--drivers", default=",".join(PAPER_DRIVERS), help="reward tables (file stems in rewards/)")
-    parser.add_argument("--densities", default="low")
-    parser.add_argument("--seed", type=int, default=0, help="the first seed; runs use seed .. seed + runs - 1")
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--cycles", type=int, default=32_000)
-    parser.add_argument("--window", type=int, default=20_000)
+    add_run_options(parser, densities="low", workers=2)
     parser.add_argument("--explore", type=int, default=12_000, help="cycles of randomized choices before the fit")
     parser.add_argument("--epsilon", type=float, default=0.5, help="chance of a random pick while exploring")
     parser.add_argument("--horizon", type=int, default=300, help="cycles of reward a pick's return counts")
@@ -156,7 +150,6 @@ def main() -> None:
                              "instead of the first applicable option (repeatable)")
     parser.add_argument("--with-lane", action="store_true", help="the situation also says which lane the agent is in")
     parser.add_argument("--trained", type=Path, default=None, help="an experiment's folder on the same seeds")
-    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     if not 0 < args.explore <= args.cycles - args.window:
         parser.error("--explore must end before the window begins")

@@ -37,10 +37,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from order_policies import OrderChooser, _drive, check_tables, parse_label  # noqa: E402
+from order_policies import OrderChooser, _drive, parse_label  # noqa: E402
+from run_options import add_run_options, check_tables  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
-from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
 from icarus_lang.experiments.runner import feature_means  # noqa: E402
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
 from icarus_lang.learning import SharshaSettings  # noqa: E402
@@ -95,18 +95,11 @@ def noise(rewards: dict[int, list[float]]) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plan", default="plans/drive.icarus")
+    add_run_options(parser, densities="low", workers=2)
     parser.add_argument("--order", default="", help="order_policies.py's label; default: source order")
     parser.add_argument("--explore-among", default="",
                         help="explore only among these options (a label: PLAN:i,j ...); default: every option")
-    parser.add_argument("--drivers", default=",".join(PAPER_DRIVERS), help="reward tables (file stems in rewards/)")
-    parser.add_argument("--densities", default="low")
-    parser.add_argument("--seed", type=int, default=0, help="the first seed; runs use seed .. seed + runs - 1")
-    parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--perturbations", type=int, default=5)
-    parser.add_argument("--cycles", type=int, default=32_000)
-    parser.add_argument("--window", type=int, default=20_000)
-    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     if args.perturbations < 2:
         parser.error("--perturbations must be at least 2: the within-seed spread needs two runs")
