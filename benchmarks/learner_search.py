@@ -126,7 +126,7 @@ def search(scorer: Scorer, trials: int, out: Path) -> None:
     done = len([t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE])
     study.optimize(objective, n_trials=max(0, trials - done))
     ranked = sorted((t for t in study.trials if t.value is not None), key=lambda t: -t.value)
-    print("best trials (config files in", configs, "):")
+    print(f"best trials (config files in {configs}):")
     for t in ranked[:5]:
         print(f"  trial {t.number}: score {t.value:.3f}, cells {t.user_attrs.get('won')}/{t.user_attrs.get('cells')}, "
               f"identified {t.user_attrs.get('identified')}")
