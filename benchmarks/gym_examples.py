@@ -4,7 +4,7 @@ For each seed: train the skill for --cycles cycles (the reward the binding names
 episodes (seed 1000 + seed) for --evaluate cycles with the greedy copy and with the untrained skill
 (the first applicable option), and print each one's mean episode return (the env's own reward).
 
-    python benchmarks/gym_examples.py --seeds 10 --first-seed 2000
+    python benchmarks/gym_examples.py --seeds 10 --first-seed 2000 [--config FILE]   (FILE: [learner] settings)
 
 The skills were designed at seeds 0-4: report at seeds never used to choose them.
 """
@@ -18,6 +18,7 @@ from pathlib import Path
 
 from icarus_lang.agent import Agent
 from icarus_lang.envs import GymAgent, GymWorld
+from icarus_lang.settings import load_settings
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = {"cartpole": "CartPole-v1", "mountaincar": "MountainCar-v0"}
@@ -30,13 +31,15 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=32_000, help="training cycles (icarus train's default)")
     parser.add_argument("--evaluate", type=int, default=10_000, help="cycles of fresh episodes to evaluate on")
     parser.add_argument("--examples", default=",".join(EXAMPLES), help="comma-separated: " + ", ".join(EXAMPLES))
+    parser.add_argument("--config", default=None, help="TOML file with [learner] settings (default: the defaults)")
     args = parser.parse_args()
+    learner = load_settings(args.config, ("learner",)).learner
     for example in args.examples.split(","):
         env, plan, binding = EXAMPLES[example], ROOT / "plans" / f"{example}.icarus", ROOT / "bindings" / f"{example}.toml"
         trained_means, untrained_means, started = [], [], time.perf_counter()
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             world = GymWorld(env, binding, seed=seed)
-            agent = GymAgent(plan, world, reward=world.default_reward, seed=seed)
+            agent = GymAgent(plan, world, reward=world.default_reward, learner=learner, seed=seed)
             agent.train(args.cycles)
             trained, untrained = GymWorld(env, binding, seed=1000 + seed), GymWorld(env, binding, seed=1000 + seed)
             agent.greedy(trained).run(args.evaluate)
