@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -69,10 +70,13 @@ def test_the_flat_learners_first_traffic_is_the_skills():
 
 
 @pytest.mark.parametrize("learner", ["dqn", "ppo"])
-def test_a_flat_run_drives_exactly_its_budget(learner):
+def test_a_flat_run_drives_exactly_its_budget(learner, tmp_path, monkeypatch):
     pytest.importorskip("stable_baselines3")
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3's own logger would make its folder
     # PPO collects 2,048 cycles a rollout by default: the run still stops at 300.
     result = run(BaselineJob(learner, "safe", "low", 1, cycles=300, window=200, block=100), ROOT)
+    assert list(tmp_path.iterdir()) == []
     assert len(result["curve"]) == 3
     assert result["metrics"]["lane_left"] + result["metrics"]["lane_center"] + result["metrics"]["lane_right"] == \
         pytest.approx(1.0)

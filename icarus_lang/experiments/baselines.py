@@ -165,6 +165,7 @@ def _run_flat(job, reward, recording: Recording, progress) -> None:
 
     sb3, torch = flat_modules()
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     torch.set_num_threads(1)  # a small MLP: more threads only contend with the other runs on the machine
@@ -194,6 +195,8 @@ def _run_flat(job, reward, recording: Recording, progress) -> None:
     algorithm = {"dqn": sb3.DQN, "ppo": sb3.PPO}[job.learner]
     # SB3 seeds the env's first reset with ``seed``: the traffic of FreewayWorld(settings, seed), SHARSHA's.
     model = algorithm("MlpPolicy", env, seed=job.seed, device="cpu", verbose=0, **kwargs)
+    # SB3's own logger makes an empty /tmp/SB3-<date> folder every run; the recording is this run's log.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     model.learn(total_timesteps=job.cycles, callback=StopAtBudget())
     if recording.cycle != job.cycles:
         raise RuntimeError(f"{job.name}: drove {recording.cycle} cycles, not {job.cycles}")
