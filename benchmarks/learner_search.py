@@ -60,8 +60,8 @@ def sampled_config(trial) -> str:
     return "\n".join(lines) + "\n"
 
 
-DEFAULT_TRIAL = {"alpha": 0.1, "gamma": 0.99, "lam": 0.8, "epsilon": 0.2, "epsilon_cycles": 12000,
-                 "reward_centering": 0.001, "state_features": False, "traces": "accumulating",
+DEFAULT_TRIAL = {"alpha": 0.03, "gamma": 0.99, "lam": 0.8, "epsilon": 0.2, "epsilon_cycles": 12000,
+                 "reward_centering": 0.001, "state_features": True, "traces": "accumulating",
                  "exploring_pick": "uniform", "feature_bins": "linear"}
 
 

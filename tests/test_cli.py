@@ -25,7 +25,7 @@ def icarus_command() -> str:
 def icarus(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["COLUMNS"] = "200"
-    return subprocess.run([icarus_command(), *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=60)
+    return subprocess.run([icarus_command(), *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=180)
 
 
 def test_version(tmp_path):

@@ -91,10 +91,10 @@ def test_settings_as_a_file_holds_them_build_back_to_the_same_settings():
     assert build(FreewaySettings, as_json(FreewaySettings()), "model.json") == FreewaySettings()
 
 
-def trained(cycles: int = 800) -> Training:
+def trained(cycles: int = 800, learner: SharshaSettings = BINNED) -> Training:
     reward = load_reward("rewards/crowd-hater.toml", FEATURES)
     training = Training("plans/drive.icarus", reward=reward, freeway=FreewaySettings().with_density("high"),
-                        learner=BINNED, seed=2, cycles=cycles, diagnostics=None)
+                        learner=learner, seed=2, cycles=cycles, diagnostics=None)
     for _ in range(cycles):
         training.step()
     return training
@@ -150,11 +150,12 @@ def test_a_binned_run_resumed_from_its_checkpoint_is_the_run_never_stopped():
 
 
 def test_other_bins_start_the_binned_values_again_and_keep_a_bias_alone():
-    model = trained().model()
+    bias_alone = dataclasses.replace(BINNED, state_features=False)  # with state features no bias is alone
+    model = trained(learner=bias_alone).model()
     alone = {key: vf.weights for key, vf in model.functions.items() if len(vf.names) == 1}
     binned = {key for key, vf in model.functions.items() if len(vf.names) > 1}
     assert alone and binned
-    frozen = dataclasses.replace(BINNED, feature_bins=(0.0,), learn=False)  # nothing learned: what is kept shows
+    frozen = dataclasses.replace(bias_alone, feature_bins=(0.0,), learn=False)  # nothing learned: what is kept shows
     training = Training("plans/drive.icarus", reward=load_reward("rewards/crowd-hater.toml", FEATURES),
                         freeway=FreewaySettings().with_density("high"), learner=frozen, seed=2,
                         cycles=model.cycles + 400, resume=model, diagnostics=None)

@@ -171,3 +171,30 @@ def test_train_and_run_from_the_command_line(libsumo, tmp_path):
     result = icarus("run", str(DRIVE), "--world", "sumo:high", "--model", str(model), "--cycles", "300", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "action:cruise" in result.stdout and "sumo:high" in result.stdout
+
+
+def test_no_traffic_car_merges_beside_the_agent_while_it_changes_lanes(libsumo):
+    # SUMO's cars decide in the step the agent's change starts: one two lanes over could start the same merge.
+    world = load_world("sumo:high", 7)
+    agent = Agent(DRIVE, world, reward=ROOT / "rewards" / "crowd-hater.toml", seed=7)
+    vehicle, default_mode = libsumo.vehicle, 0b011001010101  # SUMO's own lane-change mode for its cars
+    changes = held = 0
+    for _ in range(1500):
+        agent.step()
+        if world.started_change:
+            changes += 1
+            target = vehicle.getLaneIndex("agent") if world.target_index is None else world.target_index
+            me, ring = world.position("agent"), world.ring
+            # Within the conflict distance, 90 ft, when the change began; measured a step later, so 80 ft.
+            beside = {car for car in vehicle.getIDList() if car != "agent"
+                      and abs(vehicle.getLaneIndex(car) - target) == 1
+                      and abs((world.position(car) - me + ring / 2) % ring - ring / 2) < 80}
+            lanes = {car: vehicle.getLaneIndex(car) for car in beside}
+            assert all(vehicle.getLaneChangeMode(car) == 0 for car in beside)
+            held += len(beside)
+            while world.change_cycles > 0:
+                agent.step()
+                assert {car: vehicle.getLaneIndex(car) for car in beside} == lanes  # none changed lanes
+            assert all(vehicle.getLaneChangeMode(car) == default_mode for car in beside)  # released
+    assert changes >= 3 and held >= 1, (changes, held)
+    world.close()

@@ -41,7 +41,8 @@ def test_train_saves_a_readable_model_and_reports(trained):
     from icarus_lang.learning import SharshaSettings
 
     assert data["learner"]["gamma"] == SharshaSettings().gamma and data["world"]["freeway"]["density"] == 25.0
-    assert not any(name.startswith("state.") for vf in data["value_functions"].values() for name in vf["features"])
+    # State features, on by default: every value function sees the reward's one condition, after its bias.
+    assert all(vf["features"][:2] == ["bias", "state.speed-deviation"] for vf in data["value_functions"].values())
     options = [k for k in data["value_functions"] if k.split(">")[-1].startswith("move-left@")]
     assert options, list(data["value_functions"])
     vf = data["value_functions"][options[0]]

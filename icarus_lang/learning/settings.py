@@ -43,7 +43,11 @@ class SharshaSettings:
     # In the default experiment, against a constant 0.1: the profiles' rank agreement from low to
     # high density +0.59 -> +0.77, and a road-rage table's cutoffs 1.9x -> 6.3x the reckless
     # teenager's (one experiment of ten runs each; README, "What comes out").
-    alpha: Schedule = field(default_factory=lambda: Schedule(0.1, 0.01, cycles=32_000))  #: learning rate, divided by the squared length of each frame's features (at least 1)
+    # 0.03 -> 0.003 rather than 0.1 -> 0.01, with state features: the region a joint search of the
+    # settings found at design seeds; at two design and two fresh seed sets it beat both fixed
+    # policies in more cells and named the driver from one high-density run more often
+    # (docs/learning.md, "The learner's settings searched together").
+    alpha: Schedule = field(default_factory=lambda: Schedule(0.03, 0.003, cycles=32_000))  #: learning rate, divided by the squared length of each frame's features (at least 1)
     # 0.95 with state features won more seeds at design seeds 500-504 (42 of 60 against 35) but not at
     # the fresh seeds 9000-9009 (63 of 120 against 60, and single runs identified their driver less
     # often): docs/learning.md, "Why the reward did not decide the behaviour".
@@ -91,9 +95,10 @@ class SharshaSettings:
     # Additive values let a rarely taken option start from its callers' estimate instead of zero;
     # measured at five design seeds they did not beat separate ones (docs/learning.md).
     values: str = "separate"  #: separate: each frame its own estimate (the paper's reading); additive: its callers' terms plus its own
-    # With them a lane change's value can see that the lane it led to is emptier; they helped the crowd
-    # lover and hater and hurt the airport driver and the goldfish at fresh seeds (docs/learning.md).
-    state_features: bool = False  #: every value function also sees the current values of the reward table's conditions
+    # With them a lane change's value can see that the lane it led to is emptier. With alpha 0.1 they
+    # helped the crowd lover and hater and hurt the airport driver and the goldfish at fresh seeds; with
+    # the smaller step size they help (docs/learning.md, "The learner's settings searched together").
+    state_features: bool = True  #: every value function also sees the current values of the reward table's conditions (the world's features declared as conditions)
     normalize: bool = True  #: normalise features by running mean and standard deviation
     # Linear in a normalised feature, a value can only rise or only fall with it: a gap best neither
     # short nor long, or a closing speed that matters only past some point, cannot be valued. One-hot

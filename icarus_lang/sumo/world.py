@@ -72,6 +72,7 @@ class SumoWorld(DrivingWorld):
         self.command = 0.0
         self.change_cycles = 0  # cycles left of a lane change under way
         self.target_index = None
+        self.held: dict[str, int] = {}  # traffic cars kept in their lanes while the agent changes: their own modes
         self.started_change = self.cutoff = self.collided = False
         self.passed_now, self.last_action = 0, None
         self.relative: dict[str, float] = {}  # cars near the agent: how far their front is ahead of its own (ft)
@@ -142,6 +143,8 @@ class SumoWorld(DrivingWorld):
         self.collided = any(AGENT in (c.collider, c.victim) for c in self.sumo.simulation.getCollisions())
         if self.change_cycles > 0:
             self.change_cycles -= 1
+            if self.change_cycles == 0:
+                self._release_held()
         self.observe()
         self.passed_now = self._overtaken()
         self.features = self._features()
@@ -308,10 +311,34 @@ class SumoWorld(DrivingWorld):
         car, gap = self.behind[side]
         self.cutoff = bool(car is not None and gap <= s.sensing.cutoff_range and self._speed(car) > self.v)
         self.target_index = self.index + side
+        self._hold_merging_traffic()
         self.sumo.vehicle.changeLane(AGENT, self.target_index, a.lane_change_time)
         self.change_cycles = round(a.lane_change_time / s.dt)
         self.started_change = True
         self.command = 0.0
+
+    def _hold_merging_traffic(self) -> None:
+        """Keep in their lanes, until the agent's change is done, the traffic cars that could merge into its
+        target lane beside it: those in the lanes on either side of the target within the built-in world's
+        conflict distance (2 x (car length + safe gap ahead), 90 ft).
+
+        The built-in world never lets two cars merge into one lane that close in one round. SUMO's cars
+        decide in the step the agent's change starts, before it shows in the target lane, so without this
+        a car two lanes over could start the same merge in the same step: a side collision no sensor of
+        the skill could have foreseen (the road-rage driver at SUMO seed 5104, docs/sumo.md)."""
+        s, vehicle = self.settings, self.sumo.vehicle
+        conflict, half = 2 * (s.car_length + s.agent.safe_gap_ahead), self.ring / 2
+        for car in vehicle.getIDList():
+            if car == AGENT or abs(vehicle.getLaneIndex(car) - self.target_index) != 1:
+                continue
+            if abs((self.position(car) - self.x + half) % self.ring - half) < conflict:
+                self.held.setdefault(car, vehicle.getLaneChangeMode(car))
+                vehicle.setLaneChangeMode(car, 0)  # no lane change of its own
+
+    def _release_held(self) -> None:
+        for car, mode in self.held.items():
+            self.sumo.vehicle.setLaneChangeMode(car, mode)
+        self.held.clear()
 
     def tally(self):
         """What ``icarus run`` and ``train`` report: every world's tally and the freeway's behaviour metrics."""
