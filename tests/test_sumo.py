@@ -183,8 +183,7 @@ def test_no_traffic_car_merges_beside_the_agent_while_it_changes_lanes(libsumo):
         agent.step()
         if world.started_change:
             changes += 1
-            target = vehicle.getLaneIndex("agent") if world.target_index is None else world.target_index
-            me, ring = world.position("agent"), world.ring
+            target, me, ring = world.target_index, world.position("agent"), world.ring
             # Within the conflict distance, 90 ft, when the change began; measured a step later, so 80 ft.
             beside = {car for car in vehicle.getIDList() if car != "agent"
                       and abs(vehicle.getLaneIndex(car) - target) == 1

@@ -73,6 +73,9 @@ def test_the_paper_protocol_on_sumo_end_to_end_on_a_pool_resumes_and_leaves_no_f
     assert all(r["collisions"] == "0" for r in rows if r["driver"] == "safe")
     runs = json.loads((out / "runs.json").read_text())
     assert all(r["job"]["world"] == "sumo" and r["inputs"]["sumo"] and r["inputs"]["sumo_setup"] for r in runs)
+    from icarus_lang.sumo.world import BEHAVIOUR  # runs saved by code with other rules are not reused
+
+    assert all(r["inputs"]["sumo_world"] == str(BEHAVIOUR) for r in runs)
     policies = json.loads((out / "policies.json").read_text())
     assert len(policies) == 2 * 3  # first and random at both densities and on section 3.5's skill
     report = json.loads((out / "claims.json").read_text())

@@ -29,10 +29,12 @@ def build_world(name: str, settings, seed: int):
 
 
 def world_inputs(name: str, settings) -> dict[str, str]:
-    """What a SUMO run depends on besides the package and settings: SUMO's version and what it is given."""
+    """What a SUMO run depends on besides the package and settings: SUMO's version, what it is given, and
+    the version of the world's own rules."""
     if name != "sumo":
         return {}
     from ..sumo import require_sumo
     from ..sumo.network import setup_digest
+    from ..sumo.world import BEHAVIOUR
 
-    return {"sumo": require_sumo()[1].__version__, "sumo_setup": setup_digest(settings)}
+    return {"sumo": require_sumo()[1].__version__, "sumo_setup": setup_digest(settings), "sumo_world": str(BEHAVIOUR)}

@@ -44,8 +44,8 @@ class SharshaSettings:
     # high density +0.59 -> +0.77, and a road-rage table's cutoffs 1.9x -> 6.3x the reckless
     # teenager's (one experiment of ten runs each; README, "What comes out").
     # 0.03 -> 0.003 rather than 0.1 -> 0.01, with state features: the region a joint search of the
-    # settings found at design seeds; at two design and two fresh seed sets it beat both fixed
-    # policies in more cells and named the driver from one high-density run more often
+    # settings found at design seeds; at two design sets, three fresh ones and one on SUMO it beat both
+    # fixed policies in more cells and named the driver from one high-density run more often
     # (docs/learning.md, "The learner's settings searched together").
     alpha: Schedule = field(default_factory=lambda: Schedule(0.03, 0.003, cycles=32_000))  #: learning rate, divided by the squared length of each frame's features (at least 1)
     # 0.95 with state features won more seeds at design seeds 500-504 (42 of 60 against 35) but not at

@@ -34,6 +34,9 @@ AGENT = "agent"
 MPH = 5280 / 3600  # ft/s per mph
 LEFT, RIGHT = 1, -1  # SUMO numbers lanes from the right: left is one index up
 TRACKED = 300.0  # ft: how far from the agent a car's place is followed, to see it overtake
+# Raised whenever this code changes what a seed gives (2: traffic kept from merging beside the agent's
+# lane change), so that an experiment does not reuse runs saved before (experiments/worlds.py).
+BEHAVIOUR = 2
 _live: list[SumoWorld] = []  # the one simulation libsumo holds
 
 
