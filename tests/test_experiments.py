@@ -406,3 +406,16 @@ def test_a_job_is_saved_as_the_plain_dict_saved_results_have_always_held():
     assert (fixed.to_json()["policy"], fixed.to_json()["reward"]) == ("first", "")
     assert (trained.name, fixed.name) == ("paper/low/safe/seed0", "policies/paper/low/first/seed0")
     assert Job.from_json(fixed.to_json()) == fixed and Job.from_json(trained.to_json()) == trained
+
+
+def test_saved_runs_are_run_again_when_the_worlds_rules_change(tmp_path, monkeypatch):
+    import icarus_lang.freeway.world as freeway_world
+
+    protocol = ProtocolSettings(drivers=("safe",), runs=1, cycles=200, window=100, densities=("low",),
+                                road_rage=False, fixed_policies=False)
+    first = run_jobs(protocol.jobs(), tmp_path, str(ROOT), workers=1)
+    assert first.ran == 1 and first.results[0]["inputs"]["freeway_world"] == str(freeway_world.BEHAVIOUR)
+    assert run_jobs(protocol.jobs(), tmp_path, str(ROOT), workers=1).reused == 1
+    monkeypatch.setattr(freeway_world, "BEHAVIOUR", freeway_world.BEHAVIOUR + 1)  # what a seed gives has changed
+    again = run_jobs(protocol.jobs(), tmp_path, str(ROOT), workers=1)
+    assert (again.ran, again.reused) == (1, 0)

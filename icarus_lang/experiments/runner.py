@@ -112,8 +112,10 @@ def inputs(job: Job, root: str = ".") -> dict[str, str]:
     """What a run depends on besides its job, so that a saved run is reused only while it is unchanged.
 
     The SHA-256 of the files it reads, of the settings in force (a new
-    default in the code counts, not only an edited config) and the
-    package's version.
+    default in the code counts, not only an edited config), the package's
+    version and the version of the world's rules (``BEHAVIOUR`` in
+    ``freeway/world.py`` and ``sumo/world.py``: other code is not
+    fingerprinted, so that a refactor keeps saved runs).
     """
     return _fingerprint(job, root, *job_settings(job, root))
 

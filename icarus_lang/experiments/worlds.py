@@ -29,10 +29,12 @@ def build_world(name: str, settings, seed: int):
 
 
 def world_inputs(name: str, settings) -> dict[str, str]:
-    """What a SUMO run depends on besides the package and settings: SUMO's version, what it is given, and
-    the version of the world's own rules."""
+    """What a run depends on besides the package and settings: the version of its world's own rules, and
+    on SUMO, SUMO's version and what it is given."""
     if name != "sumo":
-        return {}
+        from ..freeway.world import BEHAVIOUR as FREEWAY
+
+        return {"freeway_world": str(FREEWAY)}
     from ..sumo import require_sumo
     from ..sumo.network import setup_digest
     from ..sumo.world import BEHAVIOUR

@@ -28,6 +28,9 @@ from .traffic import idm_scalar
 from .vocabulary import ACTIONS, SENSORS, DrivingWorld
 
 LANE_NAMES = ("left", "center", "right")
+# Raised whenever this code (or the road's, the traffic's) changes what a seed gives, so that an
+# experiment does not reuse runs saved before (experiments/worlds.py). Settings are fingerprinted anyway.
+BEHAVIOUR = 1
 
 
 class IllegalAction(IcarusError):
