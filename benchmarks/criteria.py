@@ -1,0 +1,71 @@
+"""Issue 10's criteria for experiment folders, read from their claims.json as the README's table of
+every fresh set reads them: the paper's cells in which the trained policy beats every fixed policy,
+the drivers (per density) that do so in at least 9 seeds of 10, single-run identification, the
+claims that hold (with separate intervals), road rage against the reckless teenager, collisions.
+
+Run:  python benchmarks/criteria.py results/A [results/B ...] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+RATIO = re.compile(r"ratio ([\d.]+) \(bootstrap 95% ([\d.]+)-([\d.]+)\)")
+COLLISIONS = re.compile(r"(\d+) collisions")
+
+
+def criteria(report: dict) -> dict:
+    """The criteria of one experiment's report (the parsed claims.json)."""
+    paper = [c for c in report["policy_quality"] if c["study"] == "paper"]
+    claims = report["claims"]
+    held = [c for c in claims if c["holds"] is True]
+    identified = {density: found["accuracy"] for density, found in report["reliability"]["identification"].items()}
+    rage = next((c for c in claims if c["section"] == "3.5"), None)
+    ratio = RATIO.search(rage["evidence"]) if rage else None
+    collide = next((c for c in claims if "collision" in c["statement"]), None)
+    counted = COLLISIONS.search(collide["evidence"]) if collide else None
+    return {
+        "cells": sum(c["beats_all"] for c in paper), "cells_of": sum(c["seeds"] for c in paper),
+        "drivers_nine": sum(c["beats_all"] >= 0.9 * c["seeds"] for c in paper), "drivers": len(paper),
+        "identified": identified, "claims": len(held), "claims_of": len(claims),
+        "separated": sum(bool(c.get("separated")) for c in held),
+        "road_rage": tuple(float(g) for g in ratio.groups()) if ratio else None,
+        "collisions": int(counted.group(1)) if counted else None,
+    }
+
+
+def line(name: str, found: dict, markdown: bool = False) -> str:
+    ident = " / ".join(f"{found['identified'][d]:.0%}" for d in ("low", "high") if d in found["identified"])
+    rage = "-" if found["road_rage"] is None else "{:.3g}× ({:.3g}-{:.3g})".format(*found["road_rage"])
+    cells = [name, f"{found['cells']} of {found['cells_of']}", f"{found['drivers_nine']} of {found['drivers']}", ident,
+             f"{found['claims']} of {found['claims_of']} ({found['separated']})", rage,
+             "-" if found["collisions"] is None else str(found["collisions"])]
+    return "| " + " | ".join(cells) + " |" if markdown else "  ".join(cells)
+
+
+HEADER = ("folder", "paper cells beating both", "drivers at >= 9 of 10", "identified, low / high",
+          "claims (separate intervals)", "road rage / reckless cutoffs (bootstrap 95%)", "collisions")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folders", nargs="+", type=Path, help="icarus experiment --out folders")
+    parser.add_argument("--markdown", action="store_true", help="a markdown table")
+    args = parser.parse_args()
+    if args.markdown:
+        print("| " + " | ".join(HEADER) + " |")
+        print("|" + "---|" * len(HEADER))
+    for folder in args.folders:
+        try:
+            report = json.loads((folder / "claims.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError) as error:
+            sys.exit(f"{folder}: no readable claims.json ({error})")
+        print(line(str(folder), criteria(report), args.markdown))
+
+
+if __name__ == "__main__":
+    main()
