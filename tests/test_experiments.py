@@ -419,3 +419,24 @@ def test_saved_runs_are_run_again_when_the_worlds_rules_change(tmp_path, monkeyp
     monkeypatch.setattr(freeway_world, "BEHAVIOUR", freeway_world.BEHAVIOUR + 1)  # what a seed gives has changed
     again = run_jobs(protocol.jobs(), tmp_path, str(ROOT), workers=1)
     assert (again.ran, again.reused) == (1, 0)
+
+
+def test_the_stopwatch_counts_the_cpu_of_finished_workers(tmp_path):
+    import re
+    from concurrent.futures import ProcessPoolExecutor
+
+    from icarus_lang.cli.progress import Stopwatch
+
+    watch = Stopwatch()
+    with ProcessPoolExecutor(max_workers=2) as pool:  # work done only in children, counted once they end
+        list(pool.map(_spin, [0.3, 0.3]))
+    wall, cpu = map(float, re.fullmatch(r"([\d.,]+) s \(CPU ([\d,]+) s\)", watch.text()).groups())
+    assert wall > 0 and cpu >= 0.5  # two workers, 0.3 s of CPU each; rounded to the second
+
+
+def _spin(seconds: float) -> None:
+    import time
+
+    end = time.process_time() + seconds
+    while time.process_time() < end:
+        pass

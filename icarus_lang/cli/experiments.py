@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import click
@@ -13,7 +12,7 @@ from icarus_lang.world_loader import SHIPPED
 
 from .app import abort, console, main, warn, warn_exploration
 from .gym import gym_options
-from .progress import counting_runs, progress
+from .progress import Stopwatch, counting_runs, progress
 from .user_world import is_freeway, world_option
 
 
@@ -113,15 +112,15 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
     with progress() as shown:
         label = "experiment" if protocol.world == "freeway" else f"experiment in {protocol.world}"
         task = shown.add_task(label, total=len(jobs), rate="", unit="run")
-        started = time.perf_counter()
-        on_done = counting_runs(shown, task, started)
+        watch = Stopwatch()
+        on_done = counting_runs(shown, task, watch.started)
 
         from icarus_lang.experiments.runner import result_path
 
         already = sum(1 for job in jobs if result_path(out, job).exists())
         shown.update(task, completed=already)
         outcome = run_jobs(jobs, out, ".", workers, backend, address, on_done)
-    elapsed = time.perf_counter() - started
+    elapsed = watch.text()
     report = write_report(outcome, protocol, out)
     console.print(display.summary_table(report.summary))
     console.print(tables.claims_table(report))
@@ -129,7 +128,7 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
         console.print(tables.quality_table(report))
     for table in tables.reliability_tables(report):
         console.print(table)
-    console.print(f"{outcome.ran} runs made in {elapsed:,.1f} s, {outcome.reused} reused; results, "
+    console.print(f"{outcome.ran} runs made in {elapsed}, {outcome.reused} reused; results, "
                   f"figures ({len(report.figures)}) and claims in [bold]{escape(str(out))}/[/]", highlight=False)
     if outcome.failures:
         abort(f"{len(outcome.failures)} runs failed (listed in {out / 'failures.json'}); "

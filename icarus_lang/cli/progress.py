@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import time
 
@@ -18,6 +19,24 @@ def interrupts_between_cycles():
         yield interrupted
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+class Stopwatch:
+    """Wall time and CPU time since it started; the CPU time counts this process and its children that have
+    ended (a local pool's workers, once the pool is shut down), not a Ray cluster's. CPU time drifts less
+    than wall time on a shared machine."""
+
+    def __init__(self):
+        self.started, self._cpu = time.perf_counter(), self._cpu_now()
+
+    @staticmethod
+    def _cpu_now() -> float:
+        t = os.times()
+        return t.user + t.system + t.children_user + t.children_system
+
+    def text(self) -> str:
+        """``225.0 s (CPU 448 s)``."""
+        return f"{time.perf_counter() - self.started:,.1f} s (CPU {self._cpu_now() - self._cpu:,.0f} s)"
 
 
 def counting_runs(shown, task, started: float):

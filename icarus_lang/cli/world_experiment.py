@@ -7,14 +7,13 @@ on a local process pool (``experiments/any_world.py``); the report is
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import click
 from rich.markup import escape
 
 from .app import abort, console, warn_exploration
-from .progress import counting_runs, progress
+from .progress import Stopwatch, counting_runs, progress
 
 FREEWAY_ONLY = ("drivers", "densities", "road_rage", "address")
 
@@ -69,17 +68,17 @@ def world_experiment(plan: Path | None, world: str, env_id: str | None, binding_
     out = Path(out_dir)
     if ctx.get_parameter_source("out_dir") is click.core.ParameterSource.DEFAULT:
         out = Path("results") / plan.stem
-    started = time.perf_counter()
+    watch = Stopwatch()
     with progress() as shown:
         task = shown.add_task(f"experiment in {label}", total=len(jobs), rate="", unit="run")
         shown.update(task, completed=sum(1 for job in jobs if result_path(out, job).exists()))
-        on_done = counting_runs(shown, task, started)
+        on_done = counting_runs(shown, task, watch.started)
 
         outcome = run_world_jobs(jobs, out, ".", workers, on_done)
     report = write_world_report(outcome.results, out)
     for table in world_tables(report, window):
         console.print(table)
-    console.print(f"{outcome.ran} runs made in {time.perf_counter() - started:,.1f} s, {outcome.reused} reused; "
+    console.print(f"{outcome.ran} runs made in {watch.text()}, {outcome.reused} reused; "
                   f"runs.csv, summary.json and each run in [bold]{escape(str(out))}/[/]", highlight=False)
     if outcome.failures:
         abort(f"{len(outcome.failures)} runs failed; rerun the same command to retry them")
