@@ -2,7 +2,7 @@
 
 Trains every (learner, driver, density, seed) run, one at a time, saving each
 to <out>/runs/<learner>/<density>/<driver>/seed<N>-<cycles>.json as it ends (a rerun
-skips the runs saved), then writes <out>/<learner>/runs.csv (an experiment's
+skips the runs saved, SHARSHA's while its learner settings are the same), then writes <out>/<learner>/runs.csv (an experiment's
 columns, which the outside checkers claims.py and separability.py read: `claims.py <out>/dqn-default`),
 <out>/baselines.csv, <out>/table.md and <out>/curves-<density>.png.
 DQN and PPO need the [baselines] extra.
@@ -10,6 +10,7 @@ DQN and PPO need the [baselines] extra.
     python benchmarks/baselines.py --densities low --seeds 3000-3002             # the README's table
     python benchmarks/baselines.py --cycles 320000 --densities low,high           # 10x the paper's budget
     python benchmarks/baselines.py --cycles 400 --window 200 --drivers safe       # a smoke test, seconds
+    python benchmarks/baselines.py --learners sharsha --config benchmarks/learner-variants/previous-default.toml
 """
 
 from __future__ import annotations
@@ -22,10 +23,12 @@ from pathlib import Path
 
 from run_options import check_tables  # benchmarks/, the script's folder, is on the path
 
+from icarus_lang.errors import IcarusError
 from icarus_lang.experiments.baseline_report import write_report
 from icarus_lang.experiments.baselines import FLAT, LEARNERS, BaselineJob, ExtraMissing, flat_modules, run
 from icarus_lang.experiments.protocol import PAPER_DRIVERS
 from icarus_lang.models import write_atomically
+from icarus_lang.settings import load_settings
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -47,7 +50,7 @@ def jobs(args) -> list[BaselineJob]:
                 for learner in args.learners:
                     for hyper in (args.hyperparameters if learner in FLAT else ["default"]):
                         made.append(BaselineJob(learner, driver, density, seed, args.cycles, args.window, hyper,
-                                                plan=args.plan, block=args.block))
+                                                plan=args.plan, block=args.block, config=args.config))
     return made
 
 
@@ -63,6 +66,7 @@ def parse(argv: list[str] | None):
     parser.add_argument("--hyperparameters", default="default", help="the flat learners': default, tuned or both")
     parser.add_argument("--plan", default="plans/drive.icarus",
                         help="SHARSHA's skill (the road-rage driver's is plans/drive-flexible.icarus, paper 3.5)")
+    parser.add_argument("--config", default="", help="a TOML file's [learner] settings for SHARSHA (default: the defaults)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "baselines", help="results folder")
     parser.add_argument("--report-only", action="store_true", help="only write the report from the runs saved")
     args = parser.parse_args(argv)
@@ -78,6 +82,11 @@ def parse(argv: list[str] | None):
     check_tables(parser, args.drivers)
     if not (ROOT / args.plan).is_file():
         parser.error(f"--plan: no file {args.plan}")
+    if args.config:
+        try:
+            load_settings(ROOT / args.config, ("learner",))
+        except IcarusError as error:
+            parser.error(f"--config: {error}")
     if args.cycles < 1 or not 0 < args.window or args.block < 1:
         parser.error("--cycles, --window and --block must be positive")
     return args
@@ -96,8 +105,11 @@ def main(argv: list[str] | None = None) -> int:
     for number, job in enumerate(todo, 1):
         saved = args.out / "runs" / f"{job.name}-{job.cycles}.json"
         if saved.is_file():
-            results.append(json.loads(saved.read_text()))
-            continue
+            found = json.loads(saved.read_text())
+            # SHARSHA's runs saved with other learner settings (another default, an edited --config) are stale.
+            if found.get("learner_settings") == job.learner_settings(ROOT) or args.report_only:
+                results.append(found)
+                continue
         if args.report_only:
             continue
         started = time.perf_counter()

@@ -115,3 +115,29 @@ def test_without_the_extra_the_command_says_how_to_install_it(tmp_path):
     assert done.returncode == 2
     assert "[baselines] extra" in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_sharshas_runs_are_made_again_with_other_learner_settings_and_named_by_a_config(tmp_path):
+    config = tmp_path / "slow.toml"
+    config.write_text("[learner]\nalpha = { start = 0.01, end = 0.001, cycles = 32000 }\n")
+    command = [sys.executable, str(SCRIPT), "--learners", "sharsha", "--drivers", "safe", "--densities", "low",
+               "--seeds", "7", "--cycles", "300", "--window", "200", "--block", "100", "--out", str(tmp_path / "out")]
+    first = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    saved = tmp_path / "out" / "runs" / "sharsha" / "low" / "safe" / "seed7-300.json"
+    assert json.loads(saved.read_text())["learner_settings"]["alpha"]["start"] == 0.03  # today's default
+    again = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and "[1/1]" not in again.stderr  # the same settings: reused
+    data = json.loads(saved.read_text())
+    data["learner_settings"]["alpha"]["start"] = 0.1  # as if saved under another default
+    saved.write_text(json.dumps(data))
+    stale = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert stale.returncode == 0 and "[1/1]" in stale.stderr  # made again
+    configured = subprocess.run([*command, "--config", str(config)], capture_output=True, text=True, timeout=300)
+    assert configured.returncode == 0, configured.stderr
+    run = tmp_path / "out" / "runs" / "sharsha-slow" / "low" / "safe" / "seed7-300.json"
+    assert json.loads(run.read_text())["learner_settings"]["alpha"]["start"] == 0.01
+    assert (tmp_path / "out" / "sharsha-slow" / "runs.csv").is_file()  # its own learner in the report
+    bad = subprocess.run([*command, "--config", str(tmp_path / "missing.toml")], capture_output=True, text=True,
+                         timeout=300)
+    assert bad.returncode == 2 and "--config" in bad.stderr

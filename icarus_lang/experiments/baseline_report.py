@@ -24,7 +24,9 @@ BASELINE_FIELDS = ("learner", "hyperparameters", "density", "driver", "seed", "c
 def label(result: dict) -> str:
     """The learner as the table and the figure name it: sharsha, or dqn/ppo with its hyperparameter set."""
     job = result["job"]
-    return job["learner"] if job["learner"] == "sharsha" else f"{job['learner']}-{job['hyperparameters']}"
+    if job["learner"] == "sharsha":  # with a --config, its settings' file stem
+        return f"sharsha-{Path(job['config']).stem}" if job.get("config") else "sharsha"
+    return f"{job['learner']}-{job['hyperparameters']}"
 
 
 def baselines_csv(results: list[dict]) -> str:

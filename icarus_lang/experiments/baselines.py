@@ -62,6 +62,7 @@ class BaselineJob:
     plan: str = "plans/drive.icarus"  #: SHARSHA's skill
     rewards: str = "rewards"  #: folder of reward tables
     block: int = 1_000  #: cycles per point of the learning curve
+    config: str = ""  #: SHARSHA's [learner] settings, a TOML file ("": the defaults)
 
     @property
     def name(self) -> str:
@@ -70,7 +71,16 @@ class BaselineJob:
             tag = f"{self.learner}-{self.hyperparameters}"
         else:  # another skill's runs are other runs
             tag = "sharsha" if self.plan == "plans/drive.icarus" else f"sharsha-{Path(self.plan).stem}"
+            tag += f"-{Path(self.config).stem}" if self.config else ""
         return f"{tag}/{self.density}/{self.driver}/seed{self.seed}"
+
+    def learner_settings(self, base: Path) -> dict | None:
+        """SHARSHA's settings as JSON (a saved run is reused only while they are the same); None for DQN and PPO."""
+        if self.learner != "sharsha":
+            return None
+        from ..config import as_json
+
+        return as_json(sharsha_settings(self, base))
 
 
 @dataclass
@@ -133,14 +143,19 @@ def run(job: BaselineJob, root: str | Path = ".", progress: Callable[[int], None
         _run_sharsha(job, base, reward, recording, progress)
     else:
         _run_flat(job, reward, recording, progress)
-    return result(job, recording, time.perf_counter() - started)
+    return {**result(job, recording, time.perf_counter() - started), "learner_settings": job.learner_settings(base)}
+
+
+def sharsha_settings(job: BaselineJob, base: Path):
+    from ..settings import load_settings
+
+    return load_settings(base / job.config if job.config else None, ("learner",)).learner
 
 
 def _run_sharsha(job, base: Path, reward, recording: Recording, progress) -> None:
     from ..freeway.train import Training
-    from ..settings import load_settings
 
-    drive = Training(base / job.plan, reward=reward, freeway=_settings(job.density), learner=load_settings(None).learner,
+    drive = Training(base / job.plan, reward=reward, freeway=_settings(job.density), learner=sharsha_settings(job, base),
                      seed=job.seed, cycles=job.cycles, window=recording.window, diagnostics=None).drive
     for cycle in range(1, job.cycles + 1):
         features = drive.step().features
@@ -227,7 +242,7 @@ def result(job: BaselineJob, recording: Recording, seconds: float) -> dict:
         "job": {"study": "paper", "learner": job.learner, "hyperparameters": job.hyperparameters,
                 "density": job.density, "driver": job.driver, "seed": job.seed, "cycles": job.cycles,
                 "window": window, "plan": job.plan if job.learner == "sharsha" else "",
-                "reward": f"{job.rewards}/{job.driver}.toml"},
+                "reward": f"{job.rewards}/{job.driver}.toml", "config": job.config},
         "metrics": metrics,
         "window_reward": final,
         "reward_mean": recording.reward_sum / max(recording.cycle, 1),
