@@ -2,8 +2,9 @@
 
 Trains every (learner, driver, density, seed) run, one at a time, saving each
 to <out>/runs/<learner>/<density>/<driver>/seed<N>-<cycles>.json as it ends (a rerun
-skips the runs saved, SHARSHA's while its learner settings are the same), then writes <out>/<learner>/runs.csv (an experiment's
-columns, which the outside checkers claims.py and separability.py read: `claims.py <out>/dqn-default`),
+skips the runs saved, SHARSHA's while its learner settings are the same), then
+writes <out>/<learner>/runs.csv (an experiment's columns, which the outside
+checkers claims.py and separability.py read: `claims.py <out>/dqn-default`),
 <out>/baselines.csv, <out>/table.md and <out>/curves-<density>.png.
 DQN and PPO need the [baselines] extra.
 
