@@ -147,8 +147,10 @@ def _learner(job: WorldJob):
 
 def inputs(job: WorldJob, root: str = ".") -> dict[str, str]:
     """The SHA-256 of what a run reads (plan, table, config, binding, the world's module), of the learner
-    settings in force and the package's version: a saved run is reused only while they are unchanged."""
+    settings in force, the package's version and the learner's rules' version: a saved run is reused only
+    while they are unchanged."""
     from .. import __version__
+    from ..learning.sharsha import BEHAVIOUR as LEARNER_BEHAVIOUR
     from ..models import file_sha256
 
     files = {"plan": job.plan, "reward": job.reward, "config": job.config, "binding": job.binding,
@@ -157,6 +159,7 @@ def inputs(job: WorldJob, root: str = ".") -> dict[str, str]:
     text = json.dumps(dataclasses.asdict(_learner(job)), sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__
+    found["learner_behaviour"] = str(LEARNER_BEHAVIOUR)  # the learner's rules (learning/sharsha.py)
     return found
 
 

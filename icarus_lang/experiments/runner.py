@@ -113,15 +113,17 @@ def inputs(job: Job, root: str = ".") -> dict[str, str]:
 
     The SHA-256 of the files it reads, of the settings in force (a new
     default in the code counts, not only an edited config), the package's
-    version and the version of the world's rules (``BEHAVIOUR`` in
-    ``freeway/world.py`` and ``sumo/world.py``: other code is not
-    fingerprinted, so that a refactor keeps saved runs).
+    version and the versions of the learner's and the world's rules
+    (``BEHAVIOUR`` in ``learning/sharsha.py``, ``freeway/world.py`` and
+    ``sumo/world.py``: other code is not fingerprinted, so that a refactor
+    keeps saved runs).
     """
     return _fingerprint(job, root, *job_settings(job, root))
 
 
 def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     from .. import __version__
+    from ..learning.sharsha import BEHAVIOUR as LEARNER_BEHAVIOUR
     from ..models import file_sha256
     from .worlds import world_inputs
 
@@ -131,6 +133,7 @@ def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     text = json.dumps({"freeway": as_json(settings), "learner": as_json(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
     found["version"] = __version__
+    found["learner_behaviour"] = str(LEARNER_BEHAVIOUR)
     return {**found, **world_inputs(job.world, settings)}
 
 

@@ -41,6 +41,10 @@ from .running import RunningMoments
 from .settings import SharshaSettings
 from .values import Encoder, Encoding, ValueFunction, bin_edges
 
+# Raised whenever this code changes what a run learns with the same settings and seed, so that an
+# experiment does not reuse runs saved before (experiments/runner.py; settings are fingerprinted anyway).
+BEHAVIOUR = 1
+
 # Fold the decay factor into the traces, and restart the accumulator, once the factor is this
 # small: the accumulator must stay of the size of its increments, or (A - A_last) loses them
 # to rounding (at 1e-20 it loses everything). Every ~15 cycles at gamma lambda = 0.63.
