@@ -13,7 +13,7 @@ import numpy as np
 
 from . import kernels
 from .params import MOBIL, MPH, FreewaySettings
-from .traffic import Moves, RoadLayout, candidate_moves, resolve_conflicts
+from .traffic import Moves, RoadLayout, candidate_moves, conflict_gap, resolve_conflicts
 
 
 class Road:
@@ -48,7 +48,7 @@ class Road:
         self._moves: Moves | None = None  # the traffic's possible lane changes, until a car changes lane
         self._idm = kernels.idm_constants(s.idm)
         self._accel, self._dx = np.zeros(n + 2), np.zeros(n)
-        self._mobil_gap = 2 * (s.car_length + s.agent.safe_gap_ahead)
+        self._mobil_gap = conflict_gap(s)
 
     def set_scene(self, cars: list[tuple[int, float, float]], desired: list[float] | None) -> None:
         """Put the traffic where a scene says: (lane, position ft, speed mph), desired speeds in mph."""

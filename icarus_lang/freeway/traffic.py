@@ -216,6 +216,11 @@ def mobil_candidates(x, v, v0, accel, layout: RoadLayout, traffic: int, moves: M
     return list(zip(incentive[go].tolist(), i[go].tolist(), t[go].tolist()))
 
 
+def conflict_gap(settings) -> float:
+    """How close two merges into one lane may not come in one round (ft): two cars' lengths and safe gaps."""
+    return 2 * (settings.car_length + settings.agent.safe_gap_ahead)
+
+
 def resolve_conflicts(candidates: list[tuple[float, int, int]], x, length: float,
                       conflict: float) -> list[tuple[int, int]]:
     """The lane changes made, as (car, new lane), from MOBIL's (incentive, car, new lane) candidates.

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import IcarusError
 from ..freeway import features
 from ..freeway.params import FreewaySettings
-from ..freeway.traffic import idm_scalar
+from ..freeway.traffic import conflict_gap, idm_scalar
 from ..freeway.vocabulary import ACTIONS, SENSORS, DrivingWorld
 from ..freeway.world import IllegalAction
 from . import require_sumo
@@ -174,9 +174,9 @@ class SumoWorld(DrivingWorld):
 
         Followed from cycle to cycle while within ``TRACKED`` ft: SUMO names a car alongside neither a
         leader nor a follower, so the neighbours alone would miss the moment it passes."""
-        L, before = self.ring, self.relative
+        before = self.relative
         cars = set(before) | {car for table in (self.ahead, self.behind) for car, _ in table.values() if car}
-        now = {car: (self.position(car) - self.x + L / 2) % L - L / 2 for car in cars}
+        now = {car: self._offset(car) for car in cars}
         self.relative = {car: rel for car, rel in now.items() if abs(rel) <= TRACKED}
         return sum(1 for car, rel in now.items() if car in before and before[car] < 0 <= rel)
 
@@ -227,9 +227,13 @@ class SumoWorld(DrivingWorld):
     def _gap(self, neighbour):
         return None if neighbour is None or neighbour[0] is None else neighbour[1]
 
+    def _offset(self, car: str) -> float:
+        """How far ``car``'s front is ahead of the agent's (ft; behind: negative), the shorter way round the ring."""
+        half = self.ring / 2
+        return (self.position(car) - self.x + half) % self.ring - half
+
     def sense_distance(self, car: str):
-        L = self.ring
-        rel = (self.position(car) - self.x + L / 2) % L - L / 2
+        rel = self._offset(car)
         return math.copysign(max(abs(rel) - self.settings.car_length, 0.0), rel)
 
     def _speed(self, car: str) -> float:
@@ -323,18 +327,17 @@ class SumoWorld(DrivingWorld):
     def _hold_merging_traffic(self) -> None:
         """Keep in their lanes, until the agent's change is done, the traffic cars that could merge into its
         target lane beside it: those in the lanes on either side of the target within the built-in world's
-        conflict distance (2 x (car length + safe gap ahead), 90 ft).
+        conflict distance (``conflict_gap``, 90 ft).
 
         The built-in world never lets two cars merge into one lane that close in one round. SUMO's cars
         decide in the step the agent's change starts, before it shows in the target lane, so without this
         a car two lanes over could start the same merge in the same step: a side collision no sensor of
         the skill could have foreseen (the road-rage driver at SUMO seed 5104, docs/sumo.md)."""
-        s, vehicle = self.settings, self.sumo.vehicle
-        conflict, half = 2 * (s.car_length + s.agent.safe_gap_ahead), self.ring / 2
+        vehicle, conflict = self.sumo.vehicle, conflict_gap(self.settings)
         for car in vehicle.getIDList():
             if car == AGENT or abs(vehicle.getLaneIndex(car) - self.target_index) != 1:
                 continue
-            if abs((self.position(car) - self.x + half) % self.ring - half) < conflict:
+            if abs(self._offset(car)) < conflict:
                 self.held.setdefault(car, vehicle.getLaneChangeMode(car))
                 vehicle.setLaneChangeMode(car, 0)  # no lane change of its own
 
