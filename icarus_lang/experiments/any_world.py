@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..errors import IcarusError
 from .policies import window_reward
-from .runner import Outcome, recording, run_local, split_saved
+from .runner import Outcome, code_inputs, recording, run_local, split_saved
 
 
 @dataclass(frozen=True)
@@ -149,18 +149,15 @@ def inputs(job: WorldJob, root: str = ".") -> dict[str, str]:
     """The SHA-256 of what a run reads (plan, table, config, binding, the world's module), of the learner
     settings in force, the package's version and the learner's rules' version: a saved run is reused only
     while they are unchanged."""
-    from .. import __version__
-    from ..learning.sharsha import BEHAVIOUR as LEARNER_BEHAVIOUR
+    from ..config import as_json
     from ..models import file_sha256
 
     files = {"plan": job.plan, "reward": job.reward, "config": job.config, "binding": job.binding,
              "world": _module_file(job.world)}
     found = {name: file_sha256(Path(root) / path) for name, path in files.items() if path}
-    text = json.dumps(dataclasses.asdict(_learner(job)), sort_keys=True)
+    text = json.dumps(as_json(_learner(job)), sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
-    found["version"] = __version__
-    found["learner_behaviour"] = str(LEARNER_BEHAVIOUR)  # the learner's rules (learning/sharsha.py)
-    return found
+    return {**found, **code_inputs()}
 
 
 def _module_file(spec: str) -> str:

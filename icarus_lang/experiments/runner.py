@@ -121,9 +121,15 @@ def inputs(job: Job, root: str = ".") -> dict[str, str]:
     return _fingerprint(job, root, *job_settings(job, root))
 
 
-def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
+def code_inputs() -> dict[str, str]:
+    """What every run's fingerprint holds of the code: the package's version and the learner's rules'."""
     from .. import __version__
     from ..learning.sharsha import BEHAVIOUR as LEARNER_BEHAVIOUR
+
+    return {"version": __version__, "learner_behaviour": str(LEARNER_BEHAVIOUR)}
+
+
+def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     from ..models import file_sha256
     from .worlds import world_inputs
 
@@ -132,9 +138,7 @@ def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
     found = {name: file_sha256(base / path) for name, path in files.items() if path}
     text = json.dumps({"freeway": as_json(settings), "learner": as_json(learner)}, sort_keys=True)
     found["settings"] = hashlib.sha256(text.encode()).hexdigest()
-    found["version"] = __version__
-    found["learner_behaviour"] = str(LEARNER_BEHAVIOUR)
-    return {**found, **world_inputs(job.world, settings)}
+    return {**found, **code_inputs(), **world_inputs(job.world, settings)}
 
 
 @dataclass
