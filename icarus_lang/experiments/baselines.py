@@ -24,6 +24,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..config import as_json
+
 LEARNERS = ("sharsha", "dqn", "ppo")
 FLAT = ("dqn", "ppo")
 HYPERPARAMETERS = ("default", "tuned")
@@ -76,11 +78,7 @@ class BaselineJob:
 
     def learner_settings(self, base: Path) -> dict | None:
         """SHARSHA's settings as JSON (a saved run is reused only while they are the same); None for DQN and PPO."""
-        if self.learner != "sharsha":
-            return None
-        from ..config import as_json
-
-        return as_json(sharsha_settings(self, base))
+        return as_json(sharsha_settings(self, base)) if self.learner == "sharsha" else None
 
 
 @dataclass
@@ -140,10 +138,13 @@ def run(job: BaselineJob, root: str | Path = ".", progress: Callable[[int], None
     recording = Recording(job.cycles, min(job.window, job.cycles), job.block)
     started = time.perf_counter()
     if job.learner == "sharsha":
-        _run_sharsha(job, base, reward, recording, progress)
+        learner = sharsha_settings(job, base)
+        _run_sharsha(job, base, reward, recording, progress, learner)
+        settings = as_json(learner)
     else:
         _run_flat(job, reward, recording, progress)
-    return {**result(job, recording, time.perf_counter() - started), "learner_settings": job.learner_settings(base)}
+        settings = None
+    return {**result(job, recording, time.perf_counter() - started), "learner_settings": settings}
 
 
 def sharsha_settings(job: BaselineJob, base: Path):
@@ -152,10 +153,10 @@ def sharsha_settings(job: BaselineJob, base: Path):
     return load_settings(base / job.config if job.config else None, ("learner",)).learner
 
 
-def _run_sharsha(job, base: Path, reward, recording: Recording, progress) -> None:
+def _run_sharsha(job, base: Path, reward, recording: Recording, progress, learner) -> None:
     from ..freeway.train import Training
 
-    drive = Training(base / job.plan, reward=reward, freeway=_settings(job.density), learner=sharsha_settings(job, base),
+    drive = Training(base / job.plan, reward=reward, freeway=_settings(job.density), learner=learner,
                      seed=job.seed, cycles=job.cycles, window=recording.window, diagnostics=None).drive
     for cycle in range(1, job.cycles + 1):
         features = drive.step().features
