@@ -14,7 +14,8 @@ import re
 import sys
 from pathlib import Path
 
-RATIO = re.compile(r"ratio ([\d.]+) \(bootstrap 95% ([\d.]+)-([\d.]+)\)")
+NUMBER = r"(inf|\d+(?:\.\d+)?(?:e[+-]\d+)?)"  # as the claim writes a ratio (``:.3g``): 1.05, 1.2e+03, inf
+RATIO = re.compile(rf"ratio {NUMBER}(?: \(bootstrap 95% {NUMBER}-{NUMBER}\))?")
 COLLISIONS = re.compile(r"(\d+) collisions")
 
 
@@ -33,14 +34,16 @@ def criteria(report: dict) -> dict:
         "drivers_nine": sum(c["beats_all"] >= 0.9 * c["seeds"] for c in paper), "drivers": len(paper),
         "identified": identified, "claims": len(held), "claims_of": len(claims),
         "separated": sum(bool(c.get("separated")) for c in held),
-        "road_rage": tuple(float(g) for g in ratio.groups()) if ratio else None,
+        "road_rage": tuple(None if g is None else float(g) for g in ratio.groups()) if ratio else None,
         "collisions": int(counted.group(1)) if counted else None,
     }
 
 
 def line(name: str, found: dict, markdown: bool = False) -> str:
     ident = " / ".join(f"{found['identified'][d]:.0%}" for d in ("low", "high") if d in found["identified"])
-    rage = "-" if found["road_rage"] is None else "{:.3g}× ({:.3g}-{:.3g})".format(*found["road_rage"])
+    rage = "-" if found["road_rage"] is None else f"{found['road_rage'][0]:.3g}×"
+    if found["road_rage"] is not None and found["road_rage"][1] is not None:
+        rage += " ({:.3g}-{:.3g})".format(*found["road_rage"][1:])
     cells = [name, f"{found['cells']} of {found['cells_of']}", f"{found['drivers_nine']} of {found['drivers']}", ident,
              f"{found['claims']} of {found['claims_of']} ({found['separated']})", rage,
              "-" if found["collisions"] is None else str(found["collisions"])]

@@ -4,6 +4,7 @@ whose counts are known by construction, and on one a real small experiment wrote
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -42,6 +43,14 @@ def test_the_criteria_count_the_paper_cells_the_claims_held_and_read_road_rage()
     assert found["road_rage"] == (1.05, 0.595, 1.75) and found["collisions"] == 3
 
 
+def test_road_rage_is_read_as_the_claim_writes_it_infinite_large_or_without_an_interval():
+    for evidence, read in (("ratio inf (bootstrap 95% inf-inf)", (float("inf"),) * 3),
+                           ("ratio 1.2e+03 (bootstrap 95% 40.5-2e+03)", (1200.0, 40.5, 2000.0)),
+                           ("ratio 0", (0.0, None, None))):
+        report = {**REPORT, "claims": [claim("3.5", "road rage", False, f"cutoffs: road rage 0 ± 0; {evidence}")]}
+        assert criteria(report)["road_rage"] == read, evidence
+
+
 def test_the_command_reads_a_small_experiments_folder(tmp_path):
     from test_cli import icarus
 
@@ -56,6 +65,7 @@ def test_the_command_reads_a_small_experiments_folder(tmp_path):
     row = done.stdout.splitlines()[2]
     paper = [c for c in report["policy_quality"] if c["study"] == "paper"]
     assert f"| {sum(c['beats_all'] for c in paper)} of {2 * len(paper)} |" in row
+    assert re.search(r"\| ([\d.]+|inf)× \(([\d.]+|inf)-([\d.]+|inf)\) \|", row), row  # road rage read from the claim's wording
     missing = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "criteria.py"), str(tmp_path / "none")],
                              capture_output=True, text=True, timeout=60)
     assert missing.returncode != 0 and "no readable claims.json" in missing.stderr
