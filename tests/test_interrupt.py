@@ -83,6 +83,30 @@ def test_ctrl_c_on_a_local_pool_drops_the_queued_runs_at_once_and_keeps_only_fin
     assert not [pid for pid in workers if alive(pid)]
 
 
+def _hold_a_temporary_folder(job, root):
+    """A run that holds a temporary folder until it is stopped, as a SUMO world's start holds its files."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="icarus-held-", dir=root):
+        Path(root, "started").write_text("")
+        time.sleep(60)
+
+
+@linux_only
+def test_a_pool_worker_stopped_mid_run_exits_at_once_and_its_with_blocks_clean_up(tmp_path):
+    from concurrent.futures import ProcessPoolExecutor
+
+    from icarus_lang.experiments.runner import _guarded, _stop, _worker_start
+
+    pool = ProcessPoolExecutor(max_workers=2, initializer=_worker_start, initargs=(os.getpid(),))
+    pool.submit(_guarded, None, str(tmp_path), _hold_a_temporary_folder)
+    wait_for(lambda: (tmp_path / "started").exists() and list(tmp_path.glob("icarus-held-*")), 30, "the run's folder")
+    stopping = time.monotonic()
+    _stop(pool)  # one worker in the run, the other idle: both terminated
+    assert time.monotonic() - stopping < 3.0  # each exited on SIGTERM, neither waited for the 5 s kill
+    assert not list(tmp_path.glob("icarus-held-*"))
+
+
 @linux_only
 def test_kill_9_of_an_experiment_leaves_no_pool_worker_behind(tmp_path):
     process = start(*experiment_args(tmp_path / "killed", 4))

@@ -117,11 +117,13 @@ def test_ctrl_c_stops_a_sumo_experiment_on_a_pool_at_once_keeping_whole_runs(tmp
 
     from test_interrupt import alive, children, environment, wait_for
 
-    out = tmp_path / "stopped"
+    out, temporary = tmp_path / "stopped", tmp_path / "tmp"
+    temporary.mkdir()
     process = subprocess.Popen([icarus_command(), "experiment", "--world", "sumo", "--drivers", "safe", "--runs", "20",
                                 "--cycles", "3000", "--window", "100", "--densities", "low", "--no-road-rage",
                                 "--no-fixed-policies", "--workers", "2", "--out", str(out)], cwd=ROOT,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=environment())
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=environment(TMPDIR=str(temporary)))
     wait_for(lambda: list((out / "runs").rglob("*.json")), 60, "a first finished run")
     workers = children(process.pid)
     started = time.monotonic()
@@ -132,3 +134,4 @@ def test_ctrl_c_stops_a_sumo_experiment_on_a_pool_at_once_keeping_whole_runs(tmp
     kept = list((out / "runs").rglob("*.json"))
     assert 0 < len(kept) < 20 and all(json.loads(p.read_text())["metrics"]["cycles"] == 100 for p in kept)
     wait_for(lambda: not [pid for pid in workers if alive(pid)], 5, "the pool workers to exit")
+    assert not list(temporary.glob("icarus-sumo-*"))  # a worker stopped while SUMO read its files removed them

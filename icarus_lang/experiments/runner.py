@@ -262,9 +262,25 @@ def run_local(pending: list, root: str, workers: int | None, finish, run=None) -
     pool.shutdown()
 
 
+class _Terminated(BaseException):
+    """SIGTERM in a pool worker, raised in the run under way: its ``with`` blocks clean up on the way out
+    (a SUMO world's temporary files, while netconvert and SUMO read them), then the worker exits."""
+
+
+_running = False  # in a pool worker: a run is under way
+
+
+def _on_terminate(signum, frame) -> None:
+    if _running:
+        raise _Terminated
+    os._exit(128 + signum)
+
+
 def _worker_start(parent: int) -> None:
-    """In each pool worker: leave Ctrl-C to the parent, and exit as soon as the parent is gone."""
+    """In each pool worker: leave Ctrl-C to the parent, end the run under way cleanly when the parent
+    terminates the worker, and exit as soon as the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_terminate)
     first = os.getppid()
 
     def orphaned() -> bool:
@@ -308,10 +324,16 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 
 def _guarded(job: Job, root: str, run=None):
     """(result, None) or (None, Failure): one run's failure must not stop the others."""
+    global _running
     try:
+        _running = True
         return (run or run_job)(job, root), None
     except Exception as error:  # any failure of a run is reported with its seed, not raised
         return None, Failure(job, f"{type(error).__name__}: {error}", traceback.format_exc())
+    except _Terminated:  # the pool's loop would catch it and wait for the next job
+        os._exit(128 + signal.SIGTERM)
+    finally:
+        _running = False
 
 
 @lru_cache(maxsize=1)
