@@ -26,7 +26,12 @@ def criteria(report: dict) -> dict:
     held = [c for c in claims if c["holds"] is True]
     identified = {density: found["accuracy"] for density, found in report["reliability"]["identification"].items()}
     rage = next((c for c in claims if c["section"] == "3.5"), None)
-    ratio = RATIO.search(rage["evidence"]) if rage else None
+    figures = rage.get("figures") if rage else None
+    if figures and figures.get("ratio") is not None:
+        road_rage = (float(figures["ratio"]), *(map(float, figures["interval"]) if figures["interval"] else (None, None)))
+    else:  # a claims.json from before the claims carried their figures: read the evidence as written
+        ratio = RATIO.search(rage["evidence"]) if rage else None
+        road_rage = tuple(None if g is None else float(g) for g in ratio.groups()) if ratio else None
     collide = next((c for c in claims if "collision" in c["statement"]), None)
     counted = COLLISIONS.search(collide["evidence"]) if collide else None
     return {
@@ -34,7 +39,7 @@ def criteria(report: dict) -> dict:
         "drivers_nine": sum(c["beats_all"] >= 0.9 * c["seeds"] for c in paper), "drivers": len(paper),
         "identified": identified, "claims": len(held), "claims_of": len(claims),
         "separated": sum(bool(c.get("separated")) for c in held),
-        "road_rage": tuple(None if g is None else float(g) for g in ratio.groups()) if ratio else None,
+        "road_rage": road_rage,
         "collisions": int(counted.group(1)) if counted else None,
     }
 

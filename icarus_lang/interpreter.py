@@ -22,6 +22,11 @@ if TYPE_CHECKING:
 
 __all__ = ["UNBOUND", "Action", "Decision", "Frame", "Interpreter", "literal"]
 
+# Raised whenever the interpreter or compiler changes what a program decides in a given world state
+# (its semantics, pinned by tests/test_semantics.py), so that an experiment does not reuse runs saved
+# before (experiments/runner.py).
+BEHAVIOUR = 1
+
 
 class Interpreter:
     """Evaluates a checked program in a world, one cycle per :meth:`decide`.

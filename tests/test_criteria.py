@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
@@ -51,6 +53,14 @@ def test_road_rage_is_read_as_the_claim_writes_it_infinite_large_or_without_an_i
         assert criteria(report)["road_rage"] == read, evidence
 
 
+def test_road_rage_is_read_from_the_claims_figures_where_it_has_them():
+    rage = {**claim("3.5", "road rage", False, "cutoffs: road rage 9 ± 1; ratio 7 (bootstrap 95% 1-2)"),
+            "figures": {"ratio": "inf", "interval": [4.5, "inf"]}}
+    assert criteria({**REPORT, "claims": [rage]})["road_rage"] == (float("inf"), 4.5, float("inf"))
+    rage["figures"] = {"ratio": 2.5, "interval": None}
+    assert criteria({**REPORT, "claims": [rage]})["road_rage"] == (2.5, None, None)
+
+
 def test_the_command_reads_a_small_experiments_folder(tmp_path):
     from test_cli import icarus
 
@@ -65,7 +75,10 @@ def test_the_command_reads_a_small_experiments_folder(tmp_path):
     row = done.stdout.splitlines()[2]
     paper = [c for c in report["policy_quality"] if c["study"] == "paper"]
     assert f"| {sum(c['beats_all'] for c in paper)} of {2 * len(paper)} |" in row
-    assert re.search(r"\| ([\d.]+|inf)× \(([\d.]+|inf)-([\d.]+|inf)\) \|", row), row  # road rage read from the claim's wording
+    assert re.search(r"\| ([\d.]+|inf)× \(([\d.]+|inf)-([\d.]+|inf)\) \|", row), row
+    [rage] = [c for c in report["claims"] if c["section"] == "3.5"]
+    written = criteria({**report, "claims": [{**rage, "figures": None}]})["road_rage"]  # read from the wording
+    assert criteria(report)["road_rage"] == pytest.approx(written, rel=5e-3)  # the figures say what the text does
     missing = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "criteria.py"), str(tmp_path / "none")],
                              capture_output=True, text=True, timeout=60)
     assert missing.returncode != 0 and "no readable claims.json" in missing.stderr

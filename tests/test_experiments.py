@@ -408,15 +408,17 @@ def test_a_job_is_saved_as_the_plain_dict_saved_results_have_always_held():
     assert Job.from_json(fixed.to_json()) == fixed and Job.from_json(trained.to_json()) == trained
 
 
-@pytest.mark.parametrize("module", ["icarus_lang.freeway.world", "icarus_lang.learning.sharsha"])
-def test_saved_runs_are_run_again_when_the_worlds_or_the_learners_rules_change(tmp_path, monkeypatch, module):
+@pytest.mark.parametrize("module, key", [("icarus_lang.freeway.world", "freeway_world"),
+                                         ("icarus_lang.learning.sharsha", "learner_behaviour"),
+                                         ("icarus_lang.interpreter", "interpreter_behaviour")])
+def test_saved_runs_are_run_again_when_the_worlds_the_learners_or_the_interpreters_rules_change(
+        tmp_path, monkeypatch, module, key):
     import importlib
 
     rules = importlib.import_module(module)
     protocol = ProtocolSettings(drivers=("safe",), runs=1, cycles=200, window=100, densities=("low",),
                                 road_rage=False, fixed_policies=False)
     first = run_jobs(protocol.jobs(), tmp_path, str(ROOT), workers=1)
-    key = "freeway_world" if "freeway" in module else "learner_behaviour"
     assert first.ran == 1 and first.results[0]["inputs"][key] == str(rules.BEHAVIOUR)
     assert run_jobs(protocol.jobs(), tmp_path, str(ROOT), workers=1).reused == 1
     monkeypatch.setattr(rules, "BEHAVIOUR", rules.BEHAVIOUR + 1)  # what a seed gives has changed

@@ -10,6 +10,7 @@ and gives a sign test paired by seed (every driver's run k has seed k).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .evidence import Runs, bootstrap_ratio, separated, sign_test, spearman
@@ -31,6 +32,7 @@ class Claim:
     evidence: str
     separated: bool | None = None  # the 95% intervals of the claimed side and its runner-up do not overlap
     paired: dict | None = None  # sign test by seed: wins, losses, ties of the claimed side, two-sided p
+    figures: dict | None = None  # its numbers for tools that read claims.json (road rage: ratio, bootstrap interval)
 
 
 def _mean(cell: dict | None, metric: str) -> float | None:
@@ -189,4 +191,10 @@ def _road_rage(study: dict, runs: Runs, section: str) -> Claim:
                  f"cutoffs: road rage {_fmt(table['road-rage'], 'cutoffs')}, reckless {_fmt(table['reckless'], 'cutoffs')}; "
                  f"ratio {ratio:.3g}{shown}",
                  separated(table["road-rage"]["cutoffs"], table["reckless"]["cutoffs"]),
-                 sign_test(pairs, lambda a, b: a > b, "reckless"))
+                 sign_test(pairs, lambda a, b: a > b, "reckless"),
+                 {"ratio": _number(ratio), "interval": [_number(v) for v in interval] if interval else None})
+
+
+def _number(value: float) -> float | str:
+    """A float as strict JSON holds it: an infinite ratio (no cutoff by the reckless teenager) as "inf"."""
+    return value if math.isfinite(value) else str(value)

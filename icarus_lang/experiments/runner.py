@@ -113,20 +113,23 @@ def inputs(job: Job, root: str = ".") -> dict[str, str]:
 
     The SHA-256 of the files it reads, of the settings in force (a new
     default in the code counts, not only an edited config), the package's
-    version and the versions of the learner's and the world's rules
-    (``BEHAVIOUR`` in ``learning/sharsha.py``, ``freeway/world.py`` and
-    ``sumo/world.py``: other code is not fingerprinted, so that a refactor
-    keeps saved runs).
+    version and the versions of the interpreter's, the learner's and the
+    world's rules (``BEHAVIOUR`` in ``interpreter.py``, ``learning/sharsha.py``,
+    ``freeway/world.py`` and ``sumo/world.py``: other code is not
+    fingerprinted, so that a refactor keeps saved runs).
     """
     return _fingerprint(job, root, *job_settings(job, root))
 
 
 def code_inputs() -> dict[str, str]:
-    """What every run's fingerprint holds of the code: the package's version and the learner's rules'."""
+    """What every run's fingerprint holds of the code: the package's version, the interpreter's and the
+    learner's rules'."""
     from .. import __version__
+    from ..interpreter import BEHAVIOUR as INTERPRETER_BEHAVIOUR
     from ..learning.sharsha import BEHAVIOUR as LEARNER_BEHAVIOUR
 
-    return {"version": __version__, "learner_behaviour": str(LEARNER_BEHAVIOUR)}
+    return {"version": __version__, "interpreter_behaviour": str(INTERPRETER_BEHAVIOUR),
+            "learner_behaviour": str(LEARNER_BEHAVIOUR)}
 
 
 def _fingerprint(job: Job, root: str, settings, learner) -> dict[str, str]:
