@@ -173,6 +173,23 @@ def test_train_and_run_from_the_command_line(libsumo, tmp_path):
     assert "action:cruise" in result.stdout and "sumo:high" in result.stdout
 
 
+def test_density_with_world_sumo_is_the_rings_density_and_other_densities_are_refused(libsumo, tmp_path):
+    import json
+
+    from test_cli import icarus
+
+    model = tmp_path / "safe.json"
+    result = icarus("train", str(DRIVE), "--world", "sumo", "--density", "high", "--reward",
+                    str(ROOT / "rewards" / "safe.toml"), "--iterations", "200", "--window", "100", "--out", str(model),
+                    cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(model.read_text())["world"]["factory"] == "sumo:high"
+    for world, density, said in (("sumo", "12", "SUMO's ring is built at low or high density"),
+                                 ("sumo:high", "low", "--density sets up the freeway")):
+        refused = icarus("run", str(DRIVE), "--world", world, "--density", density, "--cycles", "10", cwd=tmp_path)
+        assert refused.returncode == 2 and said in refused.stderr and "Traceback" not in refused.stderr
+
+
 def test_no_traffic_car_merges_beside_the_agent_while_it_changes_lanes(libsumo):
     # SUMO's cars decide in the step the agent's change starts: one two lanes over could start the same merge.
     world = load_world("sumo:high", 7)

@@ -15,7 +15,7 @@ from . import user_world
 from .app import abort, console, errors, main, plan_file, print_warnings
 from .gym import gym_options, one_world, run_gym
 from .progress import progress
-from .user_world import is_freeway, refuse_freeway_options, world_option
+from .user_world import is_freeway, refuse_freeway_options, shipped_world, world_option
 
 
 @main.command(short_help="Drive the freeway (or your world) with a plan (or a trained model).")
@@ -52,6 +52,7 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density", "config", "watch", "speed"))
         return run_gym(file, env_id, binding_file, reward_file, cycles, seed, window, trace, model_file)
+    world = shipped_world(world)
     if not is_freeway(world):
         refuse_freeway_options(world, ("density", "config", "watch", "speed"))
         return user_world.run(file, world, cycles, seed, window, trace, model_file, reward_file)

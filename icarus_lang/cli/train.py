@@ -29,7 +29,7 @@ from .app import (
 from .carried import fit_model, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
-from .user_world import is_freeway, model_path, refuse_freeway_options, world_option
+from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, world_option
 
 
 @main.command(short_help="Train a driver (or a skill in your world) from a reward table.")
@@ -73,6 +73,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str, se
                          config, checkpoint, min_met)
     if reward_file is None:
         abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
+    world = shipped_world(world)
     if not is_freeway(world):
         refuse_freeway_options(world, ("density",))
         return user_world.train(file, world, reward_file, iterations, seed, window, out_file, resume_file, config,

@@ -36,10 +36,23 @@ def is_freeway(world: str) -> bool:
     return world == FREEWAY
 
 
+def shipped_world(world: str) -> str:
+    """``--world sumo`` with ``--density low`` or ``high``: SUMO's ring at that density (``sumo:low``, ``sumo:high``)."""
+    ctx = click.get_current_context()
+    if world != "sumo" or ctx.get_parameter_source("density") is click.core.ParameterSource.DEFAULT:
+        return world
+    density = ctx.params["density"]
+    if density not in ("low", "high"):
+        abort(f"--density {density}: SUMO's ring is built at low or high density (--world sumo:low, sumo:high)", 2)
+    return f"sumo:{density}"
+
+
 def refuse_freeway_options(world: str, names: tuple[str, ...]) -> None:
     """A freeway option given for a user world is a mistake worth saying, not ignoring."""
     ctx = click.get_current_context()
     for name in names:
+        if name == "density" and world == f"sumo:{ctx.params.get('density')}":
+            continue  # the density the SUMO world is built at (shipped_world)
         if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT:
             option = "--" + name.replace("_", "-")
             abort(f"{option} sets up the freeway; the world {world} is set up by its factory", 2)
