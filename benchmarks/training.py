@@ -16,6 +16,7 @@ from pathlib import Path
 from icarus_lang.freeway.features import FEATURES
 from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.train import Training
+from icarus_lang.heap import settled
 from icarus_lang.learning import SharshaSettings
 from icarus_lang.rewards import load_reward
 from icarus_lang.settings import load_settings
@@ -27,10 +28,11 @@ def rate(density: str, reward: str, seed: int, cycles: int, learner: SharshaSett
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
     training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=FreewaySettings().with_density(density),
                         learner=learner, seed=seed, cycles=cycles)
-    start = time.perf_counter()
-    for _ in range(cycles):
-        training.step()
-    return cycles / (time.perf_counter() - start)
+    with settled():  # as icarus train's loop runs
+        start = time.perf_counter()
+        for _ in range(cycles):
+            training.step()
+        return cycles / (time.perf_counter() - start)
 
 
 def main() -> None:

@@ -11,6 +11,7 @@ from pathlib import Path
 from rich.markup import escape
 
 from icarus_lang.errors import IcarusError
+from icarus_lang.heap import settled
 
 from .app import abort, console, errors
 from .progress import interrupts_between_cycles, progress
@@ -29,7 +30,7 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
 
     saved = None  # (cycle, diagnostics, title) of the last checkpoint written
     try:
-        with progress() as shown, interrupts_between_cycles() as interrupted:
+        with progress() as shown, interrupts_between_cycles() as interrupted, settled():
             task = shown.add_task(f"training {label}", total=iterations, completed=start, rate="")
             started, recent = time.perf_counter(), []
             while cycle() < iterations:

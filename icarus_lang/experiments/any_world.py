@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import IcarusError
+from ..heap import settled
 from .policies import window_reward
 from .runner import Outcome, code_inputs, recording, run_local, split_saved
 
@@ -125,11 +126,12 @@ def run_world_job(job: WorldJob, root: str = ".") -> dict:
             from ..envs import GymAgent as kind
         agent = kind(job.plan, world, reward=reward, learner=_learner(job), seed=job.seed)
     tally, episodes = Tally(world.reward_features), EpisodeFeatures(world.reward_features)
-    for cycle in range(job.cycles):
-        step = agent.step()
-        if cycle >= job.cycles - job.window:
-            tally.record(step)
-            episodes.record(step)
+    with settled():
+        for cycle in range(job.cycles):
+            step = agent.step()
+            if cycle >= job.cycles - job.window:
+                tally.record(step)
+                episodes.record(step)
     summary = tally.summary()
     means = {name: summary[f"mean:{name}"] for name in world.reward_features}
     result = {"job": job.to_json(), "inputs": read, "metrics": summary, "feature_means": means,

@@ -30,6 +30,7 @@ from pathlib import Path
 
 from ..config import as_json
 from ..errors import IcarusError
+from ..heap import settled
 from ..models import write_atomically
 from .protocol import Job
 
@@ -62,7 +63,8 @@ def run_job(job: Job, root: str = ".") -> dict:
         drive = Training(base / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
                          cycles=cycles, window=window, diagnostics=None,
                          world=build_world(job.world, settings, job.seed)).drive
-    means = feature_means(drive.step, cycles, window)
+    with settled():
+        means = feature_means(drive.step, cycles, window)
     seconds = time.perf_counter() - started
     result = {"job": job.to_json(), "inputs": read, "metrics": drive.metrics.summary(), "feature_means": means,
               "seconds": seconds}
