@@ -136,6 +136,9 @@ def main() -> None:
     print(f"{args.driver}, {args.density} density, seed {args.seed}: {len(points)} choices branched of {met} "
           f"met in cycles {args.cycles + 1}-{args.cycles + args.probe}; returns over {args.horizon} cycles, "
           f"gamma {gamma}")
+    if not points:
+        raise SystemExit(f"no choice between two or more options was branched: give a longer --probe or a smaller "
+                         f"--every (met {met})")
     print("| option | applied | taken | value offered | return of its branch |")
     print("|---|---|---|---|---|")
     for key in sorted(options):

@@ -55,3 +55,11 @@ def test_the_report_branches_choices_and_prints_both_tables():
     assert "| option | applied | taken | value offered | return of its branch |" in lines
     [total] = [line for line in lines if line.startswith("| all | ")]
     assert int(total.split("|")[2]) == branched
+
+
+def test_a_probe_that_branches_nothing_says_so():
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks/option_rollouts.py"), "--driver", "safe",
+                           "--seed", "5", "--cycles", "100", "--probe", "5", "--every", "1000", "--horizon", "10"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0 and "no choice between two or more options was branched" in done.stderr
+    assert "Traceback" not in done.stderr
