@@ -35,6 +35,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from run_options import add_run_options  # noqa: E402
 
+from icarus_lang.experiments.policies import spread_text  # noqa: E402
+
 PLAN = "plans/drive-flexible.icarus"
 LANE_CHANGES = ("move-left", "move-right")
 TABLES = ("road-rage", "reckless")
@@ -112,10 +114,6 @@ def trained_rows(results: Path, seeds: range) -> dict[str, list[dict]]:
     return rows
 
 
-def spread(values: list[float]) -> str:
-    return (f"{statistics.fmean(values):.3g} ({min(values):.3g} / {statistics.median(values):.3g} / "
-            f"{max(values):.3g})")
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -151,8 +149,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for name, cutoffs, changes, rewards in rows:
         ratio = f"{statistics.fmean(cutoffs) / reckless:.2f}×" if reckless else "-"
-        cells = [spread(rewards[f"reward {t}"]) if f"reward {t}" in rewards else "" for t in TABLES]
-        print(f"| {name} | {spread(cutoffs)} | {ratio} | {spread(changes)} | {' | '.join(cells)} |")
+        cells = [spread_text(rewards[f"reward {t}"]) if f"reward {t}" in rewards else "" for t in TABLES]
+        print(f"| {name} | {spread_text(cutoffs)} | {ratio} | {spread_text(changes)} | {' | '.join(cells)} |")
     if reckless:
         print(f"ten times the trained reckless teenager's cutoffs: {10 * reckless:.3g} a run")
 

@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from policy_quality import protocol_from, protocol_parser  # noqa: E402
 
-from icarus_lang.experiments.policies import window_reward  # noqa: E402
+from icarus_lang.experiments.policies import spread_text, window_reward  # noqa: E402
 from icarus_lang.experiments.protocol import Job  # noqa: E402
 from icarus_lang.experiments.runner import feature_means, run_job, write_json  # noqa: E402
 
@@ -81,9 +81,6 @@ def halting(training, at: int):
     return step
 
 
-def spread(values: list[float]) -> str:
-    return f"{statistics.fmean(values):.3g} ({min(values):.3g} / {statistics.median(values):.3g} / {max(values):.3g})"
-
 
 def report(results: list[dict], policies: tuple[str, ...]) -> str:
     fixed = {(r["job"]["density"], r["job"]["policy"], r["job"]["seed"]): r["feature_means"]
@@ -112,8 +109,8 @@ def report(results: list[dict], policies: tuple[str, ...]) -> str:
         n = len(runs)
         changes = statistics.median(r["frozen_metrics"]["lane_changes"] for r in runs)
         lines.append(f"| {density} | {driver} | "
-                     + "".join(f"{spread(rows[kind])} | {wins[kind]}/{n} | " for kind in rows)
-                     + " | ".join(spread(by_policy[p]) for p in policies) + f" | {changes:g} |")
+                     + "".join(f"{spread_text(rows[kind])} | {wins[kind]}/{n} | " for kind in rows)
+                     + " | ".join(spread_text(by_policy[p]) for p in policies) + f" | {changes:g} |")
     return "\n".join(lines)
 
 

@@ -44,7 +44,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from run_options import add_run_options, check_tables  # noqa: E402
 
-from icarus_lang.experiments.policies import RandomChooser, window_reward  # noqa: E402
+from icarus_lang.experiments.policies import RandomChooser, spread_text, window_reward  # noqa: E402
 from icarus_lang.experiments.reliability import identification  # noqa: E402
 from icarus_lang.experiments.runner import feature_means, write_json  # noqa: E402
 from icarus_lang.experiments.summary import window_rewards  # noqa: E402
@@ -239,7 +239,7 @@ def main() -> None:
             rewards = {o: [window_reward(weights, rs[s]["feature_means"]) for s in seeds] for o, rs in complete.items()}
             best = max(rewards, key=lambda o: statistics.fmean(rewards[o]))
             r = rewards[best]
-            spread = f"{statistics.fmean(r):.3g} ({min(r):.3g} / {statistics.median(r):.3g} / {max(r):.3g})"
+            spread = spread_text(r)
             mine = [trained.get((density, driver, s)) for s in seeds]
             if all(m is not None for m in mine):
                 won = sum(m > b for m, b in zip(mine, r))

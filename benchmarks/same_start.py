@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -32,6 +31,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from run_options import add_run_options, check_tables  # noqa: E402
+
+from icarus_lang.experiments.policies import spread_text  # noqa: E402
 
 POLICIES = ("first", "random")
 
@@ -85,9 +86,6 @@ def from_seed_start(results: Path | None) -> dict:
     return {(r["density"], r["driver"]): r["beats_all"] for r in report["policy_quality"] if r["study"] == "paper"}
 
 
-def spread(values: list[float]) -> str:
-    return f"{statistics.fmean(values):.3g} ({min(values):.3g} / {statistics.median(values):.3g} / {max(values):.3g})"
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -116,7 +114,7 @@ def main() -> None:
             total[0] += won
             total[1] += len(rows)
             total[2] += theirs or 0
-            cells = " | ".join(spread([r[p] for r in rows]) for p in ("trained", *POLICIES))
+            cells = " | ".join(spread_text([r[p] for r in rows]) for p in ("trained", *POLICIES))
             print(f"| {density} | {driver} | {cells} | {won} of {len(rows)}{f' ({tied} tied)' if tied else ''} | {'-' if theirs is None else theirs} |")
     print(f"cells: {total[0]} of {total[1]} from the same start" + (f", {total[2]} from the seed's start" if experiment else ""))
 

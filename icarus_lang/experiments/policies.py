@@ -82,6 +82,15 @@ def _spread(values: list[float]) -> dict:
             "max": max(values), "n": len(values)}
 
 
+def _spread_text(found: dict) -> str:
+    return f"{found['mean']:.3g} ({found['min']:.3g} / {found['median']:.3g} / {found['max']:.3g})"
+
+
+def spread_text(values: list[float]) -> str:
+    """``mean (min / median / max)`` to three figures: how the reports show a figure over seeds."""
+    return _spread_text(_spread(values))
+
+
 def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
     """Per study, density and driver: the trained window reward against each fixed policy's, paired by seed.
 
@@ -158,12 +167,11 @@ def quality_markdown(rows: list[dict]) -> list[str]:
     lines += ["| study | density | driver | trained | " + " | ".join(names) + " | beats every fixed policy |",
               "|---|---|---|---|" + "---|" * len(names) + "---|"]
     for r in rows:
-        t = r["trained"]
         cells = [cell(r, p) + f", P(better) {r['fixed'][p]['improvement']:.2f})" if p in r["fixed"] else "-"
                  for p in names]
         beats = "-" if r["beats_all"] is None else f"{r['beats_all']} of {r['seeds']} seeds"
-        lines.append(f"| {r['study']} | {r['density']} | {r['driver']} | {t['mean']:.3g} ({t['min']:.3g} / "
-                     f"{t['median']:.3g} / {t['max']:.3g}) | " + " | ".join(cells) + f" | {beats} |")
+        lines.append(f"| {r['study']} | {r['density']} | {r['driver']} | {_spread_text(r['trained'])} | " + " | ".join(cells)
+                     + f" | {beats} |")
     return [*lines, "", *shortfall_markdown(rows)]
 
 
