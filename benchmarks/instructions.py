@@ -9,7 +9,9 @@ as time does, so confirm a gain in wall-clock time (benchmarks/training.py).
 Each part of a cycle is counted by calling it through ``operator.call``,
 used nowhere else, and telling callgrind to count only inside that function.
 
-Run:  python benchmarks/instructions.py [--cycles 3000] [--reward airport] [--density high] [--config FILE]
+Run:  python benchmarks/instructions.py [--cycles 3000] [--warm 500] [--reward airport] [--density high] [--config FILE]
+
+``--warm 20000`` counts late in a run, where the learned policy decides what a cycle costs.
 Needs valgrind (Debian's package).
 """
 
@@ -26,10 +28,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PARTS = ("cycle", "decide", "learner", "world")
-WARM = 500  # cycles before counting: every calling path has met its value function
+WARM = 500  # default cycles before counting: every calling path has met its value function
 
 
-def child(part: str, cycles: int, reward: str, density: str, config: str | None) -> None:
+def child(part: str, cycles: int, warm: int, reward: str, density: str, config: str | None) -> None:
     """Train, counting only ``part`` of each cycle (run under callgrind)."""
     import operator
 
@@ -41,8 +43,8 @@ def child(part: str, cycles: int, reward: str, density: str, config: str | None)
 
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
     training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=FreewaySettings().with_density(density),
-                        learner=load_settings(config, ("learner",)).learner, seed=1, cycles=WARM + cycles)
-    for _ in range(WARM):
+                        learner=load_settings(config, ("learner",)).learner, seed=1, cycles=warm + cycles)
+    for _ in range(warm):
         training.step()
     drive = training.drive
     counted = operator.call
@@ -66,7 +68,7 @@ def child(part: str, cycles: int, reward: str, density: str, config: str | None)
 def count(part: str, args) -> int:
     command = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", "--collect-atstart=no",
                "--toggle-collect=_operator_call", sys.executable, __file__, "--child", part,
-               "--cycles", str(args.cycles), "--reward", args.reward, "--density", args.density,
+               "--cycles", str(args.cycles), "--warm", str(args.warm), "--reward", args.reward, "--density", args.density,
                *(["--config", args.config] if args.config else [])]
     done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": "0"},
                           check=False)
@@ -79,18 +81,19 @@ def count(part: str, args) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=3000)
+    parser.add_argument("--warm", type=int, default=WARM, help="cycles trained before counting (default %(default)s)")
     parser.add_argument("--reward", default="airport")
     parser.add_argument("--density", default="high")
     parser.add_argument("--config", default=None, help="TOML file with [learner] settings (default: the defaults)")
     parser.add_argument("--child", choices=PARTS, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(args.child, args.cycles, args.reward, args.density, args.config)
+        child(args.child, args.cycles, args.warm, args.reward, args.density, args.config)
         return
     if shutil.which("valgrind") is None:
         raise SystemExit("valgrind is not installed (apt-get install valgrind)")
     print(f"instructions per training cycle ({args.reward}, {args.density} density, {args.cycles:,} cycles "
-          f"after {WARM} warm-up)")
+          f"after {args.warm:,} trained)")
     with ThreadPoolExecutor(2) as pool:  # each count is one valgrind process
         counts = dict(zip(PARTS, pool.map(lambda part: count(part, args), PARTS)))
     total = counts["cycle"]

@@ -135,3 +135,20 @@ def test_ctrl_c_stops_a_sumo_experiment_on_a_pool_at_once_keeping_whole_runs(tmp
     assert 0 < len(kept) < 20 and all(json.loads(p.read_text())["metrics"]["cycles"] == 100 for p in kept)
     wait_for(lambda: not [pid for pid in workers if alive(pid)], 5, "the pool workers to exit")
     assert not list(temporary.glob("icarus-sumo-*"))  # a worker stopped while SUMO read its files removed them
+
+
+def test_a_sumo_experiment_on_ray_gives_the_local_pools_runs(tmp_path):
+    pytest.importorskip("libsumo")
+    pytest.importorskip("ray")
+    # Ray's sockets live under its temporary folder, whose path must stay short: TMPDIR is left as it is.
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    args = ["experiment", "--world", "sumo:low", "--drivers", "safe", *TINY[2:], "--no-road-rage",
+            "--no-fixed-policies"]
+    local = subprocess.run([icarus_command(), *args, "--workers", "1", "--out", str(tmp_path / "local")], cwd=ROOT,
+                           capture_output=True, text=True, env=env, timeout=120)
+    ray = subprocess.run([icarus_command(), *args, "--backend", "ray", "--out", str(tmp_path / "ray")], cwd=ROOT,
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert local.returncode == 0 and ray.returncode == 0, ray.stderr
+    [mine] = json.loads((tmp_path / "ray" / "runs.json").read_text())
+    [pooled] = json.loads((tmp_path / "local" / "runs.json").read_text())
+    assert mine["job"]["world"] == "sumo" and {**mine, "seconds": 0} == {**pooled, "seconds": 0}
