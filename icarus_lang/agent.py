@@ -26,7 +26,7 @@ from .errors import ConfigError
 from .interpreter import Decision, Interpreter
 from .learning import Divergence, Learner, SharshaSettings
 from .learning.values import ValueFunction
-from .models import Model, file_sha256, load_model, save_model
+from .models import Model, file_sha256, load_model, plan_path, save_model
 from .parser import parse_file
 from .rewards import RewardTable, load_reward, reward_table
 from .world import World
@@ -197,7 +197,7 @@ class Agent:
         if learner is not None and learner.settings.learn and self.world.time_ran_out():
             # Not a terminal state: the learner bootstraps from what the skill would do next there, as in any
             # cycle, and only then are the traces cut, with no terminal update (docs/worlds.md, "Episodes").
-            learner.observe(self.interpreter.decide().stack, reward)
+            learner.observe(self.interpreter.decide().stack, reward, cycle=False)
             reward = None
         self.episodes += 1
         self.returns.append(self.episode_return)
@@ -300,9 +300,7 @@ class Agent:
         given) and must be the one it was trained on. ``.greedy()`` of it evaluates the model."""
         model = load_model(path)
         if program is None:
-            program = Path(model.plan_file)
-            if not program.is_file() and (Path(path).parent / program.name).is_file():
-                program = Path(path).parent / program.name  # moved together with its model
+            program = plan_path(model, path)
         agent = cls(program, world, reward=_saved_reward(model, world, str(path)), learner=model.learner,
                     seed=model.seed, top=top, functions=model.functions, cycle=model.cycles)
         if agent.plan_sha256 != model.plan_sha256:

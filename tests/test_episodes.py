@@ -46,6 +46,18 @@ def test_one_cycle_episodes_learn_the_reward_itself_by_hand():
     assert all(vf.trace is None for vf in agent.learner.functions.values())
 
 
+def test_the_bootstrap_where_time_ran_out_is_not_a_cycle_of_training():
+    world = Coin()
+    world.time_ran_out = lambda: True  # every one-cycle episode is cut by a time limit
+    agent = Agent(icarus_lang.loads("Top ()\n  :means [ go() ]\n", world.vocabulary), world, reward={"paid": 1.0},
+                  learner=dataclasses.replace(PLAIN, normalize=True))
+    agent.train(5)
+    # Each time-out observes the stack the skill would choose next, to bootstrap from: an update, not a cycle.
+    # The schedules and the model count the five cycles trained.
+    assert agent.episodes == 5 and agent.learner.cycle == 5 and agent.model().cycles == 5
+    assert agent.learner.functions["Top"].count == 10  # both stacks of each episode are in the statistics
+
+
 class Walk(icarus_lang.World):
     """States 0..3 on a line; reaching 3 ends the episode (reward 1), each other move costs 0.1."""
 

@@ -22,12 +22,22 @@ def test_train_on_cartpole_saves_a_model_that_evaluates(tmp_path):
     model = json.loads(out.read_text())
     assert model["world"] == {"env": "CartPole-v1", "binding": BINDING, "seed": 0}
     assert model["reward"]["weights"] == {"failure": -1.0}  # the binding's [reward]
+    assert model["cycles"] == 3000  # the bootstraps where CartPole's time ran out are not cycles
     world = GymWorld("CartPole-v1", BINDING, seed=50)
     frozen = GymAgent.load(out, world).greedy()
     assert type(frozen) is GymAgent and frozen.learner.settings.learn is False
     frozen.run(500)
     assert world.returns  # the model drives the env again, from the Python API
     assert "reward_centering" not in result.stderr
+    # icarus show checks the plan against the env's names: those of the model's world, or of --env
+    for args in (["show", "--model", str(out)], ["show", PLAN, "--env", "CartPole-v1", "--binding", BINDING,
+                                                   "--model", str(out)]):
+        shown = icarus(*args, cwd=tmp_path)
+        assert shown.returncode == 0, shown.stderr
+        assert "choice point" in shown.stdout and "Push-toward" in shown.stdout and "coefficient" in shown.stdout
+        assert "choices: training" in shown.stdout  # the diagnostics saved beside the model
+    freeway = icarus("show", PLAN, "--model", str(out), cwd=tmp_path)  # the freeway has no pole-angle sensor
+    assert freeway.returncode == 1 and "unknown plan or function pole-angle" in freeway.stderr
 
 
 def test_reward_centring_asked_for_in_an_episodic_env_is_said_not_to_apply(tmp_path):

@@ -69,6 +69,27 @@ def test_run_and_show_a_trained_model(trained):
                for line in result.stdout.splitlines()), "no option values in the trace"
     shown = icarus("show", str(DRIVE), "--model", str(model), cwd=folder)
     assert shown.returncode == 0 and "value = " in shown.stdout and "visits" in shown.stdout
+    alone = icarus("show", "--model", str(model), cwd=folder)  # the plan file the model names, the freeway's names
+    assert alone.returncode == 0, alone.stderr
+    assert alone.stdout == shown.stdout
+
+
+def test_show_without_a_plan_file_needs_a_model_whose_plan_is_there(trained, tmp_path):
+    folder, model, _ = trained
+    nothing = icarus("show", cwd=tmp_path)
+    assert nothing.returncode == 2 and "give a plan FILE, or --model" in nothing.stderr
+    moved = tmp_path / "moved.json"
+    data = json.loads(model.read_text())
+    data["plan"]["file"] = "plans/drive.icarus"  # relative to where training ran: not tmp_path
+    moved.write_text(json.dumps(data))
+    gone = icarus("show", "--model", str(moved), cwd=tmp_path)
+    assert gone.returncode == 1 and "Traceback" not in gone.stderr
+    assert "plan.file" in gone.stderr and "beside the model" in gone.stderr and "give the plan FILE" in gone.stderr
+    there = icarus("show", "--model", str(moved), cwd=ROOT)  # from the folder the path is relative to
+    assert there.returncode == 0 and "value = " in there.stdout
+    (tmp_path / "drive.icarus").write_text(DRIVE.read_text())  # moved together with its model
+    beside = icarus("show", "--model", str(moved), cwd=tmp_path)
+    assert beside.returncode == 0 and "value = " in beside.stdout
 
 
 def test_resume_continues_an_edited_plan_and_refuses_another(trained, tmp_path):

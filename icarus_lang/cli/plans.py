@@ -77,17 +77,36 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None, 
 
 
 @main.command(short_help="Draw the plan tree (and learned values).")
-@plan_file
-@world_option
+@click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--world", metavar="freeway|none|MODULE:FACTORY",
+              help="Check names against this world's sensors and actions ('none': plans and built-ins only; "
+                   "MODULE:FACTORY or path/to/file.py:FACTORY: a Python callable returning a World of yours). "
+                   "Default: freeway, or with --model and no FILE the world the model was trained in.")
 @vocabulary_option
 @top_option
+@gym_options
 @click.option("--model", "model_file", type=click.Path(exists=True, dir_okay=False),
-              help="Show a trained model's value function at each option, and its training diagnostics.")
+              help="Show a trained model's value function at each option, and its training diagnostics; "
+                   "without FILE, on the plan file it was trained on.")
 @min_met
-def show(file: Path, world: str, vocabulary_file: str | None, top: str | None, model_file: str | None,
-         min_met: int) -> None:
-    """Print the plan hierarchy as a tree, choice points and their options marked."""
-    program = icarus_lang.load(file, vocabulary(world, vocabulary_file), top)
+def show(file: Path | None, world: str | None, vocabulary_file: str | None, top: str | None, env_id: str | None,
+         binding_file: str | None, model_file: str | None, min_met: int) -> None:
+    """Print the plan hierarchy of FILE as a tree, choice points and their options marked.
+
+    With --model and no FILE: the plan file the model was trained on, in its world.
+    """
+    if file is None:
+        if model_file is None:
+            raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
+        file, trained_in = _trained_on(model_file)
+        if world is None and not (vocabulary_file or env_id or binding_file):
+            world, env_id, binding_file = trained_in
+    world = world or "freeway"
+    if env_id or binding_file:  # the names a binding gives a Gymnasium env (docs/gymnasium.md)
+        names = env_vocabulary(env_id, binding_file, world, vocabulary_file)
+    else:
+        names = vocabulary(world, vocabulary_file)
+    program = icarus_lang.load(file, names, top)
     print_warnings(program)
     functions = model = None
     if model_file:
@@ -113,3 +132,21 @@ def show(file: Path, world: str, vocabulary_file: str | None, top: str | None, m
                  f"{model.cycles:,}: they belong to another training, not shown", "bold yellow")
         else:
             print_diagnostics_report(report, min_met)
+
+
+def _trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str | None]]:
+    """The plan file a model was trained on (``models.plan_path``), and its world as (--world, --env,
+    --binding); those paths as they were given to ``icarus train``, relative to the folder it ran in."""
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.models import load_model, plan_path
+
+    model = load_model(model_file)
+    plan = plan_path(model, model_file)
+    if not plan.is_file():
+        raise ConfigError(model_file, "plan.file", f"the plan file it was trained on, {model.plan_file}, is neither "
+                                                   "there (a relative path is from where icarus train ran) nor "
+                                                   "beside the model: give the plan FILE")
+    trained = model.world if isinstance(model.world, dict) else {}
+    if trained.get("env") or trained.get("binding"):
+        return plan, (None, trained.get("env"), trained.get("binding"))
+    return plan, (trained.get("factory") or "freeway", None, None)

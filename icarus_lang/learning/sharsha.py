@@ -43,7 +43,8 @@ from .values import Encoder, Encoding, ValueFunction, bin_edges
 
 # Raised whenever this code changes what a run learns with the same settings and seed, so that an
 # experiment does not reuse runs saved before (experiments/runner.py; settings are fingerprinted anyway).
-BEHAVIOUR = 1
+# 2: the bootstrap at an episode's time limit is no longer counted as a cycle (schedules, cycles trained).
+BEHAVIOUR = 2
 
 # Fold the decay factor into the traces, and restart the accumulator, once the factor is this
 # small: the accumulator must stay of the size of its increments, or (A - A_last) loses them
@@ -233,8 +234,12 @@ class Learner:
 
     # -- learning ------------------------------------------------------------------
 
-    def observe(self, stack, reward: float | None) -> None:
-        """A new cycle's stack; ``reward`` followed the previous cycle's action (None on the first)."""
+    def observe(self, stack, reward: float | None, cycle: bool = True) -> None:
+        """A new cycle's stack; ``reward`` followed the previous cycle's action (None on the first).
+
+        ``cycle=False``: the stack the skill would choose where an episode's time ran out, observed only to
+        bootstrap from; it is not a cycle of training, so the schedules and the cycles trained do not count it.
+        """
         encoder = self.encoder
         current = encoder.encode_stack(stack)
         if self.settings.learn:
@@ -243,7 +248,7 @@ class Learner:
             for encoding in current:
                 if self.settings.normalize:
                     encoding.vf.observe(encoding.raw)
-            self.cycle += 1
+            self.cycle += cycle
         self._previous = current or None
         encoder.cache.clear()
         self.shown_values, self.last_values = self.last_values, {}
