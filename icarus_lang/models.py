@@ -151,8 +151,12 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
     its value functions fit that file is ``learning.paths.carry_over``'s to say."""
     file = str(path)
     data = read_versioned_json(path, "model", FORMAT, (1, VERSION))
+    plan = data.get("plan")
+    if not isinstance(plan, dict) or not all(isinstance(plan.get(key), str) for key in ("file", "sha256")):
+        raise ConfigError(file, "plan", "expected the plan file's path and sha256, as strings")
+    if not isinstance(data.get("world", {}), dict):
+        raise ConfigError(file, "world", "expected a table describing the world it was trained in")
     try:
-        plan = data["plan"]
         # Models saved before state features and centring were defaults were trained without them.
         # Checked too: a model's settings are a user's file (bins without normalising, say).
         learner = build_checked(SharshaSettings, {"state_features": False, "reward_centering": 0.0,

@@ -114,3 +114,58 @@ def test_a_long_integer_literal_is_a_float():
     program = icarus_lang.loads("P () :requires [ 1234567890123456789 > 1 ] :means [ cruise() ]", VOCABULARY)
     assert program.plans["P"].requires[0].left.value == 1234567890123456789.0
     assert isinstance(program.plans["P"].requires[0].left.value, float)
+
+
+JSON_VALUES = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
+                           lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner,
+                                                                                        max_size=3), max_leaves=8)
+
+
+@pytest.fixture(scope="module")
+def saved_model(tmp_path_factory):
+    """A small trained model's JSON, the seed of the mutations below."""
+    import json
+
+    from test_episodes import Coin
+
+    world = Coin()
+    agent = icarus_lang.Agent(icarus_lang.loads("Top ()\n  :means [ go() ]\n", world.vocabulary), world,
+                              reward={"paid": 1.0})
+    agent.train(40)
+    return json.loads(json.dumps(agent.model().to_json()))
+
+
+def _paths(node, prefix=()):
+    yield prefix
+    children = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, child in children:
+        yield from _paths(child, (*prefix, key))
+
+
+@SETTINGS
+@given(data=st.data())
+def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch, data):
+    # Any value anywhere in a model file (the value functions, the plan, the world, the learner's
+    # settings) replaced by any JSON value: load_model and what `show --model` reads of it raise
+    # ConfigError or nothing.
+    import copy
+    import json
+
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.models import load_model, plan_path
+
+    model = copy.deepcopy(saved_model)
+    path = data.draw(st.sampled_from([p for p in _paths(model) if p]))
+    *parent, last = path
+    node = model
+    for key in parent:
+        node = node[key]
+    node[last] = data.draw(JSON_VALUES)
+    file = scratch / "mutated.json"
+    file.write_text(json.dumps(model))
+    try:
+        loaded = load_model(file)
+    except ConfigError:
+        return
+    assert isinstance(loaded.plan_file, str) and isinstance(loaded.world, dict)
+    plan_path(loaded, file)

@@ -90,6 +90,10 @@ def test_show_without_a_plan_file_needs_a_model_whose_plan_is_there(trained, tmp
     (tmp_path / "drive.icarus").write_text(DRIVE.read_text())  # moved together with its model
     beside = icarus("show", "--model", str(moved), cwd=tmp_path)
     assert beside.returncode == 0 and "value = " in beside.stdout
+    data["world"] = {"factory": 5}
+    moved.write_text(json.dumps(data))
+    odd = icarus("show", "--model", str(moved), cwd=tmp_path)
+    assert odd.returncode == 1 and "world.factory: expected a string" in odd.stderr and "Traceback" not in odd.stderr
 
 
 def test_resume_continues_an_edited_plan_and_refuses_another(trained, tmp_path):

@@ -146,7 +146,10 @@ def _trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, st
         raise ConfigError(model_file, "plan.file", f"the plan file it was trained on, {model.plan_file}, is neither "
                                                    "there (a relative path is from where icarus train ran) nor "
                                                    "beside the model: give the plan FILE")
-    trained = model.world if isinstance(model.world, dict) else {}
+    trained = model.world
+    for key in ("env", "binding", "factory"):
+        if trained.get(key) is not None and not isinstance(trained[key], str):
+            raise ConfigError(model_file, f"world.{key}", f"expected a string, found {trained[key]!r}"[:200])
     if trained.get("env") or trained.get("binding"):
         return plan, (None, trained.get("env"), trained.get("binding"))
     return plan, (trained.get("factory") or "freeway", None, None)
