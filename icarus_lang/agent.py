@@ -325,8 +325,7 @@ def _program(program, world: World, top: str | None) -> tuple[str, str, CheckedP
 
 def _saved_reward(model: Model, world: World, file: str) -> RewardTable:
     saved = model.reward
-    try:
-        return reward_table(saved["weights"], world.reward_features, str(saved.get("name", "reward")),
-                            str(saved.get("description", "")), file)
-    except (KeyError, TypeError):
-        raise ConfigError(file, "reward", "malformed model: no reward weights") from None
+    if not isinstance(saved.get("weights"), dict):
+        raise ConfigError(file, "reward.weights", "malformed model: expected a table of reward weights")
+    return reward_table(saved["weights"], world.reward_features, str(saved.get("name", "reward")),
+                        str(saved.get("description", "")), file)

@@ -154,8 +154,10 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
     plan = data.get("plan")
     if not isinstance(plan, dict) or not all(isinstance(plan.get(key), str) for key in ("file", "sha256")):
         raise ConfigError(file, "plan", "expected the plan file's path and sha256, as strings")
-    if not isinstance(data.get("world", {}), dict):
-        raise ConfigError(file, "world", "expected a table describing the world it was trained in")
+    for key, what in (("world", "describing the world it was trained in"), ("reward", "of the reward's weights"),
+                      ("metrics", "of what training measured"), ("value_functions", "of value functions by path")):
+        if not isinstance(data.get(key, {}), dict):
+            raise ConfigError(file, key, f"expected a table {what}")
     try:
         # Models saved before state features and centring were defaults were trained without them.
         # Checked too: a model's settings are a user's file (bins without normalising, say).
@@ -165,7 +167,7 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
                       data.get("world", {}), int(data.get("seed", 0)), int(data.get("cycles", 0)),
                       data.get("metrics", {}))
-    except (KeyError, TypeError, ValueError, OverflowError) as error:
+    except (KeyError, TypeError, ValueError, OverflowError, AttributeError) as error:
         raise ConfigError(file, "", f"malformed model: {error}") from None
     if data["version"] == 1 and plan_file is not None:
         model.functions = _structural_keys(model, plan_file, file)

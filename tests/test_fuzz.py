@@ -169,3 +169,12 @@ def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch,
         return
     assert isinstance(loaded.plan_file, str) and isinstance(loaded.world, dict)
     plan_path(loaded, file)
+    from test_episodes import Coin
+
+    world = Coin()
+    program = icarus_lang.loads("Top ()\n  :means [ go() ]\n", world.vocabulary)
+    try:  # an agent continuing it on the program it was trained on, its reward and values as mutated
+        agent = icarus_lang.Agent.load(file, world, program)
+    except ConfigError:
+        return
+    agent.train(3)
