@@ -14,8 +14,13 @@ chooses as the first policy does all window), beside the same count for fixed po
 from the seed's start (``--against RESULTS``, an experiment's folder at the same seeds; its
 ``claims.json``), which is the experiment's reading.
 
+``--variants`` adds the trained policy with options taken away, from the same start and learning on as
+the trained run does: ``no-lane-changes`` (the lane changes of both choice points of plans/drive.icarus
+dropped whenever another option applies) and ``cruise-first`` (safe-cruise whenever it applies, the
+learner's choice otherwise). They say which of its choices a trained policy loses by.
+
 Run:  python benchmarks/same_start.py --seed 4000 --runs 5 [--densities low,high] [--drivers airport,safe]
-          [--config FILE] [--against RESULTS] [--workers 2]
+          [--config FILE] [--against RESULTS] [--variants no-lane-changes,cruise-first] [--workers 2]
 """
 
 from __future__ import annotations
@@ -35,10 +40,36 @@ from run_options import add_run_options, check_tables  # noqa: E402
 from icarus_lang.experiments.policies import spread_text  # noqa: E402
 
 POLICIES = ("first", "random")
+LANE_CHANGES = ("move-left", "move-right")  # plans/drive.icarus's lane-change options
 
 
-def one_seed(driver: str, density: str, seed: int, cycles: int, window: int, plan: str, config: str | None) -> dict:
-    """The trained run's window reward and each fixed policy's from the trained run's state at the window's start."""
+def _no_lane_changes(candidates):
+    kept = [c for c in candidates if c.site.callee not in LANE_CHANGES]
+    return kept or candidates
+
+
+def _cruise_first(candidates):
+    cruise = [c for c in candidates if c.site.callee == "safe-cruise"]
+    return cruise or candidates
+
+
+VARIANTS = {"no-lane-changes": _no_lane_changes, "cruise-first": _cruise_first}  # the candidates the learner sees
+
+
+def masked(learner, keep):
+    """``learner.choose`` offered only the candidates ``keep`` keeps (the one kept, without asking it)."""
+    choose = learner.choose
+
+    def choose_among(point, frame, candidates):
+        kept = keep(candidates)
+        return kept[0] if len(kept) == 1 else choose(point, frame, kept)
+    return choose_among
+
+
+def one_seed(driver: str, density: str, seed: int, cycles: int, window: int, plan: str, config: str | None,
+             variants: tuple[str, ...] = ()) -> dict:
+    """The trained run's window reward and each fixed policy's (and variant's) from the trained run's state at
+    the window's start."""
     from icarus_lang.experiments.policies import chooser
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.freeway.run import parse_density
@@ -68,6 +99,11 @@ def one_seed(driver: str, density: str, seed: int, cycles: int, window: int, pla
         fixed = chooser(name, seed)
         run.learner.choose, run.learner.rank = fixed.choose, fixed.rank  # the learner still learns, unheeded
         rewards[name] = window_reward(run)
+    for name in variants:
+        run = fresh()
+        run.restore(start)
+        run.learner.choose = masked(run.learner, VARIANTS[name])
+        rewards[name] = window_reward(run)
     return {"driver": driver, "density": density, "seed": seed, **rewards}
 
 
@@ -93,19 +129,26 @@ def main() -> None:
     parser.add_argument("--config", default=None, help="TOML file with [freeway] and [learner] settings")
     parser.add_argument("--against", type=Path, default=None,
                         help="an experiment's results folder at the same seeds, for its own reading (claims.json)")
+    parser.add_argument("--variants", default="", help=f"comma-separated, of {', '.join(VARIANTS)}: the trained "
+                                                       "policy with options taken away, from the same start")
     args = parser.parse_args()
+    variants = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+    if any(v not in VARIANTS for v in variants):
+        parser.error(f"--variants: each of {', '.join(VARIANTS)}")
     drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
     check_tables(parser, drivers)
     densities = [d.strip() for d in args.densities.split(",") if d.strip()]
     seeds = range(args.seed, args.seed + args.runs)
-    jobs = [(k, d, s, args.cycles, args.window, args.plan, args.config) for d in densities for k in drivers for s in seeds]
+    jobs = [(k, d, s, args.cycles, args.window, args.plan, args.config, variants)
+            for d in densities for k in drivers for s in seeds]
     with ProcessPoolExecutor(args.workers) as pool:
         runs = list(pool.map(one_seed, *zip(*jobs)))
     experiment = from_seed_start(args.against)
     print(f"seeds {seeds.start}-{seeds.stop - 1}, {args.cycles} cycles, the last {args.window} measured; window reward "
           "per cycle, mean (min / median / max); fixed policies from the trained run's state at the window's start")
-    print("| density | driver | trained | first | random | trained beats both, same start | from the seed's start |")
-    print("|---|---|---|---|---|---|---|")
+    extra = "".join(f" trained, {v} |" for v in variants)
+    print(f"| density | driver | trained | first | random |{extra} trained beats both, same start | from the seed's start |")
+    print("|---|---|---|---|---|" + "---|" * len(variants) + "---|---|")
     total = [0, 0, 0]
     for density in densities:
         for driver in drivers:
@@ -114,7 +157,7 @@ def main() -> None:
             total[0] += won
             total[1] += len(rows)
             total[2] += theirs or 0
-            cells = " | ".join(spread_text([r[p] for r in rows]) for p in ("trained", *POLICIES))
+            cells = " | ".join(spread_text([r[p] for r in rows]) for p in ("trained", *POLICIES, *variants))
             print(f"| {density} | {driver} | {cells} | {won} of {len(rows)}{f' ({tied} tied)' if tied else ''} | {'-' if theirs is None else theirs} |")
     print(f"cells: {total[0]} of {total[1]} from the same start" + (f", {total[2]} from the seed's start" if experiment else ""))
 

@@ -50,3 +50,32 @@ def test_the_report_prints_a_row_per_driver_and_density():
     rows = [line for line in done.stdout.splitlines() if line.startswith("| low | ")]
     assert [row.split(" | ")[1] for row in rows] == ["safe", "airport"]
     assert done.stdout.splitlines()[-1].startswith("cells: ") and " of 4 from the same start" in done.stdout
+
+
+def test_a_variant_that_takes_nothing_away_is_the_trained_run(monkeypatch):
+    import same_start
+
+    monkeypatch.setitem(same_start.VARIANTS, "everything", lambda candidates: candidates)
+    rows = one_seed("airport", "low", 3, 1800, 800, "plans/drive.icarus", None, ("everything", "no-lane-changes"))
+    assert rows["everything"] == rows["trained"]
+    assert rows["no-lane-changes"] != rows["trained"]  # this airport driver changes lanes in its window
+
+
+def test_the_variants_keep_what_they_say_and_never_leave_no_option():
+    from types import SimpleNamespace
+
+    from same_start import VARIANTS, masked
+
+    def option(callee):
+        return SimpleNamespace(site=SimpleNamespace(callee=callee))
+
+    cruise, slow, left, right = (option(c) for c in ("safe-cruise", "safe-slow-down", "move-left", "move-right"))
+    assert VARIANTS["no-lane-changes"]([cruise, slow, left, right]) == [cruise, slow]
+    assert VARIANTS["no-lane-changes"]([left, right]) == [left, right]  # nothing else applies: nothing dropped
+    assert VARIANTS["cruise-first"]([cruise, slow, left]) == [cruise]
+    assert VARIANTS["cruise-first"]([slow, left]) == [slow, left]
+    asked = []
+    learner = SimpleNamespace(choose=lambda point, frame, candidates: asked.append(candidates) or candidates[-1])
+    choose = masked(learner, VARIANTS["cruise-first"])
+    assert choose(None, None, [cruise, slow]) is cruise and not asked  # one left: the learner is not asked
+    assert choose(None, None, [slow, left]) is left and asked == [[slow, left]]
