@@ -146,12 +146,13 @@ def _paths(node, prefix=()):
 @given(data=st.data())
 def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch, data):
     # Any value anywhere in a model file (the value functions, the plan, the world, the learner's
-    # settings) replaced by any JSON value: load_model and what `show --model` reads of it raise
-    # ConfigError or nothing.
+    # settings, the reward) replaced by any JSON value: reading it (load_model, and where `show --model`
+    # looks for its plan) and continuing it as an agent raise the documented errors or nothing.
     import copy
     import json
 
     from icarus_lang.errors import ConfigError
+    from icarus_lang.learning import Divergence
     from icarus_lang.models import load_model, plan_path
 
     model = copy.deepcopy(saved_model)
@@ -174,7 +175,6 @@ def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch,
     world = Coin()
     program = icarus_lang.loads("Top ()\n  :means [ go() ]\n", world.vocabulary)
     try:  # an agent continuing it on the program it was trained on, its reward and values as mutated
-        agent = icarus_lang.Agent.load(file, world, program)
-    except ConfigError:
+        icarus_lang.Agent.load(file, world, program).train(3)
+    except (ConfigError, Divergence):  # a finite but huge weight may overflow: training stops, as documented
         return
-    agent.train(3)
