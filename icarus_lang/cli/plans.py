@@ -23,10 +23,10 @@ from .app import (
 )
 from .gym import env_vocabulary, gym_options
 
+WORLD_HELP = ("Check names against this world's sensors and actions ('none': plans and built-ins only; "
+              "MODULE:FACTORY or path/to/file.py:FACTORY: a Python callable returning a World of yours).")
 world_option = click.option("--world", default="freeway", show_default=True, metavar="freeway|none|MODULE:FACTORY",
-                            help="Check names against this world's sensors and actions ('none': plans and built-ins "
-                                 "only; MODULE:FACTORY or path/to/file.py:FACTORY: a Python callable returning a "
-                                 "World of yours).")
+                            help=WORLD_HELP)
 vocabulary_option = click.option("--vocabulary", "vocabulary_file", type=click.Path(exists=True, dir_okay=False),
                                  help="Check against sensors and actions declared in a TOML file instead.")
 top_option = click.option("--top", metavar="PLAN",
@@ -79,9 +79,7 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None, 
 @main.command(short_help="Draw the plan tree (and learned values).")
 @click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--world", metavar="freeway|none|MODULE:FACTORY",
-              help="Check names against this world's sensors and actions ('none': plans and built-ins only; "
-                   "MODULE:FACTORY or path/to/file.py:FACTORY: a Python callable returning a World of yours). "
-                   "Default: freeway, or with --model and no FILE the world the model was trained in.")
+              help=f"{WORLD_HELP} Default: freeway, or with --model and no FILE the world the model was trained in.")
 @vocabulary_option
 @top_option
 @gym_options

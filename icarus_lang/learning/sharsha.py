@@ -248,7 +248,8 @@ class Learner:
             for encoding in current:
                 if self.settings.normalize:
                     encoding.vf.observe(encoding.raw)
-            self.cycle += cycle
+            if cycle:
+                self.cycle += 1
         self._previous = current or None
         encoder.cache.clear()
         self.shown_values, self.last_values = self.last_values, {}
