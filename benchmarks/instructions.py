@@ -18,23 +18,23 @@ Needs valgrind (Debian's package).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
+import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PARTS = ("cycle", "decide", "learner", "world")
 WARM = 500  # default cycles before counting: every calling path has met its value function
+HASHED = {**os.environ, "PYTHONHASHSEED": "0"}  # so that the count repeats to the last digit
 
 
-def child(part: str, cycles: int, warm: int, reward: str, density: str, config: str | None) -> None:
-    """Train, counting only ``part`` of each cycle (run under callgrind)."""
-    import operator
-
+def training(cycles: int, warm: int, reward: str, density: str, config: str | None, state: dict | None = None):
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.freeway.params import FreewaySettings
     from icarus_lang.freeway.train import Training
@@ -42,11 +42,25 @@ def child(part: str, cycles: int, warm: int, reward: str, density: str, config: 
     from icarus_lang.settings import load_settings
 
     table = load_reward(ROOT / "rewards" / f"{reward}.toml", FEATURES)
-    training = Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=FreewaySettings().with_density(density),
-                        learner=load_settings(config, ("learner",)).learner, seed=1, cycles=warm + cycles)
-    for _ in range(warm):
-        training.step()
-    drive = training.drive
+    return Training(ROOT / "plans" / "drive.icarus", reward=table, freeway=FreewaySettings().with_density(density),
+                    learner=load_settings(config, ("learner",)).learner, seed=1, cycles=warm + cycles, state=state)
+
+
+def warm_up(args, checkpoint: str) -> None:
+    """Train the first ``warm`` cycles outside valgrind and save the run's checkpoint (it continues bit for bit)."""
+    run = training(args.cycles, args.warm, args.reward, args.density, args.config)
+    for _ in range(args.warm):
+        run.step()
+    Path(checkpoint).write_text(json.dumps(run.state()))
+
+
+def child(part: str, args, checkpoint: str | None) -> None:
+    """Continue from the warm-up's checkpoint, counting only ``part`` of each cycle (run under callgrind)."""
+    import operator
+
+    state = json.loads(Path(checkpoint).read_text()) if checkpoint else None
+    run = training(args.cycles, args.warm, args.reward, args.density, args.config, state)
+    drive = run.drive
     counted = operator.call
     if part == "decide":
         interpreter = drive.interpreter
@@ -60,18 +74,21 @@ def child(part: str, cycles: int, warm: int, reward: str, density: str, config: 
         execute, advance = world.execute, world.advance
         world.execute = lambda action: counted(execute, action)
         world.advance = lambda: counted(advance)
-    step = training.step if part != "cycle" else (lambda: counted(training.step))  # with its diagnostics
-    for _ in range(cycles):
+    step = run.step if part != "cycle" else (lambda: counted(run.step))  # with its diagnostics
+    for _ in range(args.cycles):
         step()
 
 
-def count(part: str, args) -> int:
+def _script(args, *extra: str) -> list[str]:
+    return [sys.executable, __file__, "--cycles", str(args.cycles), "--warm", str(args.warm), "--reward", args.reward,
+            "--density", args.density, *(["--config", args.config] if args.config else []), *extra]
+
+
+def count(part: str, args, checkpoint: str | None) -> int:
     command = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", "--collect-atstart=no",
-               "--toggle-collect=_operator_call", sys.executable, __file__, "--child", part,
-               "--cycles", str(args.cycles), "--warm", str(args.warm), "--reward", args.reward, "--density", args.density,
-               *(["--config", args.config] if args.config else [])]
-    done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": "0"},
-                          check=False)
+               "--toggle-collect=_operator_call",
+               *_script(args, "--child", part, *(["--checkpoint", checkpoint] if checkpoint else []))]
+    done = subprocess.run(command, capture_output=True, text=True, env=HASHED, check=False)
     found = re.search(r"Collected : (\d+)", done.stderr)
     if done.returncode != 0 or not found:
         raise SystemExit(f"valgrind failed for {part}:\n{done.stderr[-2000:]}")
@@ -86,16 +103,26 @@ def main() -> None:
     parser.add_argument("--density", default="high")
     parser.add_argument("--config", default=None, help="TOML file with [learner] settings (default: the defaults)")
     parser.add_argument("--child", choices=PARTS, help=argparse.SUPPRESS)
+    parser.add_argument("--checkpoint", help=argparse.SUPPRESS)
+    parser.add_argument("--warm-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.warm_only:
+        warm_up(args, args.checkpoint)
+        return
     if args.child:
-        child(args.child, args.cycles, args.warm, args.reward, args.density, args.config)
+        child(args.child, args, args.checkpoint)
         return
     if shutil.which("valgrind") is None:
         raise SystemExit("valgrind is not installed (apt-get install valgrind)")
     print(f"instructions per training cycle ({args.reward}, {args.density} density, {args.cycles:,} cycles "
           f"after {args.warm:,} trained)")
-    with ThreadPoolExecutor(2) as pool:  # each count is one valgrind process
-        counts = dict(zip(PARTS, pool.map(lambda part: count(part, args), PARTS)))
+    with tempfile.TemporaryDirectory() as scratch:
+        checkpoint = None
+        if args.warm:  # trained at full speed, with the same hash seed as the counted cycles
+            checkpoint = str(Path(scratch) / "warm.json")
+            subprocess.run(_script(args, "--warm-only", "--checkpoint", checkpoint), env=HASHED, check=True)
+        with ThreadPoolExecutor(2) as pool:  # each count is one valgrind process
+            counts = dict(zip(PARTS, pool.map(lambda part: count(part, args, checkpoint), PARTS)))
     total = counts["cycle"]
     for part in PARTS:
         share = "" if part == "cycle" else f"{counts[part] / total:7.0%}"

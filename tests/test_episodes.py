@@ -118,7 +118,7 @@ def test_the_fast_learner_equals_the_plain_reference_across_episode_ends(values,
     def chain(encoding):
         out = []
         while encoding is not None:
-            learner._features(encoding)
+            learner.features(encoding)
             out.append((encoding.vf.key, list(encoding.x)))
             encoding = encoding.parent
         return out[::-1]

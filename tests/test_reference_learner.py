@@ -30,7 +30,7 @@ def shadowed(driver: str, density: str, settings: SharshaSettings, cycles: int, 
     def chain(encoding):
         out = []
         while encoding is not None:
-            learner._features(encoding)  # the normalised features the fast update is about to use
+            learner.features(encoding)  # the normalised features the fast update is about to use
             out.append((encoding.vf.key, list(encoding.x)))
             encoding = encoding.parent
         return out[::-1]

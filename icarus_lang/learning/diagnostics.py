@@ -167,8 +167,7 @@ class Diagnostics:
         state.reservoir.seen = state.met
         encoder = self.learner.encoder
         if commit:  # the learner valued each option by a probe frame made for the ranking
-            probes = {entry[2].site: entry[1] for entry in encoder.cache.values()
-                      if entry[2].parent is frame}
+            probes = {probe.site: encoding for encoding, probe in encoder.cache.values() if probe.parent is frame}
             encodings = [probes.get(c.site) for c, _ in scored]
         else:  # a statement option is valued by the action it returned
             encodings = [encoder.encode(c.frame if c.frame is not None else c.value) for c, _ in scored]

@@ -101,38 +101,46 @@ class Learner:
                 vf.weights = [w + d * e for w, e in zip(vf.weights, vf.trace)]
         vf.mark = self._accumulator
 
-    def _features(self, encoding: Encoding) -> list[float]:
+    def features(self, encoding: Encoding) -> list[float]:
+        """The features a frame is valued by: its raw ones normalised, computed once per encoding."""
         if encoding.x is None:
             s = self.settings
             encoding.x = encoding.vf.normalise(encoding.raw, s.clip) if s.normalize else encoding.raw
         return encoding.x
 
-    def _term(self, encoding: Encoding) -> float:
-        """The frame's own value function at its features."""
-        vf = encoding.vf
-        x = encoding.x
-        if x is None:
-            x = self._features(encoding)
-        value = sum(map(mul, vf.weights, x))
-        # The weights as folded, w + d e, valued without writing them: this is the learner's hottest
-        # call, and the update writes them anyway. A learner that does not learn never folds: the
-        # traces and marks belong to the learner that made them.
-        trace = vf.trace
-        if trace is not None and self.settings.learn:
-            d = self._accumulator - vf.mark
-            if d:
-                value += d * sum(map(mul, trace, x))
-        return value
+    def _terms(self, encodings) -> list[float]:
+        """Each encoding's own value function at its features."""
+        learn, accumulator = self.settings.learn, self._accumulator
+        values = []
+        for encoding in encodings:
+            vf = encoding.vf
+            x = encoding.x
+            if x is None:
+                x = self.features(encoding)
+            value = sum(map(mul, vf.weights, x))
+            # The weights as folded, w + d e, valued without writing them: this is the learner's hottest
+            # loop, and the update writes them anyway. A learner that does not learn never folds: the
+            # traces and marks belong to the learner that made them.
+            trace = vf.trace
+            if trace is not None and learn:
+                d = accumulator - vf.mark
+                if d:
+                    value += d * sum(map(mul, trace, x))
+            values.append(value)
+        return values
+
+    def _chain(self, encoding: Encoding) -> list[Encoding]:
+        """The encoding and its callers', innermost first."""
+        chain = [encoding]
+        while (encoding := encoding.parent) is not None:
+            chain.append(encoding)
+        return chain
 
     def value(self, encoding: Encoding) -> float:
         """The estimate for a frame: its own term, plus its callers' terms when values are additive."""
-        value = self._term(encoding)
         if self._additive:
-            parent = encoding.parent
-            while parent is not None:
-                value += self._term(parent)
-                parent = parent.parent
-        return value
+            return sum(self._terms(self._chain(encoding)))
+        return self._terms((encoding,))[0]
 
     def value_of(self, frame) -> float:
         """The current estimate for a frame or action (of this cycle)."""
@@ -156,7 +164,10 @@ class Learner:
         # separate ones by the option's own frame. A statement option has only the action.
         additive = self._additive
         encode = self.encoder.encode
-        values = [self.value(encode(c.value if additive or c.frame is None else c.frame)) for c in candidates]
+        if additive:
+            values = [self.value(encode(c.value)) for c in candidates]
+        else:
+            values = self._terms([encode(c.value if c.frame is None else c.frame) for c in candidates])
         self.last_values[id(frame)] = list(zip(candidates, values))
         mode, parameter = self._explore()
         if mode == "epsilon-greedy" and self.random.random() < parameter:
@@ -282,12 +293,11 @@ class Learner:
         if self._additive:
             # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
             # Sarsa(lambda) over the frames' features side by side (docs/learning.md).
-            terms = [self._term(e) for e in previous]
-            own = [sum(terms)] * len(previous)
+            own = [sum(self._terms(previous))] * len(previous)
             rates = [alpha / max(1.0, sum(sum(map(mul, e.x, e.x)) for e in previous))] * len(previous)
         else:
             # Each frame's own estimate, with the weights as they are now (Sutton & Barto's Sarsa(lambda)).
-            own = [self.value(e) for e in previous]
+            own = self._terms(previous)
             if s.alpha_counts == "updates" or s.sample_average_start:
                 rates = self._own_rates(previous, alpha)
             else:

@@ -280,27 +280,28 @@ class Encoder:
         self.state, self._read_state = tuple(state), read_state
         if self.state and read_state is None:
             raise ValueError("state features need a function that reads them")
-        self._paths: dict[tuple, ValueFunction] = {}
-        # id(frame) -> (path, Encoding, frame); cleared each cycle. Holding the frame keeps it
+        # A calling path's function, keyed by its last step: the top plan, or (the caller's function, the
+        # call site). Labels are unique per call site (paths.py), so a caller's function and a site name one
+        # path, with a hash of two objects where the whole path's tuple would hash every step of it.
+        self._paths: dict[object, ValueFunction] = {}
+        # id(frame) -> (Encoding, frame); cleared each cycle. Holding the frame keeps it
         # alive, so that no other object can take its id within the cycle.
         self.cache: dict[int, tuple] = {}
 
     def encode(self, frame) -> Encoding:
-        hit = self.cache.get(id(frame))
+        cache = self.cache
+        hit = cache.get(id(frame))
         if hit is not None:
-            return hit[1]
+            return hit[0]
         parent = frame.parent
         if parent is None:
-            path, raw = (frame.plan,), self._root() + _own(frame)
+            step, raw, above = frame.plan, self._root() + _own(frame), None
         else:
-            above = self.cache.get(id(parent))
-            if above is None:
-                self.encode(parent)
-                above = self.cache[id(parent)]
-            path, raw = above[0] + (frame.site,), above[1].raw + _own(frame)  # bias, the callers' features, own
-        vf = self._paths.get(path) or self._function(path, frame)
-        encoding = Encoding(vf, raw, None if parent is None else above[1])
-        self.cache[id(frame)] = (path, encoding, frame)
+            hit = cache.get(id(parent))
+            above = hit[0] if hit is not None else self.encode(parent)
+            step, raw = (above.vf, frame.site), above.raw + _own(frame)  # bias, the callers' features, own
+        encoding = Encoding(self._paths.get(step) or self._function(step, frame), raw, above)
+        cache[id(frame)] = (encoding, frame)
         return encoding
 
     def encode_stack(self, stack) -> list[Encoding]:
@@ -310,17 +311,18 @@ class Encoder:
         normalised features computed for the choice) if its features have not
         changed since; a caller may have bound more variables after the choice.
         """
-        encodings, path, raw, cache = [], None, self._root(), self.cache
+        encodings, parent, raw, cache, paths = [], None, self._root(), self.cache, self._paths
         for frame in stack:
-            path = (frame.plan,) if path is None else path + (frame.site,)
+            step = frame.plan if parent is None else (parent.vf, frame.site)
             raw = raw + _own(frame)
             hit = cache.get(id(frame))
-            parent = encodings[-1] if encodings else None
-            if hit is not None and hit[1].raw == raw:
-                hit[1].parent = parent
-                encodings.append(hit[1])
+            if hit is not None and hit[0].raw == raw:
+                encoding = hit[0]
+                encoding.parent = parent
             else:
-                encodings.append(Encoding(self._paths.get(path) or self._function(path, frame), raw, parent))
+                encoding = Encoding(paths.get(step) or self._function(step, frame), raw, parent)
+            encodings.append(encoding)
+            parent = encoding
         return encodings
 
     def _root(self) -> list[float]:
@@ -329,7 +331,7 @@ class Encoder:
             return [1.0]
         return [1.0, *map(float, self._read_state())]
 
-    def _function(self, path: tuple, frame) -> ValueFunction:
+    def _function(self, step, frame) -> ValueFunction:
         labels, names, node, chain = [], ["bias", *(f"state.{name}" for name in self.state)], frame, []
         while node is not None:
             chain.append(node)
@@ -349,5 +351,5 @@ class Encoder:
             vf.bins = self.bins  # a bias alone is one weight however the rest is binned: it keeps what it learned
         if vf is None or vf.names != names or vf.bins != self.bins:
             vf = self.functions[key] = ValueFunction(key, names, self.bins)
-        self._paths[path] = vf
+        self._paths[step] = vf
         return vf
