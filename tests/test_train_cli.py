@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -72,6 +73,28 @@ def test_run_and_show_a_trained_model(trained):
     alone = icarus("show", "--model", str(model), cwd=folder)  # the plan file the model names, the freeway's names
     assert alone.returncode == 0, alone.stderr
     assert alone.stdout == shown.stdout
+
+
+def test_run_drives_a_model_in_the_freeway_it_was_trained_in(trained):
+    folder, model, _ = trained  # trained at high density: 25 cars per mile per lane
+
+    def density(*args):
+        result = icarus("run", *args, "--model", str(model), "--cycles", "200", cwd=folder)
+        assert result.returncode == 0, result.stderr
+        return re.search(r"density (\S+) cars/mile/lane", result.stdout).group(1), result.stdout
+
+    alone, alone_out = density()  # no FILE: the plan file the model names
+    given, given_out = density(str(DRIVE))
+    assert alone == given == "25" and alone_out == given_out
+    assert density(str(DRIVE), "--density", "low")[0] == "8"  # --density says otherwise
+    nothing = icarus("run", cwd=folder)
+    assert nothing.returncode == 2 and "give a plan FILE, or --model" in nothing.stderr
+    data = json.loads(model.read_text())
+    data["world"]["freeway"]["lanes"] = "three"
+    odd = folder / "odd-world.json"
+    odd.write_text(json.dumps(data))
+    bad = icarus("run", "--model", str(odd), "--cycles", "5", cwd=folder)
+    assert bad.returncode == 1 and "world.freeway.lanes" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_show_without_a_plan_file_needs_a_model_whose_plan_is_there(trained, tmp_path):

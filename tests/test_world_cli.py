@@ -108,6 +108,10 @@ def test_run_with_the_model_prefers_the_pump_that_the_untrained_skill_never_take
     before, after = shares(untrained.stdout), shares(learned.stdout)
     assert "action:pump" not in before and before["episodes"] == after["episodes"] == "20"
     assert float(after["action:pump"]) > 0.6 and float(after["return"]) > float(before["return"]) + 20
+    # Without FILE and --world: the plan file and the world the model was trained on (paths as given to train)
+    alone = icarus("run", "--cycles", "1200", "--seed", "99", "--model", str(model), cwd=folder)
+    assert alone.returncode == 0, alone.stderr
+    assert shares(alone.stdout) == after
 
 
 def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):

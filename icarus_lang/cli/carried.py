@@ -48,3 +48,40 @@ def warn_rebinned(functions: dict, learner, model_file: str | Path) -> None:
     if rebinned:
         warn(f"{model_file}: {len(rebinned):,} value functions were trained with feature_bins = "
              f"{list(rebinned[0].bins)}, the learner now has {list(learner.feature_bins)}: they start again at zero")
+
+
+def trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str | None]]:
+    """The plan file a model was trained on (``models.plan_path``), and its world as (--world, --env,
+    --binding); those paths as they were given to ``icarus train``, relative to the folder it ran in."""
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.models import load_model, plan_path
+
+    model = load_model(model_file)
+    plan = plan_path(model, model_file)
+    if not plan.is_file():
+        raise ConfigError(model_file, "plan.file", f"the plan file it was trained on, {model.plan_file}, is neither "
+                                                   "there (a relative path is from where icarus train ran) nor "
+                                                   "beside the model: give the plan FILE")
+    trained = model.world
+    for key in ("env", "binding", "factory"):
+        if trained.get(key) is not None and not isinstance(trained[key], str):
+            raise ConfigError(model_file, f"world.{key}", f"expected a string, found {trained[key]!r}"[:200])
+    if trained.get("env") or trained.get("binding"):
+        return plan, (None, trained.get("env"), trained.get("binding"))
+    return plan, (trained.get("factory") or "freeway", None, None)
+
+
+def trained_freeway(model, model_file: str):
+    """The freeway settings a model was trained in (its ``world.freeway`` table), checked; None if it has none."""
+    from icarus_lang.config import build
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.freeway.params import FreewaySettings
+
+    table = model.world.get("freeway")
+    if table is None:
+        return None
+    settings = build(FreewaySettings, table, model_file, "world.freeway.")
+    problem = settings.check()
+    if problem:
+        raise ConfigError(model_file, "world.freeway", problem)
+    return settings

@@ -7,21 +7,24 @@ import time
 from pathlib import Path
 
 import click
+from click.core import ParameterSource
 
 import icarus_lang
 from icarus_lang import display
 
 from . import user_world
-from .app import abort, console, errors, main, plan_file, print_warnings
+from .app import abort, console, errors, main, print_warnings
+from .carried import fit_model, trained_freeway, trained_on
 from .gym import gym_options, one_world, run_gym
 from .progress import progress
 from .user_world import is_freeway, refuse_freeway_options, shipped_world, world_option
 
 
 @main.command(short_help="Drive the freeway (or your world) with a plan (or a trained model).")
-@plan_file
-@click.option("--density", default="low", show_default=True, metavar="low|high|N",
-              help="Traffic density: a named scenario or cars per mile per lane.")
+@click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--density", metavar="low|high|N",
+              help="Traffic density: a named scenario or cars per mile per lane. Default: low, or with --model "
+                   "(and no --config) the freeway the model was trained in.")
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles to run (0.2 s each).")
 @click.option("--seed", default=0, show_default=True, type=int,
               help="Fixes traffic and the agent's start: same seed, same run.")
@@ -33,13 +36,14 @@ from .user_world import is_freeway, refuse_freeway_options, shipped_world, world
 @click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(0.01, 1000),
               help="With --watch: simulated seconds per second.")
 @click.option("--model", "model_file", type=click.Path(exists=True, dir_okay=False),
-              help="Drive with a trained model: greedy choices by learned value, learning off.")
+              help="Drive with a trained model: greedy choices by learned value, learning off; without FILE, "
+                   "on the plan file and in the world it was trained on.")
 @world_option
 @gym_options
 @click.option("--reward", "reward_file", type=click.Path(exists=True, dir_okay=False),
               help="With --world MODULE:FACTORY: also report this reward table's reward per cycle and per episode "
                    "(with --env: instead of the binding's).")
-def run(file: Path, density: str, cycles: int, seed: int, window: int | None, config: str | None,
+def run(file: Path | None, density: str | None, cycles: int, seed: int, window: int | None, config: str | None,
         trace: bool, watch: bool, speed: float, model_file: str | None, world: str, env_id: str | None,
         binding_file: str | None, reward_file: str | None) -> None:
     """Drive the freeway (or a world of yours, --world) with a plan file and report behaviour.
@@ -47,7 +51,15 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
     Without --model the first applicable option is taken at every choice
     point; with one, the option of highest learned value. A world of yours
     reports each action's share of the cycles and each reward feature's mean.
+    With --model and no FILE: the plan file the model was trained on, in its world.
     """
+    if file is None:
+        if model_file is None:
+            raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
+        file, trained_in = trained_on(model_file)
+        given = click.get_current_context().get_parameter_source("world") is not ParameterSource.DEFAULT
+        if not (given or env_id or binding_file):
+            world, env_id, binding_file = trained_in[0] or world, trained_in[1], trained_in[2]
     if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density", "config", "watch", "speed"))
@@ -67,18 +79,22 @@ def run(file: Path, density: str, cycles: int, seed: int, window: int | None, co
     if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
         abort("--watch draws a live view and needs a terminal, but the output is not one; "
               "use --trace for a plain log of every cycle, or leave --watch out for the metrics", 2)
-    settings = load_settings(config, ("freeway",)).freeway_at(parse_density(density))
+    model = settings = None
+    if model_file:
+        from icarus_lang.models import load_model
+
+        model = load_model(model_file, file)
+        if density is None and config is None:  # where it was trained: its density, and any other setting of then
+            settings = trained_freeway(model, model_file)
+    if settings is None:
+        settings = load_settings(config, ("freeway",)).freeway_at(parse_density(density or "low"))
     world = FreewayWorld(settings, seed)
     program = icarus_lang.load(file, world.vocabulary)
     print_warnings(program)
     learner = None
-    if model_file:
+    if model is not None:
         from icarus_lang.freeway.train import evaluation_learner
-        from icarus_lang.models import load_model
 
-        from .carried import fit_model
-
-        model = load_model(model_file, file)
         fit_model(model, program, file, model_file)
         learner = evaluation_learner(model, world, seed)
     drive = Drive(program, world, record_from=cycles - window if window else 0, learner=learner)

@@ -21,6 +21,7 @@ from .app import (
     print_warnings,
     warn,
 )
+from .carried import trained_on
 from .gym import env_vocabulary, gym_options
 
 WORLD_HELP = ("Check names against this world's sensors and actions ('none': plans and built-ins only; "
@@ -96,7 +97,7 @@ def show(file: Path | None, world: str | None, vocabulary_file: str | None, top:
     if file is None:
         if model_file is None:
             raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
-        file, trained_in = _trained_on(model_file)
+        file, trained_in = trained_on(model_file)
         if world is None and not (vocabulary_file or env_id or binding_file):
             world, env_id, binding_file = trained_in
     world = world or "freeway"
@@ -130,24 +131,3 @@ def show(file: Path | None, world: str | None, vocabulary_file: str | None, top:
                  f"{model.cycles:,}: they belong to another training, not shown", "bold yellow")
         else:
             print_diagnostics_report(report, min_met)
-
-
-def _trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str | None]]:
-    """The plan file a model was trained on (``models.plan_path``), and its world as (--world, --env,
-    --binding); those paths as they were given to ``icarus train``, relative to the folder it ran in."""
-    from icarus_lang.errors import ConfigError
-    from icarus_lang.models import load_model, plan_path
-
-    model = load_model(model_file)
-    plan = plan_path(model, model_file)
-    if not plan.is_file():
-        raise ConfigError(model_file, "plan.file", f"the plan file it was trained on, {model.plan_file}, is neither "
-                                                   "there (a relative path is from where icarus train ran) nor "
-                                                   "beside the model: give the plan FILE")
-    trained = model.world
-    for key in ("env", "binding", "factory"):
-        if trained.get(key) is not None and not isinstance(trained[key], str):
-            raise ConfigError(model_file, f"world.{key}", f"expected a string, found {trained[key]!r}"[:200])
-    if trained.get("env") or trained.get("binding"):
-        return plan, (None, trained.get("env"), trained.get("binding"))
-    return plan, (trained.get("factory") or "freeway", None, None)
