@@ -103,5 +103,8 @@ min_met = click.option("--min-met", default=100, show_default=True, type=click.I
 @click.version_option(icarus_lang.__version__, prog_name="icarus")
 def main() -> None:
     """Icarus: write skills as reactive plans, define agents by reward, train them with SHARSHA."""
-    if not console.is_terminal and "COLUMNS" not in os.environ:
+    columns = os.environ.get("COLUMNS", "")
+    if columns.isdigit() and int(columns) > 0:  # read again: a caller in this process may set it after import
+        console.width = int(columns)
+    elif not console.is_terminal and "COLUMNS" not in os.environ:
         console.width = PIPED_WIDTH  # rich would cut tables at 80 columns in a file or pipe
