@@ -175,11 +175,16 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
 
 
 def plan_path(model: Model, model_path: str | Path) -> Path:
-    """Where the plan file a model was trained on is: the path it records (relative to where training ran),
-    or, if nothing is there, the file of that name beside the model (moved together with it)."""
-    recorded = Path(model.plan_file)
-    beside = Path(model_path).parent / recorded.name
-    return beside if not recorded.is_file() and beside.is_file() else recorded
+    """Where the plan file a model was trained on is (:func:`located`)."""
+    return located(model.plan_file, model_path)
+
+
+def located(recorded: str, model_path: str | Path) -> Path:
+    """Where a file a model names is: the path it records (relative to where training ran), or, if nothing
+    is there, the file of that name beside the model (moved together with it)."""
+    path = Path(recorded)
+    beside = Path(model_path).parent / path.name
+    return beside if not path.is_file() and beside.is_file() else path
 
 
 def _structural_keys(model: Model, plan_file: str | Path, file: str) -> dict[str, ValueFunction]:

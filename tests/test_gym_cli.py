@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from test_cli import ROOT, icarus
@@ -38,6 +39,18 @@ def test_train_on_cartpole_saves_a_model_that_evaluates(tmp_path):
         assert "choices: training" in shown.stdout  # the diagnostics saved beside the model
     freeway = icarus("show", PLAN, "--model", str(out), cwd=tmp_path)  # the freeway has no pole-angle sensor
     assert freeway.returncode == 1 and "unknown plan or function pole-angle" in freeway.stderr
+    # icarus run without FILE: the plan and env the model was trained on; its plan and binding moved beside it
+    data = json.loads(out.read_text())
+    data["plan"]["file"], data["world"]["binding"] = "gone/cartpole.icarus", "gone/cartpole.toml"
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    (moved / "cartpole.json").write_text(json.dumps(data))
+    for source in (PLAN, BINDING):
+        (moved / Path(source).name).write_text(Path(source).read_text())
+    driven = icarus("run", "--model", str(moved / "cartpole.json"), "--cycles", "300", "--seed", "4", cwd=tmp_path)
+    assert driven.returncode == 0, driven.stderr
+    assert driven.stdout == icarus("run", PLAN, "--binding", BINDING, "--model", str(out), "--cycles", "300",
+                                   "--seed", "4", cwd=tmp_path).stdout
 
 
 def test_reward_centring_asked_for_in_an_episodic_env_is_said_not_to_apply(tmp_path):

@@ -188,6 +188,11 @@ def test_density_with_world_sumo_is_the_rings_density_and_other_densities_are_re
                                  ("sumo:high", "low", "--density sets up the freeway")):
         refused = icarus("run", str(DRIVE), "--world", world, "--density", density, "--cycles", "10", cwd=tmp_path)
         assert refused.returncode == 2 and said in refused.stderr and "Traceback" not in refused.stderr
+    # A model's world without FILE: its ring, or the ring at --density as --world sumo takes it
+    for args, ring in (((), "sumo:high"), (("--density", "low"), "sumo:low")):
+        driven = icarus("run", "--model", str(model), *args, "--cycles", "10", cwd=tmp_path)
+        assert driven.returncode == 0, driven.stderr
+        assert ring in driven.stdout
 
 
 def test_no_traffic_car_merges_beside_the_agent_while_it_changes_lanes(libsumo):

@@ -78,18 +78,29 @@ def test_run_and_show_a_trained_model(trained):
 def test_run_drives_a_model_in_the_freeway_it_was_trained_in(trained):
     folder, model, _ = trained  # trained at high density: 25 cars per mile per lane
 
-    def density(*args):
+    def run(*args, model=model):
         result = icarus("run", *args, "--model", str(model), "--cycles", "200", cwd=folder)
         assert result.returncode == 0, result.stderr
-        return re.search(r"density (\S+) cars/mile/lane", result.stdout).group(1), result.stdout
+        found = re.search(r"density (\S+) cars/mile/lane", result.stdout)
+        assert found, result.stdout
+        return found.group(1), result.stdout
 
-    alone, alone_out = density()  # no FILE: the plan file the model names
-    given, given_out = density(str(DRIVE))
+    alone, alone_out = run()  # no FILE: the plan file the model names
+    given, given_out = run(str(DRIVE))
     assert alone == given == "25" and alone_out == given_out
-    assert density(str(DRIVE), "--density", "low")[0] == "8"  # --density says otherwise
+    assert run(str(DRIVE), "--density", "low")[0] == "8"  # --density says otherwise
     nothing = icarus("run", cwd=folder)
     assert nothing.returncode == 2 and "give a plan FILE, or --model" in nothing.stderr
+    # Every recorded setting, not only the density: a slower target speed drives otherwise
     data = json.loads(model.read_text())
+    data["world"]["freeway"]["agent"]["target_speed"] = 45.0
+    slower = folder / "slower.json"
+    slower.write_text(json.dumps(data))
+    (folder / "empty.toml").write_text("")
+    recorded = run(model=slower)[1]
+    assert run("--density", "25", model=slower)[1] == recorded  # --density changes the density alone
+    assert run("--config", "empty.toml", "--density", "high", model=slower)[1] != recorded  # --config: its settings
+    assert run("--config", "empty.toml", "--density", "high")[1] == alone_out
     data["world"]["freeway"]["lanes"] = "three"
     odd = folder / "odd-world.json"
     odd.write_text(json.dumps(data))

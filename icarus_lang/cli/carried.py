@@ -54,7 +54,7 @@ def trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str
     """The plan file a model was trained on (``models.plan_path``), and its world as (--world, --env,
     --binding); those paths as they were given to ``icarus train``, relative to the folder it ran in."""
     from icarus_lang.errors import ConfigError
-    from icarus_lang.models import load_model, plan_path
+    from icarus_lang.models import load_model, located, plan_path
 
     model = load_model(model_file)
     plan = plan_path(model, model_file)
@@ -67,7 +67,8 @@ def trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str
         if trained.get(key) is not None and not isinstance(trained[key], str):
             raise ConfigError(model_file, f"world.{key}", f"expected a string, found {trained[key]!r}"[:200])
     if trained.get("env") or trained.get("binding"):
-        return plan, (None, trained.get("env"), trained.get("binding"))
+        binding = trained.get("binding")
+        return plan, (None, trained.get("env"), binding and str(located(binding, model_file)))
     return plan, (trained.get("factory") or "freeway", None, None)
 
 

@@ -24,7 +24,8 @@ from .user_world import is_freeway, refuse_freeway_options, shipped_world, world
 @click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--density", metavar="low|high|N",
               help="Traffic density: a named scenario or cars per mile per lane. Default: low, or with --model "
-                   "(and no --config) the freeway the model was trained in.")
+                   "(and no --config) the density of the freeway the model was trained in, whose other settings "
+                   "it keeps either way.")
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles to run (0.2 s each).")
 @click.option("--seed", default=0, show_default=True, type=int,
               help="Fixes traffic and the agent's start: same seed, same run.")
@@ -60,6 +61,8 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
         given = click.get_current_context().get_parameter_source("world") is not ParameterSource.DEFAULT
         if not (given or env_id or binding_file):
             world, env_id, binding_file = trained_in[0] or world, trained_in[1], trained_in[2]
+            if world.startswith("sumo:") and density is not None:  # the ring at --density, as --world sumo takes it
+                world = "sumo"
     if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density", "config", "watch", "speed"))
@@ -74,7 +77,7 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
     from icarus_lang.freeway.features import METRICS
     from icarus_lang.freeway.run import Drive, parse_density
     from icarus_lang.freeway.world import FreewayWorld
-    from icarus_lang.settings import load_settings
+    from icarus_lang.settings import Settings, load_settings
 
     if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
         abort("--watch draws a live view and needs a terminal, but the output is not one; "
@@ -84,8 +87,9 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
         from icarus_lang.models import load_model
 
         model = load_model(model_file, file)
-        if density is None and config is None:  # where it was trained: its density, and any other setting of then
-            settings = trained_freeway(model, model_file)
+        trained = trained_freeway(model, model_file) if config is None else None
+        if trained is not None:  # the freeway it was trained in, every setting of then, at --density if given
+            settings = trained if density is None else Settings(trained).freeway_at(parse_density(density))
     if settings is None:
         settings = load_settings(config, ("freeway",)).freeway_at(parse_density(density or "low"))
     world = FreewayWorld(settings, seed)

@@ -138,9 +138,13 @@ class Learner:
 
     def value(self, encoding: Encoding) -> float:
         """The estimate for a frame: its own term, plus its callers' terms when values are additive."""
-        if self._additive:
-            return sum(self._terms(self._chain(encoding)))
-        return self._terms((encoding,))[0]
+        if not self._additive:
+            return self._terms((encoding,))[0]
+        terms = self._terms(self._chain(encoding))
+        value = terms[0]
+        for term in terms[1:]:  # one by one: sum() of floats rounds otherwise from Python 3.12
+            value += term
+        return value
 
     def value_of(self, frame) -> float:
         """The current estimate for a frame or action (of this cycle)."""
