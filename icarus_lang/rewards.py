@@ -21,6 +21,7 @@ from pathlib import Path
 
 from .config import is_finite_number, read_toml, shown
 from .errors import ConfigError
+from .sequential import total
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,7 @@ class RewardTable:
     file: str = ""
 
     def reward(self, features: dict[str, float]) -> float:
-        return sum(w * features[name] for name, w in self.weights.items())
+        return total(w * features[name] for name, w in self.weights.items())
 
     def to_json(self) -> dict:
         return {"name": self.name, "description": self.description, "weights": dict(self.weights)}

@@ -224,6 +224,22 @@ def test_same_seed_same_learning():
     assert {k: v.weights for k, v in a.functions.items()} == {k: v.weights for k, v in b.functions.items()}
 
 
+def test_values_and_rewards_add_left_to_right_on_every_python():
+    # 1e16 + 1 rounds back to 1e16: added in order the three make 0, where Python 3.12's compensated sum()
+    # makes 1. A run must not depend on the Python that made it (icarus_lang/sequential.py).
+    from icarus_lang.learning.values import Encoding, ValueFunction
+    from icarus_lang.rewards import RewardTable
+    from icarus_lang.sequential import total
+
+    assert total([1e16, 1.0, -1e16]) == 0.0 and total(iter([0.5, 0.25]), 1) == 1.75
+    learner = Learner(SharshaSettings(normalize=False))
+    vf = ValueFunction("f", ["bias", "a", "b"])
+    vf.weights = [1e16, 1.0, -1e16]
+    assert learner.value(Encoding(vf, [1.0, 1.0, 1.0])) == 0.0
+    table = RewardTable("t", "", {"a": 1e16, "b": 1.0, "c": -1e16})
+    assert table.reward({"a": 1.0, "b": 1.0, "c": 1.0}) == 0.0
+
+
 def test_divergence_stops_learning_with_a_clear_error():
     settings = SharshaSettings(alpha=Schedule(1e6, 1e6, shape="constant"), normalize=False, gamma=0.99)
     with pytest.raises(Divergence, match="diverged"):

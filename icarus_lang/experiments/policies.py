@@ -20,6 +20,7 @@ import statistics
 
 from ..choice import FirstChooser
 from ..errors import ConfigError
+from ..sequential import total
 from .evidence import improvement
 
 POLICY_SEED = 104_729  # the random policy's stream is seeded apart from the world's and the learner's
@@ -74,7 +75,7 @@ def chooser(name: str, seed: int):
 
 def window_reward(weights: dict[str, float], feature_means: dict[str, float]) -> float:
     """Mean reward per cycle over the window, from the mean of each feature over it (the reward is linear)."""
-    return sum(w * feature_means[f] for f, w in weights.items())
+    return total(w * feature_means[f] for f, w in weights.items())
 
 
 def _spread(values: list[float]) -> dict:

@@ -37,6 +37,7 @@ from operator import mul
 
 from ..errors import IcarusError
 from ..runtime import Action, Frame
+from ..sequential import total
 from .running import RunningMoments
 from .settings import SharshaSettings
 from .values import Encoder, Encoding, ValueFunction, bin_edges
@@ -117,7 +118,7 @@ class Learner:
             x = encoding.x
             if x is None:
                 x = self.features(encoding)
-            value = sum(map(mul, vf.weights, x))
+            value = total(map(mul, vf.weights, x))
             # The weights as folded, w + d e, valued without writing them: this is the learner's hottest
             # loop, and the update writes them anyway. A learner that does not learn never folds: the
             # traces and marks belong to the learner that made them.
@@ -125,7 +126,7 @@ class Learner:
             if trace is not None and learn:
                 d = accumulator - vf.mark
                 if d:
-                    value += d * sum(map(mul, trace, x))
+                    value += d * total(map(mul, trace, x))
             values.append(value)
         return values
 
@@ -140,11 +141,7 @@ class Learner:
         """The estimate for a frame: its own term, plus its callers' terms when values are additive."""
         if not self._additive:
             return self._terms((encoding,))[0]
-        terms = self._terms(self._chain(encoding))
-        value = terms[0]
-        for term in terms[1:]:  # one by one: sum() of floats rounds otherwise from Python 3.12
-            value += term
-        return value
+        return total(self._terms(self._chain(encoding)))
 
     def value_of(self, frame) -> float:
         """The current estimate for a frame or action (of this cycle)."""
@@ -297,15 +294,15 @@ class Learner:
         if self._additive:
             # One estimate, the primitive's, is the sum of every frame's term; it moves as one linear
             # Sarsa(lambda) over the frames' features side by side (docs/learning.md).
-            own = [sum(self._terms(previous))] * len(previous)
-            rates = [alpha / max(1.0, sum(sum(map(mul, e.x, e.x)) for e in previous))] * len(previous)
+            own = [total(self._terms(previous))] * len(previous)
+            rates = [alpha / max(1.0, total(total(map(mul, e.x, e.x)) for e in previous))] * len(previous)
         else:
             # Each frame's own estimate, with the weights as they are now (Sutton & Barto's Sarsa(lambda)).
             own = self._terms(previous)
             if s.alpha_counts == "updates" or s.sample_average_start:
                 rates = self._own_rates(previous, alpha)
             else:
-                rates = [alpha / max(1.0, sum(map(mul, e.x, e.x))) for e in previous]
+                rates = [alpha / max(1.0, total(map(mul, e.x, e.x))) for e in previous]
         delta_p = self.td_error = target - own[-1]
         if not math.isfinite(delta_p):
             raise Divergence(f"cycle {self.cycle}: the value of {previous[-1].vf.key} diverged "
@@ -353,7 +350,7 @@ class Learner:
         steps = [s.alpha.at(e.vf.count) for e in previous] if s.alpha_counts == "updates" else [alpha] * len(previous)
         if s.sample_average_start:  # a frame in its n-th stack moves at least 1/n of the way to its target
             steps = [max(step, 1.0 / max(1, e.vf.count)) for step, e in zip(steps, previous)]
-        return [step / max(1.0, sum(map(mul, e.x, e.x))) for step, e in zip(steps, previous)]
+        return [step / max(1.0, total(map(mul, e.x, e.x))) for step, e in zip(steps, previous)]
 
     def _rescale(self) -> None:
         scale = self._scale
