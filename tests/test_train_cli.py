@@ -304,3 +304,24 @@ def test_files_written_atomically_get_the_mode_an_ordinary_write_gives(tmp_path)
     assert modes == {"model.json": 0o640, "run.json": 0o640, "plain.txt": 0o640}
     assert json.loads((tmp_path / "runs" / "run.json").read_text()) == {"a": 1}
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_a_config_files_density_is_the_default_and_density_overrides_it(tmp_path):
+    config = tmp_path / "dense.toml"
+    config.write_text("[freeway]\ndensity = 40\n")
+    model = tmp_path / "m.json"
+    trained = icarus("train", str(DRIVE), "--reward", str(REWARDS / "safe.toml"), "--config", str(config),
+                     "--iterations", "300", "--window", "100", "--out", str(model), cwd=tmp_path)
+    assert trained.returncode == 0, trained.stderr
+    assert json.loads(model.read_text())["world"]["freeway"]["density"] == 40.0  # not silently low
+
+    def density(*args):
+        result = icarus("run", str(DRIVE), *args, "--cycles", "5", cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        found = re.search(r"density (\S+) cars/mile/lane", result.stdout)
+        assert found, result.stdout
+        return found.group(1)
+
+    assert density("--config", str(config)) == "40"
+    assert density("--config", str(config), "--density", "high") == "25"
+    assert density() == "8"  # no file: low

@@ -23,9 +23,9 @@ from .user_world import is_freeway, refuse_freeway_options, shipped_world, world
 @main.command(short_help="Drive the freeway (or your world) with a plan (or a trained model).")
 @click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--density", metavar="low|high|N",
-              help="Traffic density: a named scenario or cars per mile per lane. Default: low, or with --model "
-                   "(and no --config) the density of the freeway the model was trained in, whose other settings "
-                   "it keeps either way.")
+              help="Traffic density: a named scenario or cars per mile per lane. Default: the --config file's "
+                   "[freeway] density, else low; with --model and no --config, the density of the freeway the "
+                   "model was trained in, whose other settings it keeps either way.")
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles to run (0.2 s each).")
 @click.option("--seed", default=0, show_default=True, type=int,
               help="Fixes traffic and the agent's start: same seed, same run.")
@@ -91,7 +91,7 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
         if trained is not None:  # the freeway it was trained in, every setting of then, at --density if given
             settings = trained if density is None else Settings(trained).freeway_at(parse_density(density))
     if settings is None:
-        settings = load_settings(config, ("freeway",)).freeway_at(parse_density(density or "low"))
+        settings = load_settings(config, ("freeway",)).freeway_at(None if density is None else parse_density(density))
     world = FreewayWorld(settings, seed)
     program = icarus_lang.load(file, world.vocabulary)
     print_warnings(program)

@@ -38,7 +38,8 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
               help="The agent: a reward weight table (rewards/*.toml); with --env, default the binding's.")
 @click.option("--iterations", default=32_000, show_default=True, type=click.IntRange(1),
               help="Training cycles in all (with --resume, the model's included).")
-@click.option("--density", default="low", show_default=True, metavar="low|high|N", help="Traffic density.")
+@click.option("--density", metavar="low|high|N",
+              help="Traffic density. Default: the --config file's [freeway] density, else low.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Fixes traffic, start and exploration.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
               help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")
@@ -57,7 +58,7 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
 @min_met
 @world_option
 @gym_options
-def train(file: Path, reward_file: str | None, iterations: int, density: str, seed: int, window: int,
+def train(file: Path, reward_file: str | None, iterations: int, density: str | None, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
           world: str, env_id: str | None, binding_file: str | None) -> None:
     """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
@@ -88,7 +89,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str, se
 
     reward = load_reward(reward_file, FEATURES)
     settings = load_settings(config, ("freeway", "learner"))
-    freeway = settings.freeway_at(parse_density(density))
+    freeway = settings.freeway_at(None if density is None else parse_density(density))  # None: the file's
     resume = checkpoints.read_resume(resume_file, file) if resume_file else None
     if resume and resume.model:
         from icarus_lang.freeway.vocabulary import freeway_vocabulary
