@@ -16,9 +16,9 @@ class Node:
 
 
 def test_objects_alive_at_the_start_are_frozen_for_the_loop_and_thawed_after_it():
-    assert gc.get_freeze_count() == 0
+    before = gc.get_freeze_count()  # 0, or Python 3.12's few hundred of its own until a loop has thawed them
     with settled():
-        assert gc.get_freeze_count() > 1000  # the imports, the test's own objects
+        assert gc.get_freeze_count() > before + 1000  # the imports, the test's own objects
         Node()  # a cycle made in the loop, garbage at once
         assert gc.collect() >= 1  # still the collector's to free
     assert gc.get_freeze_count() == 0
