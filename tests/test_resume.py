@@ -261,3 +261,23 @@ def test_leftovers_of_every_file_beside_a_model_are_removed(tmp_path):
         (tmp_path / name).write_text("x")
     remove_leftovers(tmp_path / "m.json")
     assert sorted(p.name for p in tmp_path.iterdir()) == [".other.json.x.tmp", "m.json"]
+
+
+def test_resume_trains_on_in_the_freeway_the_model_was_trained_in(tmp_path):
+    """Without --density or --config, --resume continues the run at its own density, exactly."""
+    runner = CliRunner()
+
+    def train(*args):
+        return runner.invoke(cli.main, ["train", str(DRIVE), "--reward", str(REWARD), "--window", "100", *args],
+                             catch_exceptions=False)
+
+    model, whole = tmp_path / "dense.json", tmp_path / "whole.json"
+    assert train("--iterations", "200", "--density", "30", "--out", str(model)).exit_code == 0
+    result = train("--iterations", "300", "--resume", str(model))
+    assert result.exit_code == 0, result.output
+    assert not other_warnings(result.output) and "new run of the world" not in result.output
+    assert train("--iterations", "300", "--density", "30", "--out", str(whole)).exit_code == 0
+    assert json.loads(model.read_text()) == json.loads(whole.read_text())
+    other = tmp_path / "other.json"
+    result = train("--iterations", "400", "--density", "low", "--resume", str(model), "--out", str(other))
+    assert result.exit_code == 0 and "freeway.density: 8.0 (checkpoint: 30.0)" in result.output

@@ -26,7 +26,7 @@ from .app import (
     warn,
     warn_exploration,
 )
-from .carried import fit_model, warn_rebinned
+from .carried import fit_model, recorded_freeway, trained_freeway, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, world_option
@@ -39,7 +39,9 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
 @click.option("--iterations", default=32_000, show_default=True, type=click.IntRange(1),
               help="Training cycles in all (with --resume, the model's included).")
 @click.option("--density", metavar="low|high|N",
-              help="Traffic density. Default: the --config file's [freeway] density, else low.")
+              help="Traffic density. Default: the --config file's [freeway] density, else low; with --resume "
+                   "and no --config, the density of the freeway the model was trained in, whose other settings "
+                   "it keeps either way.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Fixes traffic, start and exploration.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
               help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")
@@ -85,12 +87,16 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     from icarus_lang.freeway.train import Training
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
-    from icarus_lang.settings import load_settings
+    from icarus_lang.settings import Settings, load_settings
 
     reward = load_reward(reward_file, FEATURES)
     settings = load_settings(config, ("freeway", "learner"))
-    freeway = settings.freeway_at(None if density is None else parse_density(density))  # None: the file's
     resume = checkpoints.read_resume(resume_file, file) if resume_file else None
+    trained = resumed_freeway(resume, resume_file) if resume and config is None else None
+    if trained is not None:  # the freeway the resumed run was trained in, at --density if given
+        freeway = trained if density is None else Settings(trained).freeway_at(parse_density(density))
+    else:
+        freeway = settings.freeway_at(None if density is None else parse_density(density))  # None: the file's
     if resume and resume.model:
         from icarus_lang.freeway.vocabulary import freeway_vocabulary
 
@@ -146,3 +152,8 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     print_saved(out, model)
 
 
+def resumed_freeway(resume, resume_file: str):
+    """The freeway settings the resumed run was trained in: its model's, else its checkpoint's; None if neither has them."""
+    if resume.model is not None:
+        return trained_freeway(resume.model, resume_file)
+    return recorded_freeway(resume.state.get("identity", {}).get("freeway"), resume.state["file"], "identity.freeway")
