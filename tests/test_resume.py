@@ -264,7 +264,7 @@ def test_leftovers_of_every_file_beside_a_model_are_removed(tmp_path):
 
 
 def test_resume_trains_on_in_the_freeway_the_model_was_trained_in(tmp_path):
-    """Without --density or --config, --resume continues the run at its own density, exactly."""
+    """Without --density, --config or --seed, --resume continues the run at its own density and seed, exactly."""
     runner = CliRunner()
 
     def train(*args):
@@ -272,11 +272,11 @@ def test_resume_trains_on_in_the_freeway_the_model_was_trained_in(tmp_path):
                              catch_exceptions=False)
 
     model, whole = tmp_path / "dense.json", tmp_path / "whole.json"
-    assert train("--iterations", "200", "--density", "30", "--out", str(model)).exit_code == 0
-    result = train("--iterations", "300", "--resume", str(model))
+    assert train("--iterations", "200", "--density", "30", "--seed", "6", "--out", str(model)).exit_code == 0
+    result = train("--iterations", "300", "--resume", str(model))  # its density and its seed
     assert result.exit_code == 0, result.output
     assert not other_warnings(result.output) and "new run of the world" not in result.output
-    assert train("--iterations", "300", "--density", "30", "--out", str(whole)).exit_code == 0
+    assert train("--iterations", "300", "--density", "30", "--seed", "6", "--out", str(whole)).exit_code == 0
     assert json.loads(model.read_text()) == json.loads(whole.read_text())
     other = tmp_path / "other.json"
     result = train("--iterations", "400", "--density", "low", "--resume", str(model), "--out", str(other))

@@ -42,7 +42,8 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
               help="Traffic density. Default: the --config file's [freeway] density, else low; with --resume "
                    "and no --config, the density of the freeway the model was trained in, whose other settings "
                    "it keeps either way.")
-@click.option("--seed", default=0, show_default=True, type=int, help="Fixes traffic, start and exploration.")
+@click.option("--seed", type=int,
+              help="Fixes traffic, start and exploration. Default: 0; with --resume on the freeway, the resumed run's.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
               help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), metavar="MODEL",
@@ -60,7 +61,7 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
 @min_met
 @world_option
 @gym_options
-def train(file: Path, reward_file: str | None, iterations: int, density: str | None, seed: int, window: int,
+def train(file: Path, reward_file: str | None, iterations: int, density: str | None, seed: int | None, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
           world: str, env_id: str | None, binding_file: str | None) -> None:
     """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
@@ -72,15 +73,15 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
-        return train_gym(file, env_id, binding_file, reward_file, iterations, seed, window, out_file, resume_file,
-                         config, checkpoint, min_met)
+        return train_gym(file, env_id, binding_file, reward_file, iterations, seed or 0, window, out_file,
+                         resume_file, config, checkpoint, min_met)
     if reward_file is None:
         abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
     world = shipped_world(world)
     if not is_freeway(world):
         refuse_freeway_options(world, ("density",))
-        return user_world.train(file, world, reward_file, iterations, seed, window, out_file, resume_file, config,
-                                checkpoint, min_met)
+        return user_world.train(file, world, reward_file, iterations, seed or 0, window, out_file, resume_file,
+                                config, checkpoint, min_met)
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.run import parse_density
@@ -92,6 +93,8 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     reward = load_reward(reward_file, FEATURES)
     settings = load_settings(config, ("freeway", "learner"))
     resume = checkpoints.read_resume(resume_file, file) if resume_file else None
+    if seed is None:  # the resumed run's, so that it continues; else 0
+        seed = resumed_seed(resume) if resume else 0
     trained = resumed_freeway(resume, resume_file) if resume and config is None else None
     if trained is not None:  # the freeway the resumed run was trained in, at --density if given
         freeway = trained if density is None else Settings(trained).freeway_at(parse_density(density))
@@ -157,3 +160,15 @@ def resumed_freeway(resume, resume_file: str):
     if resume.model is not None:
         return trained_freeway(resume.model, resume_file)
     return recorded_freeway(resume.state.get("identity", {}).get("freeway"), resume.state["file"], "identity.freeway")
+
+
+def resumed_seed(resume) -> int:
+    """The seed of the resumed run: its model's, else its checkpoint's."""
+    from icarus_lang.errors import ConfigError
+
+    if resume.model is not None:
+        return resume.model.seed
+    seed = resume.state.get("identity", {}).get("seed", 0)
+    if type(seed) is not int:
+        raise ConfigError(resume.state["file"], "identity.seed", f"expected an integer, found {seed!r}"[:200])
+    return seed
