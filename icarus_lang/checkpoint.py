@@ -149,6 +149,26 @@ def resumed_learner(resume: Resume) -> SharshaSettings:
                          "identity.learner.")
 
 
+def resumed_freeway(resume: Resume, model_file: str | Path) -> FreewaySettings | None:
+    """The freeway settings the resumed run was trained in: its model's, else its checkpoint's; None if neither
+    records them."""
+    from .settings import recorded_freeway
+
+    if resume.model is not None:
+        return recorded_freeway(resume.model.world.get("freeway"), str(model_file), "world.freeway.")
+    return recorded_freeway(resume.state["identity"].get("freeway"), resume.state["file"], "identity.freeway.")
+
+
+def resumed_seed(resume: Resume) -> int:
+    """The seed of the resumed run: its model's, else its checkpoint's."""
+    if resume.model is not None:
+        return resume.model.seed
+    seed = resume.state["identity"].get("seed", 0)
+    if type(seed) is not int:
+        raise ConfigError(resume.state["file"], "identity.seed", f"expected an integer, found {seed!r}"[:200])
+    return seed
+
+
 def match(resume: Resume, current: dict) -> Resume:
     """``resume`` with its checkpoint if this run, of identity ``current``, is the one it came from;
     otherwise without it (and a warning), or an error if there is no model to fall back on."""

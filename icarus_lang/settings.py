@@ -62,10 +62,28 @@ def load_settings(path: str | Path | None, tables: tuple[str, ...] = TABLES) -> 
     if unknown:
         expected = " and ".join(f"[{t}]" for t in tables)
         raise ConfigError(file, sorted(unknown)[0], f"unknown table; expected {expected}")
-    freeway = build(FreewaySettings, data.get("freeway", {}), file, "freeway.")
-    if freeway.lanes != 3:
-        raise ConfigError(file, "freeway.lanes", "the freeway world has 3 lanes")
+    freeway = freeway_table(data.get("freeway", {}), file, "freeway.")
     table = data.get("learner", {})
     learner = build_checked(SharshaSettings, table, file, "learner.")
     experiment = protocol_from_table(data.get("experiment", {}), file)
     return Settings(freeway, learner, experiment, file, tuple(key.replace("-", "_") for key in table))
+
+
+def freeway_table(table, file: str, prefix: str) -> FreewaySettings:
+    """The freeway settings a table at ``prefix`` of ``file`` gives over the defaults (the world has 3 lanes)."""
+    freeway = build(FreewaySettings, table, file, prefix)
+    if freeway.lanes != 3:
+        raise ConfigError(file, prefix + "lanes", "the freeway world has 3 lanes")
+    return freeway
+
+
+def recorded_freeway(table, file: str, prefix: str) -> FreewaySettings | None:
+    """The freeway settings a model or checkpoint records as the table at ``prefix`` of ``file``, checked as a
+    ``--config`` file's are; None if it records none."""
+    if table is None:
+        return None
+    freeway = freeway_table(table, file, prefix)
+    problem = freeway.check()
+    if problem:
+        raise ConfigError(file, prefix.rstrip("."), problem)
+    return freeway

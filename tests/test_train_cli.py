@@ -106,6 +106,14 @@ def test_run_drives_a_model_in_the_freeway_it_was_trained_in(trained):
     odd.write_text(json.dumps(data))
     bad = icarus("run", "--model", str(odd), "--cycles", "5", cwd=folder)
     assert bad.returncode == 1 and "world.freeway.lanes" in bad.stderr and "Traceback" not in bad.stderr
+    data["world"]["freeway"]["lanes"] = 5  # a number, but not the freeway's: checked as a --config file's is
+    odd.write_text(json.dumps(data))
+    for command in (["run", "--model", str(odd), "--cycles", "5"],
+                    ["train", str(DRIVE), "--reward", str(REWARDS / "airport.toml"), "--resume", str(odd),
+                     "--iterations", "5000", "--out", str(folder / "odd-out.json")]):
+        bad = icarus(*command, cwd=folder)
+        assert bad.returncode == 1 and "world.freeway.lanes: the freeway world has 3 lanes" in bad.stderr, bad.stderr
+        assert "Traceback" not in bad.stderr
 
 
 def test_show_without_a_plan_file_needs_a_model_whose_plan_is_there(trained, tmp_path):

@@ -74,19 +74,6 @@ def trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str
 
 def trained_freeway(model, model_file: str):
     """The freeway settings a model was trained in (its ``world.freeway`` table), checked; None if it has none."""
-    return recorded_freeway(model.world.get("freeway"), model_file, "world.freeway")
+    from icarus_lang.settings import recorded_freeway
 
-
-def recorded_freeway(table, file: str, key: str):
-    """Freeway settings recorded as table ``key`` of ``file`` (a model's, a checkpoint's), checked; None for no table."""
-    from icarus_lang.config import build
-    from icarus_lang.errors import ConfigError
-    from icarus_lang.freeway.params import FreewaySettings
-
-    if table is None:
-        return None
-    settings = build(FreewaySettings, table, file, key + ".")
-    problem = settings.check()
-    if problem:
-        raise ConfigError(file, key, problem)
-    return settings
+    return recorded_freeway(model.world.get("freeway"), model_file, "world.freeway.")

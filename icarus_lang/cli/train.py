@@ -26,7 +26,7 @@ from .app import (
     warn,
     warn_exploration,
 )
-from .carried import fit_model, recorded_freeway, trained_freeway, warn_rebinned
+from .carried import fit_model, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, world_option
@@ -94,8 +94,8 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     settings = load_settings(config, ("freeway", "learner"))
     resume = checkpoints.read_resume(resume_file, file) if resume_file else None
     if seed is None:  # the resumed run's, so that it continues; else 0
-        seed = resumed_seed(resume) if resume else 0
-    trained = resumed_freeway(resume, resume_file) if resume and config is None else None
+        seed = checkpoints.resumed_seed(resume) if resume else 0
+    trained = checkpoints.resumed_freeway(resume, resume_file) if resume and config is None else None
     if trained is not None:  # the freeway the resumed run was trained in, at --density if given
         freeway = trained if density is None else Settings(trained).freeway_at(parse_density(density))
     else:
@@ -153,22 +153,3 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
                                         f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
     print_diagnostics_report(report, min_met)
     print_saved(out, model)
-
-
-def resumed_freeway(resume, resume_file: str):
-    """The freeway settings the resumed run was trained in: its model's, else its checkpoint's; None if neither has them."""
-    if resume.model is not None:
-        return trained_freeway(resume.model, resume_file)
-    return recorded_freeway(resume.state.get("identity", {}).get("freeway"), resume.state["file"], "identity.freeway")
-
-
-def resumed_seed(resume) -> int:
-    """The seed of the resumed run: its model's, else its checkpoint's."""
-    from icarus_lang.errors import ConfigError
-
-    if resume.model is not None:
-        return resume.model.seed
-    seed = resume.state.get("identity", {}).get("seed", 0)
-    if type(seed) is not int:
-        raise ConfigError(resume.state["file"], "identity.seed", f"expected an integer, found {seed!r}"[:200])
-    return seed
