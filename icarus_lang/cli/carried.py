@@ -77,3 +77,13 @@ def trained_freeway(model, model_file: str):
     from icarus_lang.settings import recorded_freeway
 
     return recorded_freeway(model.world.get("freeway"), model_file, "world.freeway.")
+
+
+def freeway_for(settings, trained, density: str | None):
+    """The freeway a command drives: the one a model was trained in (``trained``; None: the ``--config`` file's,
+    ``settings``), at ``--density`` if given."""
+    from icarus_lang.freeway.run import parse_density
+    from icarus_lang.settings import Settings
+
+    base = settings if trained is None else Settings(trained)
+    return base.freeway_at(None if density is None else parse_density(density))

@@ -14,7 +14,7 @@ from icarus_lang import display
 
 from . import user_world
 from .app import abort, console, errors, main, print_warnings
-from .carried import fit_model, trained_freeway, trained_on
+from .carried import fit_model, freeway_for, trained_freeway, trained_on
 from .gym import gym_options, one_world, run_gym
 from .progress import progress
 from .user_world import is_freeway, refuse_freeway_options, shipped_world, world_option
@@ -75,23 +75,20 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
         abort("--reward: the freeway reports its behaviour metrics; a reward table is for --world MODULE:FACTORY "
               "(or icarus train)", 2)
     from icarus_lang.freeway.features import METRICS
-    from icarus_lang.freeway.run import Drive, parse_density
+    from icarus_lang.freeway.run import Drive
     from icarus_lang.freeway.world import FreewayWorld
-    from icarus_lang.settings import Settings, load_settings
+    from icarus_lang.settings import load_settings
 
     if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
         abort("--watch draws a live view and needs a terminal, but the output is not one; "
               "use --trace for a plain log of every cycle, or leave --watch out for the metrics", 2)
-    model = settings = None
+    model = trained = None
     if model_file:
         from icarus_lang.models import load_model
 
         model = load_model(model_file, file)
         trained = trained_freeway(model, model_file) if config is None else None
-        if trained is not None:  # the freeway it was trained in, every setting of then, at --density if given
-            settings = trained if density is None else Settings(trained).freeway_at(parse_density(density))
-    if settings is None:
-        settings = load_settings(config, ("freeway",)).freeway_at(None if density is None else parse_density(density))
+    settings = freeway_for(load_settings(config, ("freeway",)), trained, density)
     world = FreewayWorld(settings, seed)
     program = icarus_lang.load(file, world.vocabulary)
     print_warnings(program)

@@ -26,7 +26,7 @@ from .app import (
     warn,
     warn_exploration,
 )
-from .carried import fit_model, warn_rebinned
+from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, world_option
@@ -84,11 +84,10 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
                                 config, checkpoint, min_met)
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
-    from icarus_lang.freeway.run import parse_density
     from icarus_lang.freeway.train import Training
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
-    from icarus_lang.settings import Settings, load_settings
+    from icarus_lang.settings import load_settings
 
     reward = load_reward(reward_file, FEATURES)
     settings = load_settings(config, ("freeway", "learner"))
@@ -96,10 +95,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     if seed is None:  # the resumed run's, so that it continues; else 0
         seed = checkpoints.resumed_seed(resume) if resume else 0
     trained = checkpoints.resumed_freeway(resume, resume_file) if resume and config is None else None
-    if trained is not None:  # the freeway the resumed run was trained in, at --density if given
-        freeway = trained if density is None else Settings(trained).freeway_at(parse_density(density))
-    else:
-        freeway = settings.freeway_at(None if density is None else parse_density(density))  # None: the file's
+    freeway = freeway_for(settings, trained, density)
     if resume and resume.model:
         from icarus_lang.freeway.vocabulary import freeway_vocabulary
 
