@@ -22,9 +22,9 @@ def icarus_command() -> str:
     return found
 
 
-def icarus(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+def icarus(*args: str, cwd: Path, columns: int = 200) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    env["COLUMNS"] = "200"
+    env["COLUMNS"] = str(columns)
     return subprocess.run([icarus_command(), *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=180)
 
 
@@ -74,6 +74,12 @@ def test_check_clean_file(tmp_path):
     result = icarus("check", str(DRIVE), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "15 plans, 3 choice points, top plan Drive" in result.stdout
+
+
+def test_a_status_line_is_never_broken_at_a_narrow_width(tmp_path):
+    result = icarus("check", str(DRIVE), cwd=tmp_path, columns=40)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.count("\n") == 1 and f"ok {DRIVE}: 15 plans" in result.stdout  # a pipe or grep sees one line
 
 
 def test_check_reports_every_problem_with_caret_and_no_traceback(tmp_path):

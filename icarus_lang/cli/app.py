@@ -31,6 +31,11 @@ def abort(message: str, code: int = 1) -> None:
     sys.exit(code)
 
 
+def say(markup: str) -> None:
+    """One status line, never broken at the console's width: a pipe or a narrow COLUMNS keeps it greppable."""
+    console.print(markup, highlight=False, soft_wrap=True)
+
+
 def warn(message: str, colour: str = "yellow") -> None:
     errors.print(f"[{colour}]warning:[/] {escape(message)}", highlight=False, soft_wrap=True)
 

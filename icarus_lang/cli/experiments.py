@@ -10,7 +10,7 @@ from rich.markup import escape
 from icarus_lang import display
 from icarus_lang.world_loader import SHIPPED
 
-from .app import abort, console, main, warn, warn_exploration
+from .app import abort, console, main, say, warn, warn_exploration
 from .gym import gym_options
 from .progress import Stopwatch, counting_runs, progress
 from .user_world import is_freeway, world_option
@@ -128,8 +128,8 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
         console.print(tables.quality_table(report))
     for table in tables.reliability_tables(report):
         console.print(table)
-    console.print(f"{outcome.ran} runs made in {elapsed}, {outcome.reused} reused; results, "
-                  f"figures ({len(report.figures)}) and claims in [bold]{escape(str(out))}/[/]", highlight=False)
+    say(f"{outcome.ran} runs made in {elapsed}, {outcome.reused} reused; results, "
+        f"figures ({len(report.figures)}) and claims in [bold]{escape(str(out))}/[/]")
     if outcome.failures:
         abort(f"{len(outcome.failures)} runs failed (listed in {out / 'failures.json'}); "
               "rerun the same command to retry them")
@@ -192,5 +192,5 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     if space.must_beat and not result["feasible"]:
         warn(f"no trial's trained runs out-earned {', '.join(space.must_beat)} on its own reward: the table "
              "shown came closest, and its behaviour is partly the learner's mistakes")
-    console.print(f"best reward table written to [bold]{escape(str(Path(out_dir) / 'best.toml'))}[/] "
-                  f"({result['trials']} trials)", highlight=False)
+    say(f"best reward table written to [bold]{escape(str(Path(out_dir) / 'best.toml'))}[/] "
+        f"({result['trials']} trials)")

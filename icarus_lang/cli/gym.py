@@ -12,11 +12,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
+from rich.markup import escape
 
 from icarus_lang import display
 from icarus_lang.errors import ConfigError
 
-from .app import abort, console, print_diagnostics_report
+from .app import abort, console, print_diagnostics_report, say
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import behaviour, drive_world, model_path, resume, start_training
 
@@ -87,8 +88,8 @@ def run_gym(file: Path, env_id: str | None, binding_file: str | None, reward_fil
 
 def print_env_returns(returns: list[float], env_id: str, span: str) -> None:
     if returns:
-        console.print(f"{env_id}: mean episode return {sum(returns) / len(returns):,.1f} (the env's reward) over the "
-                      f"{len(returns):,} episodes ended in the last {span}", highlight=False)
+        say(f"{escape(env_id)}: mean episode return {sum(returns) / len(returns):,.1f} (the env's reward) over the "
+            f"{len(returns):,} episodes ended in the last {span}")
 
 
 def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, iterations: int,

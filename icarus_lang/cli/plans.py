@@ -19,6 +19,7 @@ from .app import (
     print_diagnostics,
     print_diagnostics_report,
     print_warnings,
+    say,
     warn,
 )
 from .carried import trained_on
@@ -73,8 +74,8 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None, 
         sys.exit(1)
     points = sum(1 for p in program.plans.values() if p.means and len(p.means.options) > 1)
     plans = len(program.plans)
-    console.print(f"[green]ok[/] {file}: {plans} plan{'s' * (plans != 1)}, {points} choice point{'s' * (points != 1)}, "
-                  f"top plan {program.top}", highlight=False)
+    say(f"[green]ok[/] {escape(str(file))}: {plans} plan{'s' * (plans != 1)}, {points} choice point{'s' * (points != 1)}, "
+        f"top plan {program.top}")
 
 
 @main.command(short_help="Draw the plan tree (and learned values).")
@@ -124,8 +125,8 @@ def show(file: Path | None, world: str | None, vocabulary_file: str | None, top:
 
         report = load_diagnostics(model_file)
         if report is None:
-            console.print(f"[dim]no training diagnostics beside {escape(model_file)} "
-                          f"(no {escape(diagnostics_paths(model_file)['choices'].name)})[/]", highlight=False)
+            say(f"[dim]no training diagnostics beside {escape(model_file)} "
+                f"(no {escape(diagnostics_paths(model_file)['choices'].name)})[/]")
         elif report.cycles != model.cycles:
             warn(f"the diagnostics beside {model_file} end at cycle {report.cycles:,}, the model at "
                  f"{model.cycles:,}: they belong to another training, not shown", "bold yellow")

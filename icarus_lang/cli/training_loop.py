@@ -13,7 +13,7 @@ from rich.markup import escape
 from icarus_lang.errors import IcarusError
 from icarus_lang.heap import settled
 
-from .app import abort, console, errors
+from .app import abort, errors, say
 from .progress import interrupts_between_cycles, progress
 
 
@@ -62,9 +62,8 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
 
 
 def print_saved(out: Path, model) -> None:
-    console.print(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
-                  f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)",
-                  highlight=False)
+    say(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
+        f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)")
 
 
 def diagnostics_picture(report, title: str) -> bytes:

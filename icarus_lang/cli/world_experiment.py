@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 from rich.markup import escape
 
-from .app import abort, console, warn_exploration
+from .app import abort, console, say, warn_exploration
 from .progress import Stopwatch, counting_runs, progress
 
 FREEWAY_ONLY = ("drivers", "densities", "road_rage", "address")
@@ -78,7 +78,7 @@ def world_experiment(plan: Path | None, world: str, env_id: str | None, binding_
     report = write_world_report(outcome.results, out)
     for table in world_tables(report, window):
         console.print(table)
-    console.print(f"{outcome.ran} runs made in {watch.text()}, {outcome.reused} reused; "
-                  f"runs.csv, summary.json and each run in [bold]{escape(str(out))}/[/]", highlight=False)
+    say(f"{outcome.ran} runs made in {watch.text()}, {outcome.reused} reused; "
+        f"runs.csv, summary.json and each run in [bold]{escape(str(out))}/[/]")
     if outcome.failures:
         abort(f"{len(outcome.failures)} runs failed; rerun the same command to retry them")
