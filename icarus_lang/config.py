@@ -48,6 +48,8 @@ def build(cls, data: dict, file: str, prefix: str = ""):
             raise ConfigError(file, where, f"unknown setting; expected one of {', '.join(sorted(known))}")
         kind = hints[name]
         if dataclasses.is_dataclass(kind):
+            if not isinstance(value, dict):
+                raise ConfigError(file, where, f"expected a table{_like(cls, name)}, not {shown(value)}")
             values[name] = build(kind, value, file, where + ".")
         else:
             values[name] = _coerce(kind, value, file, where)
@@ -59,6 +61,27 @@ def build(cls, data: dict, file: str, prefix: str = ""):
                    and f.name not in values]
         raise ConfigError(file, prefix.rstrip(".") or cls.__name__,
                           f"missing {', '.join(missing)}" if missing else str(error)) from None
+
+
+def _like(cls, name: str) -> str:
+    """' such as { ... }': the default of ``cls``'s field ``name`` as an inline TOML table, for an error message."""
+    try:
+        default = getattr(cls(), name)
+    except TypeError:  # cls has required fields: no default to show
+        return ""
+    fields = ", ".join(f"{key} = {_toml(value)}" for key, value in dataclasses.asdict(default).items()
+                       if not isinstance(value, dict))
+    return f" such as {{ {fields} }}" if fields else ""
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def build_checked(cls, data, file: str, prefix: str):
@@ -104,7 +127,7 @@ def shown(value) -> str:
         except ValueError:  # past Python's 4,300-digit limit for converting to text
             digits = int(value.bit_length() * math.log10(2)) + 1
         return f"an integer of about {digits:,} digits"
-    text = repr(value)
+    text = ("true" if value else "false") if isinstance(value, bool) else repr(value)  # as TOML writes it
     return text if len(text) <= 60 else text[:57] + "..."
 
 

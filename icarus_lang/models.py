@@ -158,6 +158,11 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
                       ("metrics", "of what training measured"), ("value_functions", "of value functions by path")):
         if not isinstance(data.get(key, {}), dict):
             raise ConfigError(file, key, f"expected a table {what}")
+    for key, least in (("seed", None), ("cycles", 0)):
+        value = data.get(key, 0)
+        if isinstance(value, bool) or not isinstance(value, int) or (least is not None and value < least):
+            raise ConfigError(file, key, f"expected a whole number{'' if least is None else f' of at least {least}'}, "
+                                         f"found {value!r}"[:200])
     try:
         # Models saved before state features and centring were defaults were trained without them.
         # Checked too: a model's settings are a user's file (bins without normalising, say).
@@ -165,7 +170,7 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
                                                   **data["learner"]}, file, "learner.")
         functions = {key: ValueFunction.from_json(key, vf) for key, vf in data["value_functions"].items()}
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
-                      data.get("world", {}), int(data.get("seed", 0)), int(data.get("cycles", 0)),
+                      data.get("world", {}), data.get("seed", 0), data.get("cycles", 0),
                       data.get("metrics", {}))
     except (KeyError, TypeError, ValueError, OverflowError, AttributeError) as error:
         raise ConfigError(file, "", f"malformed model: {error}") from None

@@ -17,7 +17,7 @@ from pathlib import Path
 from .config import build, build_checked, read_toml
 from .errors import ConfigError
 from .experiments.protocol import ProtocolSettings, protocol_from_table
-from .freeway.params import FreewaySettings
+from .freeway.params import DENSITIES, FreewaySettings
 from .learning.settings import SharshaSettings
 
 TABLES = ("freeway", "learner", "experiment")
@@ -70,7 +70,13 @@ def load_settings(path: str | Path | None, tables: tuple[str, ...] = TABLES) -> 
 
 
 def freeway_table(table, file: str, prefix: str) -> FreewaySettings:
-    """The freeway settings a table at ``prefix`` of ``file`` gives over the defaults (the world has 3 lanes)."""
+    """The freeway settings a table at ``prefix`` of ``file`` gives over the defaults (the world has 3 lanes).
+    Its density may be named, as ``--density`` names it: low or high."""
+    if isinstance(table, dict) and isinstance(named := table.get("density"), str):
+        if named not in DENSITIES:
+            raise ConfigError(file, prefix + "density", f"expected {' or '.join(DENSITIES)} or cars per mile per "
+                                                        f"lane, not {named!r}")
+        table = {**table, "density": DENSITIES[named]}
     freeway = build(FreewaySettings, table, file, prefix)
     if freeway.lanes != 3:
         raise ConfigError(file, prefix + "lanes", "the freeway world has 3 lanes")

@@ -61,25 +61,31 @@ def only(low: dict, high: dict | None = None, rage: dict | None = None, collisio
 
 def test_an_extreme_names_the_drivers_from_the_extreme_with_their_means():
     low = {"airport": profile(1, 150, 90, 40, 5), "safe": profile(6, 400, 50, 80, 4),
-           "goldfish": profile(3, 120, 5, 10, 1)}
+           "goldfish": profile(3, 120, 5, 10, 1), "reckless": profile(2, 200, 60, 30, 8),
+           "crowd-lover": profile(4, 130, 70, 50, 3), "crowd-hater": profile(5, 300, 80, 60, 2)}
     low["safe"]["speed_deviation"]["ci95"] = None
     claims = only(low)
     lowest = claim(claims, "The airport driver has the lowest deviation")
     assert lowest.holds is True and lowest.section == "3.2"
-    assert lowest.evidence == "lowest first: airport 1 ± 0.5, goldfish 3 ± 0.5, safe 6"
+    assert lowest.evidence == ("lowest first: airport 1 ± 0.5, reckless 2 ± 0.5, goldfish 3 ± 0.5, "
+                               "crowd-lover 4 ± 0.5, crowd-hater 5 ± 0.5, safe 6")
     highest = claim(claims, "The safe driver has the highest deviation")
-    assert highest.holds is True and highest.evidence == "highest first: safe 6, goldfish 3 ± 0.5, airport 1 ± 0.5"
+    assert highest.holds is True and highest.evidence.startswith("highest first: safe 6, crowd-hater 5 ± 0.5, ")
     assert claim(claims, "The goldfish driver has the shortest following").holds is True
     assert claim(claims, "The airport driver makes the most lane changes").holds is True
     # a driver second at its extreme fails
     low["goldfish"]["speed_deviation"]["mean"] = 0.5
     assert claim(only(low), "The airport driver has the lowest deviation").holds is False
-    # two drivers are enough to compare; one driver alone, or the driver missing, is not measured
+    # a table run beside the paper's six is not one of its drivers: it does not take their extremes
+    mine = {**low, "mine": profile(0, 10, 900, 1, 99)}
+    assert claim(only(mine), "The airport driver makes the most lane changes").holds is True
+    # the paper ranks its six drivers: with some of them not run, "the most" is not measured
     two = {"airport": low["airport"], "safe": low["safe"]}
-    assert claim(only(two), "The airport driver makes the most lane changes").holds is True
+    partial = claim(only(two), "The airport driver makes the most lane changes")
+    assert partial.holds is None
+    assert partial.evidence == ("not measured: the paper ranks its six drivers, and goldfish, reckless, crowd-lover, "
+                                "crowd-hater were not run")
     assert claim(only({"airport": low["airport"]}), "The airport driver has the lowest").holds is None
-    del low["airport"]
-    assert claim(only(low), "The airport driver has the lowest").holds is None
 
 
 @pytest.mark.parametrize("shares, slight, strong", [

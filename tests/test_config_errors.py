@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from test_cli import icarus
 
 from icarus_lang import ConfigError
 from icarus_lang.freeway.features import FEATURES
@@ -117,6 +118,19 @@ def test_one_file_is_read_once_for_the_world_the_learner_and_the_experiment(tmp_
     assert {job.config for job in settings.experiment.jobs()} == {str(path)}  # every run reads the same file
 
 
+def test_a_freeway_table_names_its_density_as_the_command_line_does(tmp_path):
+    path = tmp_path / "high.toml"
+    path.write_text('[freeway]\ndensity = "high"\n')
+    assert load_settings(path).freeway.density == load_settings(None).freeway_at("high").density
+
+
+def test_experiment_densities_are_checked_before_any_run(tmp_path):
+    result = icarus("experiment", "--densities", "low,medium", "--runs", "1", "--cycles", "100", "--out",
+                    str(tmp_path / "out"), cwd=tmp_path)
+    assert result.returncode == 1 and "--densities: expected low or high" in result.stderr, result.stderr
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize("text, tables, key, expected", [
     ("[learner]\ngamma = 0.5\n", ("freeway",), "learner", "unknown table; expected [freeway]"),
     ("[experiment]\nruns = 3\n", ("freeway", "learner"), "experiment",
@@ -129,6 +143,14 @@ def test_one_file_is_read_once_for_the_world_the_learner_and_the_experiment(tmp_
     ('[experiment]\nconfig = "other.toml"\n', ("experiment",), "experiment.config",
      "the runs read this file's own [freeway] and [learner] tables: put them here instead"),
     ('[experiment]\npolicies = ["best"]\n', ("experiment",), "experiment.policies", "unknown fixed policy 'best'"),
+    ('[experiment]\ndensities = ["low", "hihg"]\n', ("experiment",), "experiment.densities",
+     "expected low or high or cars per mile per lane, not 'hihg'"),
+    ('[experiment]\nroad_rage_density = "90"\n', ("experiment",), "experiment.road_rage_density",
+     "expected a density between 0 and 60"),
+    ("[learner]\nalpha = 0.1\n", ("learner",), "learner.alpha",
+     'expected a table such as { start = 0.03, end = 0.003, cycles = 32000, shape = "linear" }, not 0.1'),
+    ("[learner]\ngamma = true\n", ("learner",), "learner.gamma", "expected a finite number, not true"),
+    ('[freeway]\ndensity = "hi"\n', ("freeway",), "freeway.density", "expected low or high or cars per mile"),
 ])
 def test_a_settings_file_names_the_file_the_key_and_what_was_expected(tmp_path, text, tables, key, expected):
     error = settings_error(tmp_path, text, tables)

@@ -37,7 +37,10 @@ def test_train_on_cartpole_saves_a_model_that_evaluates(tmp_path):
         assert shown.returncode == 0, shown.stderr
         assert "choice point" in shown.stdout and "Push-toward" in shown.stdout and "coefficient" in shown.stdout
         assert "choices: training" in shown.stdout  # the diagnostics saved beside the model
-    freeway = icarus("show", PLAN, "--model", str(out), cwd=tmp_path)  # the freeway has no pole-angle sensor
+    # With FILE too: the model's world, unless --world names another (the freeway has no pole-angle sensor)
+    planned = icarus("show", PLAN, "--model", str(out), cwd=tmp_path)
+    assert planned.returncode == 0 and "Push-toward" in planned.stdout, planned.stderr
+    freeway = icarus("show", PLAN, "--world", "freeway", "--model", str(out), cwd=tmp_path)
     assert freeway.returncode == 1 and "unknown plan or function pole-angle" in freeway.stderr
     # icarus run without FILE: the plan and env the model was trained on; its plan and binding moved beside it
     data = json.loads(out.read_text())

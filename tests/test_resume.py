@@ -22,8 +22,9 @@ from icarus_lang.freeway.features import FEATURES, Metrics
 from icarus_lang.freeway.params import FreewaySettings
 from icarus_lang.freeway.run import RECORDED_FEATURES
 from icarus_lang.freeway.train import Training
+from icarus_lang.learning.diagnostics_report import continued
 from icarus_lang.learning.settings import SharshaSettings
-from icarus_lang.models import save_model
+from icarus_lang.models import load_diagnostics, save_model
 from icarus_lang.rewards import load_reward
 
 REWARD = ROOT / "rewards" / "safe.toml"
@@ -143,6 +144,12 @@ def test_ctrl_c_between_checkpoints_saves_a_whole_cycle_and_resumes_exactly(refe
     result = icarus(*command, "--resume", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert json.loads(out.read_text()) == reference["low"]["model"]
+    # The diagnostics go on from those saved at the interruption: every choice counted once, in training
+    # and in the window, as by the run never stopped.
+    whole = run_to(training("low", CYCLES), CYCLES).report()
+    assert load_diagnostics(out).choices == whole.choices
+    assert {r.first_cycle for r in whole.choices if r.period == "window"} == {CYCLES - WINDOW + 1}
+    assert "diagnostics" not in result.stderr
 
 
 SEQUENCE_PLAN = """
@@ -281,3 +288,26 @@ def test_resume_trains_on_in_the_freeway_the_model_was_trained_in(tmp_path):
     other = tmp_path / "other.json"
     result = train("--iterations", "400", "--density", "low", "--resume", str(model), "--out", str(other))
     assert result.exit_code == 0 and "freeway.density: 8.0 (checkpoint: 30.0)" in result.output
+
+
+def test_diagnostics_resumed_inside_the_window_add_up_to_the_run_never_stopped():
+    """Stopped in the window's middle: the resumed run's diagnostics, continued from the saved ones, are
+    the whole run's choices, both periods; the curve's bins are the first run's, then the resumed run's."""
+    whole = run_to(training("low", CYCLES), CYCLES).report()
+    first = run_to(training("low", CYCLES), 2000)
+    state = json.loads(json.dumps(checkpoint.capture(first, identity("low"))))
+    resumed = run_to(training("low", CYCLES, state), CYCLES)
+    joined = continued(first.report(), resumed.report(), CYCLES - WINDOW + 1)
+    assert joined.choices == whole.choices
+    assert [r.cycle for r in joined.curve] == [r.cycle for r in whole.curve]
+    assert continued(None, resumed.report(), CYCLES - WINDOW + 1) == resumed.report()
+
+
+def test_a_model_resumed_in_a_new_run_counts_its_window_from_the_models_cycles():
+    """--resume of a finished model to more cycles: the window is the last cycles of the whole count."""
+    reward = load_reward(REWARD, FEATURES)
+    model = run_to(training("low", 1000, window=500), 1000).model()
+    more = Training(str(DRIVE), reward=reward, freeway=FreewaySettings(), seed=SEED, cycles=2000, window=500,
+                    resume=model)
+    report = run_to(more, 2000).report()
+    assert {(r.first_cycle, r.last_cycle) for r in report.choices if r.period == "window"} == {(1501, 2000)}

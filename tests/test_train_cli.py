@@ -172,6 +172,26 @@ def test_a_corrupt_model_is_a_clean_error(tmp_path):
     assert result.returncode == 1 and "not an icarus model" in result.stderr
 
 
+@pytest.mark.parametrize("key, value, expected", [
+    ("seed", "zero", "expected a whole number, found 'zero'"),
+    ("seed", True, "expected a whole number, found True"),
+    ("cycles", -5, "expected a whole number of at least 0, found -5"),
+    ("cycles", 1.5, "expected a whole number of at least 0, found 1.5"),
+])
+def test_a_models_seed_and_cycles_are_whole_numbers_named_by_their_key(tmp_path, key, value, expected):
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.models import load_model
+
+    model = Training(str(DRIVE), reward=load_reward(REWARDS / "safe.toml", FEATURES), cycles=5,
+                     diagnostics=None).model().to_json()
+    model[key] = value
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(model))
+    with pytest.raises(ConfigError) as raised:
+        load_model(path)
+    assert (raised.value.key, raised.value.expected) == (key, expected)
+
+
 def test_divergence_stops_training_and_keeps_the_last_checkpoint(tmp_path):
     config = tmp_path / "wild.toml"
     config.write_text("[learner]\nnormalize = false\nalpha = { start = 2.0, end = 2.0, shape = \"constant\" }\n")

@@ -112,6 +112,12 @@ def test_run_with_the_model_prefers_the_pump_that_the_untrained_skill_never_take
     alone = icarus("run", "--cycles", "1200", "--seed", "99", "--model", str(model), cwd=folder)
     assert alone.returncode == 0, alone.stderr
     assert shares(alone.stdout) == after
+    # With FILE and no --world: still the world the model was trained in, not the freeway
+    planned = icarus("run", PLAN, "--cycles", "1200", "--seed", "99", "--model", str(model), cwd=folder)
+    assert planned.returncode == 0, planned.stderr
+    assert shares(planned.stdout) == after
+    shown = icarus("show", PLAN, "--model", str(model), cwd=folder)
+    assert shown.returncode == 0 and "Too-cold" in shown.stdout, shown.stderr
 
 
 def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):

@@ -36,6 +36,11 @@ def say(markup: str) -> None:
     console.print(markup, highlight=False, soft_wrap=True)
 
 
+def tell(markup: str) -> None:
+    """One status line on stderr, never broken at the console's width (see :func:`say`)."""
+    errors.print(markup, highlight=False, soft_wrap=True)
+
+
 def warn(message: str, colour: str = "yellow") -> None:
     errors.print(f"[{colour}]warning:[/] {escape(message)}", highlight=False, soft_wrap=True)
 
@@ -57,7 +62,7 @@ class _Group(click.Group):
         except OSError as error:
             abort(f"{getattr(error, 'filename', None) or ''}: {error.strerror or error}".lstrip(": "))
         except KeyboardInterrupt:  # commands that save as they go (experiment, search) keep what they saved
-            errors.print("[yellow]interrupted[/]; what was saved is kept, and rerunning the command resumes")
+            tell("[yellow]interrupted[/]; what was saved is kept, and rerunning the command resumes")
             sys.exit(130)
 
 
@@ -69,10 +74,10 @@ def print_diagnostics(items) -> None:
     for d in shown:
         errors.print(display.diagnostic(d), soft_wrap=True)
     if more:
-        errors.print(more, highlight=False)
+        tell(escape(more))
     count = {s: sum(d.severity == s for d in items) for s in ("error", "warning")}
     summary = ", ".join(f"{k:,} {s}{'s' * (k != 1)}" for s, k in count.items() if k)
-    errors.print(f"[bold]{summary}[/]")
+    tell(f"[bold]{summary}[/]")
 
 
 def print_warnings(program) -> None:

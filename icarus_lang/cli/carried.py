@@ -51,10 +51,10 @@ def warn_rebinned(functions: dict, learner, model_file: str | Path) -> None:
 
 
 def trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str | None]]:
-    """The plan file a model was trained on (``models.plan_path``), and its world as (--world, --env,
-    --binding); those paths as they were given to ``icarus train``, relative to the folder it ran in."""
+    """The plan file a model was trained on (``models.plan_path``), and its world (:func:`trained_in`); the
+    paths as they were given to ``icarus train``, relative to the folder it ran in."""
     from icarus_lang.errors import ConfigError
-    from icarus_lang.models import load_model, located, plan_path
+    from icarus_lang.models import load_model, plan_path
 
     model = load_model(model_file)
     plan = plan_path(model, model_file)
@@ -62,14 +62,22 @@ def trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str
         raise ConfigError(model_file, "plan.file", f"the plan file it was trained on, {model.plan_file}, is neither "
                                                    "there (a relative path is from where icarus train ran) nor "
                                                    "beside the model: give the plan FILE")
-    trained = model.world
+    return plan, trained_in(model_file, model)
+
+
+def trained_in(model_file: str, model=None) -> tuple[str | None, str | None, str | None]:
+    """The world a model was trained in, as (--world, --env, --binding); a binding found beside the model."""
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.models import load_model, located
+
+    trained = (model or load_model(model_file)).world
     for key in ("env", "binding", "factory"):
         if trained.get(key) is not None and not isinstance(trained[key], str):
             raise ConfigError(model_file, f"world.{key}", f"expected a string, found {trained[key]!r}"[:200])
     if trained.get("env") or trained.get("binding"):
         binding = trained.get("binding")
-        return plan, (None, trained.get("env"), binding and str(located(binding, model_file)))
-    return plan, (trained.get("factory") or "freeway", None, None)
+        return None, trained.get("env"), binding and str(located(binding, model_file))
+    return trained.get("factory") or "freeway", None, None
 
 
 def trained_freeway(model, model_file: str):

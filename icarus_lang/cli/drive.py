@@ -13,8 +13,8 @@ import icarus_lang
 from icarus_lang import display
 
 from . import user_world
-from .app import abort, console, errors, main, print_warnings
-from .carried import fit_model, freeway_for, trained_freeway, trained_on
+from .app import abort, console, main, print_warnings, tell
+from .carried import fit_model, freeway_for, trained_freeway, trained_in, trained_on
 from .gym import gym_options, one_world, run_gym
 from .progress import progress
 from .user_world import is_freeway, refuse_freeway_options, shipped_world, world_option
@@ -52,17 +52,20 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
     Without --model the first applicable option is taken at every choice
     point; with one, the option of highest learned value. A world of yours
     reports each action's share of the cycles and each reward feature's mean.
-    With --model and no FILE: the plan file the model was trained on, in its world.
+    With --model: in the world the model was trained in (unless --world, --env or
+    --binding says another); without FILE, on the plan file it was trained on.
     """
-    if file is None:
-        if model_file is None:
-            raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
-        file, trained_in = trained_on(model_file)
-        given = click.get_current_context().get_parameter_source("world") is not ParameterSource.DEFAULT
-        if not (given or env_id or binding_file):
-            world, env_id, binding_file = trained_in[0] or world, trained_in[1], trained_in[2]
-            if world.startswith("sumo:") and density is not None:  # the ring at --density, as --world sumo takes it
-                world = "sumo"
+    if file is None and model_file is None:
+        raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
+    given = click.get_current_context().get_parameter_source("world") is not ParameterSource.DEFAULT
+    if model_file is not None and not (given or env_id or binding_file):  # in the world it was trained in
+        if file is None:
+            file, trained = trained_on(model_file)
+        else:
+            trained = trained_in(model_file)
+        world, env_id, binding_file = trained[0] or world, trained[1], trained[2]
+        if world.startswith("sumo:") and density is not None:  # the ring at --density, as --world sumo takes it
+            world = "sumo"
     if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density", "config", "watch", "speed"))
@@ -118,7 +121,7 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
                         rate = (cycle + 1) / (time.perf_counter() - started)
                         shown.update(task, completed=cycle + 1, rate=f"{rate:,.0f} cycles/s")
     except KeyboardInterrupt:
-        errors.print(f"[yellow]interrupted after {drive.cycle} cycles[/]")
+        tell(f"[yellow]interrupted after {drive.cycle:,} cycles[/]")
         console.print(display.metrics_table(drive.metrics.summary(), METRICS,
                                             f"behaviour over {drive.metrics.cycles:,} cycles"))
         sys.exit(130)

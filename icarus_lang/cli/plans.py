@@ -22,7 +22,7 @@ from .app import (
     say,
     warn,
 )
-from .carried import trained_on
+from .carried import trained_in, trained_on
 from .gym import env_vocabulary, gym_options
 
 WORLD_HELP = ("Check names against this world's sensors and actions ('none': plans and built-ins only; "
@@ -93,14 +93,16 @@ def show(file: Path | None, world: str | None, vocabulary_file: str | None, top:
          binding_file: str | None, model_file: str | None, min_met: int) -> None:
     """Print the plan hierarchy of FILE as a tree, choice points and their options marked.
 
-    With --model and no FILE: the plan file the model was trained on, in its world.
+    With --model: in the world the model was trained in (unless --world, --vocabulary,
+    --env or --binding says another); without FILE, on the plan file it was trained on.
     """
-    if file is None:
-        if model_file is None:
-            raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
-        file, trained_in = trained_on(model_file)
-        if world is None and not (vocabulary_file or env_id or binding_file):
-            world, env_id, binding_file = trained_in
+    if file is None and model_file is None:
+        raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
+    if model_file is not None and world is None and not (vocabulary_file or env_id or binding_file):
+        if file is None:  # the plan file and the world it was trained on
+            file, (world, env_id, binding_file) = trained_on(model_file)
+        else:
+            world, env_id, binding_file = trained_in(model_file)
     world = world or "freeway"
     if env_id or binding_file:  # the names a binding gives a Gymnasium env (docs/gymnasium.md)
         names = env_vocabulary(env_id, binding_file, world, vocabulary_file)

@@ -47,7 +47,8 @@ def counting_runs(shown, task, started: float):
 
     def on_done(job, result, failure):
         if failure:
-            errors.print(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}")
+            errors.print(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}", highlight=False,
+                         soft_wrap=True)
         else:
             cycles[0] += job.cycles
         rate = cycles[0] / max(time.perf_counter() - started, 1e-9)

@@ -28,7 +28,7 @@ from .app import (
 )
 from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
-from .training_loop import diagnostics_picture, print_saved, train_with_progress
+from .training_loop import diagnostics_picture, earlier_diagnostics, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, world_option
 
 
@@ -55,7 +55,7 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
                    "one uninterrupted run, from its checkpoint, if the settings are the same; otherwise its "
                    "values in a new run of the world.")
 @click.option("--config", type=click.Path(exists=True, dir_okay=False),
-              help="TOML file with [freeway] and [learner] settings ([learner] only with --world MODULE:FACTORY).")
+              help="TOML file with [freeway] and [learner] settings (with --world or --env: [learner] only).")
 @click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
               help="Save the model and its checkpoint every N cycles (0: only at the end).")
 @min_met
@@ -85,6 +85,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
+    from icarus_lang.learning.diagnostics_report import continued
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -101,7 +102,6 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
 
         fit_model(resume.model, icarus_lang.load(file, freeway_vocabulary()), file, resume_file)
     learner = settings.learner_over(checkpoints.resumed_learner(resume)) if resume else settings.learner
-    warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
     if resume and resume.model:
         warn_rebinned(resume.model.functions, learner, resume_file)
     out = model_path(out_file, resume_file, reward_file, seed)
@@ -113,13 +113,15 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         if resume.warning:
             warn(resume.warning)
         base, state = resume.model, resume.state
-    if state is not None:
-        given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
-        window = checkpoints.resumed_window(state, iterations, window if given else None)
     start = state["cycles"] if state else base.cycles if base else 0
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
+    warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
+    if state is not None:
+        given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
+        window = checkpoints.resumed_window(state, iterations, window if given else None)
+    earlier = earlier_diagnostics(resume_file, start)
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     print_warnings(training.drive.interpreter.program)
@@ -134,7 +136,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         model = training.model()
         checkpoints.save_state(training, identity, checkpoints.state_path(out))
         save_model(model, out)
-        report = training.report()
+        report = continued(earlier, training.report(), iterations - training.window + 1)
         save_diagnostics(report, out)
         if picture:
             save_diagnostics(report, out, diagnostics_picture(report, title()))

@@ -13,7 +13,7 @@ from rich.markup import escape
 from icarus_lang.errors import IcarusError
 from icarus_lang.heap import settled
 
-from .app import abort, errors, say
+from .app import abort, say, tell, warn
 from .progress import interrupts_between_cycles, progress
 
 
@@ -49,8 +49,8 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
             return save(picture=True)
     except KeyboardInterrupt:
         save(picture=True)
-        errors.print(f"[yellow]interrupted after {cycle():,} cycles: model saved to {escape(str(out))}; "
-                     f"rerun with --resume {escape(str(out))} to {resume_says}[/]")
+        tell(f"[yellow]interrupted after {cycle():,} cycles: model saved to {escape(str(out))}; "
+             f"rerun with --resume {escape(str(out))} to {resume_says}[/]")
         sys.exit(130)
     except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
         at = saved[0] if saved else resumed_here
@@ -59,6 +59,25 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
             save_diagnostics(saved[1], out, diagnostics_picture(saved[1], saved[2]))
         what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {cycle():,}"
         abort(f"{what}: {error}; {kept}")
+
+
+def earlier_diagnostics(resume_file: str | None, start: int):
+    """The diagnostics beside a resumed model, to be continued (``diagnostics_report.continued``), if they
+    end where the resumed run begins; read before training writes its own over them."""
+    from icarus_lang.models import load_diagnostics
+
+    if not resume_file:
+        return None
+    try:
+        report = load_diagnostics(resume_file)
+    except IcarusError as error:
+        warn(f"{error}: the diagnostics will cover only the cycles trained from {start + 1:,} on")
+        return None
+    if report is not None and report.cycles != start:
+        warn(f"the diagnostics beside {resume_file} end at cycle {report.cycles:,}, not {start:,}: the new ones "
+             f"cover only the cycles trained from {start + 1:,} on")
+        return None
+    return report
 
 
 def print_saved(out: Path, model) -> None:

@@ -18,10 +18,10 @@ import click
 
 from icarus_lang import display
 
-from .app import abort, console, errors, print_diagnostics_report, print_warnings, warn, warn_exploration
+from .app import abort, console, print_diagnostics_report, print_warnings, tell, warn, warn_exploration
 from .carried import warn_rebinned
 from .progress import progress
-from .training_loop import diagnostics_picture, print_saved, train_with_progress
+from .training_loop import diagnostics_picture, earlier_diagnostics, print_saved, train_with_progress
 
 FREEWAY = "freeway"
 WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high; pip install 'icarus-lang[sumo]'), "
@@ -67,6 +67,9 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
         abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
     if out.is_dir():
         abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
+    if out.exists() and not (resume_file and out.resolve() == Path(resume_file).resolve()):
+        warn(f"{out} exists and will be replaced by this run's model, with its checkpoint and diagnostics; "
+             "give --out another file to keep it")
     return out
 
 
@@ -117,7 +120,7 @@ def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: i
                 elif cycle % 500 == 499:
                     shown.update(task, completed=cycle + 1)
     except KeyboardInterrupt:
-        errors.print(f"[yellow]interrupted after {agent.cycle} cycles[/]")
+        tell(f"[yellow]interrupted after {agent.cycle:,} cycles[/]")
         console.print(behaviour(tally, f"behaviour over {tally.cycles:,} cycles"))
         sys.exit(130)
     console.print(behaviour(tally, f"{file.name} in {label}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
@@ -161,6 +164,7 @@ def start_training(agent, settings, where: str, iterations: int, start: int, win
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Agent
+    from icarus_lang.learning.diagnostics_report import continued
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -175,6 +179,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
         warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
+    earlier = earlier_diagnostics(resume_file, start)
     cycles, window = start_training(agent, settings, world_spec, iterations, start, window)
     tally = new_tally(world)
     described = {"factory": world_spec, "seed": seed}
@@ -185,7 +190,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     def save(picture: bool = False):
         model = agent.model(described, tally.summary())
         save_model(model, out)
-        report = agent.report()
+        report = continued(earlier, agent.report(), iterations - window + 1)
         save_diagnostics(report, out, diagnostics_picture(report, title()) if picture else None)
         return model, report, title()
 

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from .evidence import Runs, bootstrap_ratio, separated, sign_test, spearman
+from .protocol import PAPER_DRIVERS
 
 PROFILE = ("speed_deviation", "following_distance", "lane_changes", "speed_changes", "cutoffs")
 LABEL = {"speed_deviation": "deviation from target speed", "following_distance": "following distance",
@@ -49,10 +50,16 @@ def _fmt(cell: dict, metric: str) -> str:
 
 def _extreme(table: dict, runs: Runs, metric: str, driver: str, highest: bool, section: str,
              statement: str, density: str = "low") -> Claim:
-    present = {d: cells for d, cells in table.items() if _mean(cells, metric) is not None}
+    # The paper ranks its six drivers: with some of them missing, "the most" is not the paper's claim, and
+    # another table run beside them is not one of its drivers.
+    # A driver run that never measured the metric (no car ever ahead) is left out of the ranking.
+    missing = [d for d in PAPER_DRIVERS if not table.get(d)]
+    if missing:
+        return Claim(section, statement, None, f"not measured: the paper ranks its six drivers, and "
+                     f"{', '.join(missing)} {'was' if len(missing) == 1 else 'were'} not run")
+    present = {d: table[d] for d in PAPER_DRIVERS if _mean(table[d], metric) is not None}
     if driver not in present or len(present) < 2:
-        return Claim(section, statement, None, f"{driver} or the other drivers were not run, or {LABEL[metric]} "
-                     "was never measured")
+        return Claim(section, statement, None, f"{driver} or the other drivers never measured {LABEL[metric]}")
     ranked = sorted(present, key=lambda d: present[d][metric]["mean"], reverse=highest)
     best = present[ranked[0]][metric]["mean"]
     # A tie at the extreme holds (nobody has fewer), whichever order the drivers were listed in.

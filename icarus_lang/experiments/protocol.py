@@ -125,6 +125,8 @@ class ProtocolSettings:
             for policy in protocol.policies:
                 check_policy(policy, "--policies")
         check_world(protocol.world)
+        if "densities" in changes:
+            check_densities(protocol.densities, "--densities", "")
         if protocol.window > protocol.cycles:
             protocol = dataclasses.replace(protocol, window=protocol.cycles)
         return protocol
@@ -152,7 +154,20 @@ def protocol_from_table(data, file: str) -> ProtocolSettings:
     for policy in protocol.policies:
         check_policy(policy, file)
     check_world(protocol.world, file)
+    check_densities(protocol.densities, file, "experiment.densities")
+    check_densities((protocol.road_rage_density,), file, "experiment.road_rage_density")
     return dataclasses.replace(protocol, config=file)
+
+
+def check_densities(densities, file: str, key: str) -> None:
+    """A ConfigError naming ``file`` and ``key`` for the first density a run could not drive at, before any runs."""
+    from ..freeway.run import parse_density
+
+    for density in densities:
+        try:
+            parse_density(density)
+        except ConfigError as error:
+            raise ConfigError(file, key, error.expected) from None
 
 
 def _as_field(key: str, value):

@@ -74,7 +74,8 @@ class Training:
             self.restore(state)
         self.diagnostics = None
         if diagnostics is not None:  # it passes every choice on to the learner
-            self.diagnostics = self.drive.record_diagnostics(diagnostics, cycles - self.window)
+            # The window's start counted from this run's first cycle, as the diagnostics count.
+            self.diagnostics = self.drive.record_diagnostics(diagnostics, cycles - self.window - self.learner.cycle)
 
     @property
     def cycle(self) -> int:

@@ -105,6 +105,35 @@ class Report:
         return max((r.last_cycle for r in self.choices), default=0)
 
 
+def continued(earlier: Report | None, later: Report, window_first: int) -> Report:
+    """A resumed run's diagnostics joined to those of the run it continues, which ended where it began.
+
+    Training counts add up over both; the curve and the flips are the earlier ones followed by the later.
+    ``window_first``: the cycle at which the final window starts, counted as the model counts them. A
+    window that started before the resumed run adds the earlier run's window counts, if that run
+    counted from the same cycle; otherwise the window rows stay the resumed run's own.
+    """
+    keys = lambda report: {(r.choice_point, r.option) for r in report.choices if r.period == "training"}  # noqa: E731
+    if earlier is None or keys(earlier) != keys(later):  # another skill's choices: they do not add up
+        return later
+    counts = ("met", "applicable", "greedy", "exploring")
+    before = {(r.period, r.choice_point, r.option): r for r in earlier.choices}
+    joined = []
+    for row in later.choices:
+        if row.period == "training":
+            base = before.get(("training", row.choice_point, row.option))
+        else:
+            base = before.get(("window", row.choice_point, row.option))
+            if base is None or base.first_cycle != window_first or row.first_cycle != base.last_cycle + 1:
+                base = None
+        if base is None:
+            joined.append(row)
+            continue
+        joined.append(ChoiceRow(row.period, base.first_cycle, row.last_cycle, row.choice_point, row.option,
+                                *(getattr(base, c) + getattr(row, c) for c in counts)))
+    return Report(joined, earlier.curve + later.curve, earlier.flips + later.flips)
+
+
 def rows_by_point(report: Report, period: str) -> dict[str, list[ChoiceRow]]:
     """The period's rows grouped by choice point, in the order they were recorded."""
     grouped: dict[str, list[ChoiceRow]] = {}
