@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 
 from .config import as_json, build_checked
 from .errors import ConfigError
-from .models import Model, file_sha256, load_model, read_versioned_json, write_atomically
+from .models import Model, beside, file_sha256, load_model, read_versioned_json, write_atomically
 
 if TYPE_CHECKING:
     from .freeway.params import FreewaySettings
@@ -42,9 +42,7 @@ OLD_VERSIONS = (1,)
 
 def state_path(model_path: str | Path) -> Path:
     """Where the checkpoint of the model at ``model_path`` is kept: ``NAME.state.json`` beside ``NAME.json``."""
-    path = Path(model_path)
-    stem = path.name[:-len(".json")] if path.name.endswith(".json") else path.name
-    return path.with_name(f"{stem}.state.json")
+    return beside(model_path, ".state.json")
 
 
 def remove_leftovers(model_path: str | Path) -> None:

@@ -83,14 +83,21 @@ def write_atomically(path: str | Path, data: str | bytes) -> None:
         raise
 
 
+def beside(model_path: str | Path, suffix: str) -> Path:
+    """A file kept beside a model: models/x.json -> models/x{suffix}; a name without .json keeps it whole
+    (x.txt -> x.txt{suffix}), so that every file of one model shares one stem."""
+    path = Path(model_path)
+    stem = path.name[:-len(".json")] if path.name.endswith(".json") else path.name
+    return path.with_name(stem + suffix)
+
+
 def diagnostics_paths(model_path: str | Path) -> dict[str, Path]:
     """The files beside a model that hold its training diagnostics: models/x.json -> models/x.choices.csv,
     x.curve.csv, x.flips.csv, and the picture x.diagnostics.png."""
     from .learning.diagnostics_report import TABLES
 
-    path = Path(model_path)
-    paths = {name: path.with_suffix(f".{name}.csv") for name in TABLES}
-    paths["picture"] = path.with_suffix(".diagnostics.png")
+    paths = {name: beside(model_path, f".{name}.csv") for name in TABLES}
+    paths["picture"] = beside(model_path, ".diagnostics.png")
     return paths
 
 
@@ -98,7 +105,9 @@ def save_diagnostics(report, model_path: str | Path, picture: bytes | None = Non
     """Write a training's diagnostics (a ``learning.diagnostics.Report``) beside its model, each file atomically."""
     paths = diagnostics_paths(model_path)
     written = []
-    for name, text in report.to_csv().items():
+    # The choices last: their last cycle is what a resumed run checks (Report.cycles), so choices that match
+    # it say the curve and the flips beside them were written by the same save.
+    for name, text in sorted(report.to_csv().items(), key=lambda item: item[0] == "choices"):
         write_atomically(paths[name], text.encode("utf-8"))
         written.append(paths[name])
     if picture is not None:
@@ -162,7 +171,7 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
         value = data.get(key, 0)
         if isinstance(value, bool) or not isinstance(value, int) or (least is not None and value < least):
             raise ConfigError(file, key, f"expected a whole number{'' if least is None else f' of at least {least}'}, "
-                                         f"found {value!r}"[:200])
+                                         f"found {json.dumps(value)}"[:200])
     try:
         # Models saved before state features and centring were defaults were trained without them.
         # Checked too: a model's settings are a user's file (bins without normalising, say).

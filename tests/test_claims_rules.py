@@ -84,7 +84,7 @@ def test_an_extreme_names_the_drivers_from_the_extreme_with_their_means():
     partial = claim(only(two), "The airport driver makes the most lane changes")
     assert partial.holds is None
     assert partial.evidence == ("not measured: the paper ranks its six drivers, and goldfish, reckless, crowd-lover, "
-                                "crowd-hater were not run")
+                                "crowd-hater were not run at low density")
     assert claim(only({"airport": low["airport"]}), "The airport driver has the lowest").holds is None
 
 

@@ -129,6 +129,9 @@ def test_check_against_a_toml_vocabulary(tmp_path):
     (tmp_path / "bad.toml").write_text("[sensors]\ntemperature = { arity = -1 }\n")
     result = icarus("check", str(plan), "--vocabulary", "bad.toml", cwd=tmp_path)
     assert result.returncode == 1 and "sensors.temperature.arity" in result.stderr and "Traceback" not in result.stderr
+    for command in ("check", "show"):  # two vocabularies at once is a usage error, not one silently ignored
+        both = icarus(command, str(plan), "--vocabulary", "v.toml", "--world", "none", cwd=tmp_path)
+        assert both.returncode == 2 and "give one of them" in both.stderr, both.stderr
 
 
 def test_show_draws_the_plan_tree(tmp_path):

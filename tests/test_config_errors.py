@@ -124,6 +124,15 @@ def test_a_freeway_table_names_its_density_as_the_command_line_does(tmp_path):
     assert load_settings(path).freeway.density == load_settings(None).freeway_at("high").density
 
 
+def test_a_preferred_option_no_choice_point_has_is_refused_before_any_run(tmp_path):
+    from test_cli import ROOT
+
+    result = icarus("experiment", "--policies", "first,prefer-9", "--drivers", "safe", "--runs", "1", "--cycles",
+                    "100", "--out", str(tmp_path / "out"), cwd=ROOT)
+    assert result.returncode == 2 and "prefer-9: the skill's choice points have at most 4 options" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_experiment_densities_are_checked_before_any_run(tmp_path):
     result = icarus("experiment", "--densities", "low,medium", "--runs", "1", "--cycles", "100", "--out",
                     str(tmp_path / "out"), cwd=tmp_path)

@@ -332,3 +332,21 @@ def test_a_ray_search_starts_ray_once_and_sizes_its_batches_by_the_cluster(tmp_p
     assert len(started) == 1 and not ray.is_initialized()  # started once, and stopped at the end
     assert batches == [(2, True), (3, True), (1, True)]  # the must_beat policies' runs (one a seed), then trials
     assert result["trials"] == 4
+
+
+@pytest.mark.parametrize("width", [80, 100, 140])
+def test_the_progress_bar_keeps_the_rate_and_the_mean_reward_whole_on_a_narrow_terminal(monkeypatch, width):
+    import io
+
+    from rich.console import Console
+
+    from icarus_lang.cli import progress as shown
+
+    monkeypatch.setattr(shown, "errors", Console(file=io.StringIO(), width=width, force_terminal=True,
+                                                  color_system=None))
+    bar = shown.progress()
+    bar.add_task("training safe driver", total=32_000, completed=7_253, rate="7,253 cycles/s  mean reward -0.107")
+    line = Console(file=io.StringIO(), width=width, force_terminal=True, color_system=None)
+    line.print(bar.make_tasks_table(bar.tasks))
+    text = line.file.getvalue()
+    assert "training safe driver" in text and "7,253 cycles/s  mean reward -0.107" in text and "…" not in text

@@ -311,3 +311,44 @@ def test_a_model_resumed_in_a_new_run_counts_its_window_from_the_models_cycles()
                     resume=model)
     report = run_to(more, 2000).report()
     assert {(r.first_cycle, r.last_cycle) for r in report.choices if r.period == "window"} == {(1501, 2000)}
+
+
+def test_a_finished_run_trained_on_keeps_its_old_windows_flips_out_of_the_new_window():
+    reward = load_reward(REWARD, FEATURES)
+    first = run_to(training("low", 2000, window=1000), 2000)
+    earlier = first.report()
+    assert any(r.window for r in earlier.flips)  # flips inside the first run's window, 1,001-2,000
+    more = run_to(Training(str(DRIVE), reward=reward, freeway=FreewaySettings(), seed=SEED, cycles=4000, window=1000,
+                           resume=first.model()), 4000)
+    joined = continued(earlier, more.report(), 3001)
+    assert [r.cycle for r in joined.flips if r.window] == [r.cycle for r in more.report().flips if r.window]
+    assert all(not r.window for r in joined.flips[:len(earlier.flips)])
+    assert [r.cycle for r in joined.curve] == [1000, 2000, 3000, 4000]
+
+
+def test_another_skills_diagnostics_keep_their_curve_and_not_their_counts():
+    from icarus_lang.learning.diagnostics_report import ChoiceRow, CurveRow, Report
+
+    earlier = Report([ChoiceRow("training", 1, 100, "P", "P/0:a", 5, 5, 4, 1)], [CurveRow(100, 100, 0.5, 0.1, 5, 1)], [])
+    later = Report([ChoiceRow("training", 101, 200, "P", "P/0:b", 3, 3, 3, 0)], [CurveRow(200, 100, 0.7, 0.1, 3, 0)], [])
+    joined = continued(earlier, later, 151)
+    assert joined.choices == later.choices and [r.cycle for r in joined.curve] == [100, 200]
+
+
+def test_a_report_without_choice_points_ends_where_its_curve_does():
+    from icarus_lang.learning.diagnostics_report import CurveRow, Report
+
+    assert Report([], [CurveRow(1000, 1000, 0.0, 0.0, 0, 0), CurveRow(1500, 500, 0.0, 0.0, 0, 0)], []).cycles == 1500
+    assert Report([], [], []).cycles == 0
+
+
+def test_resuming_with_a_window_the_first_run_did_not_count_says_what_the_diagnostics_cover(tmp_path):
+    out = tmp_path / "m.json"
+    base = ["train", str(DRIVE), "--reward", str(REWARD), "--seed", str(SEED), "--out", str(out)]
+    assert icarus(*base, "--iterations", "2000", "--window", "1500", cwd=tmp_path).returncode == 0
+    result = icarus(*base, "--iterations", "3000", "--window", "1800", "--resume", str(out), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "the diagnostics' window covers cycles 2,001 on" in result.stderr
+    assert "will be replaced" not in result.stderr  # the model resumed is the one written
+    again = icarus(*base, "--iterations", "500", "--window", "100", cwd=tmp_path)  # a new run over it
+    assert again.returncode == 0 and f"{out} exists and will be replaced" in again.stderr

@@ -173,8 +173,8 @@ def test_a_corrupt_model_is_a_clean_error(tmp_path):
 
 
 @pytest.mark.parametrize("key, value, expected", [
-    ("seed", "zero", "expected a whole number, found 'zero'"),
-    ("seed", True, "expected a whole number, found True"),
+    ("seed", "zero", 'expected a whole number, found "zero"'),
+    ("seed", True, "expected a whole number, found true"),
     ("cycles", -5, "expected a whole number of at least 0, found -5"),
     ("cycles", 1.5, "expected a whole number of at least 0, found 1.5"),
 ])
@@ -353,3 +353,13 @@ def test_a_config_files_density_is_the_default_and_density_overrides_it(tmp_path
     assert density("--config", str(config)) == "40"
     assert density("--config", str(config), "--density", "high") == "25"
     assert density() == "8"  # no file: low
+
+
+@pytest.mark.parametrize("name, stem", [("m.json", "m"), ("x.txt", "x.txt"), ("model", "model")])
+def test_every_file_beside_a_model_shares_one_stem(tmp_path, name, stem):
+    from icarus_lang.checkpoint import state_path
+    from icarus_lang.models import diagnostics_paths
+
+    paths = [state_path(tmp_path / name), *diagnostics_paths(tmp_path / name).values()]
+    assert {p.name for p in paths} == {f"{stem}{suffix}" for suffix in (
+        ".state.json", ".choices.csv", ".curve.csv", ".flips.csv", ".diagnostics.png")}

@@ -133,3 +133,11 @@ def test_the_readmes_experiment_gives_the_numbers_it_shows(tmp_path):
     assert "identified from one run: 100% (6/6" in result.stdout
     for claim in ("76-80%", "-2.68 per cycle against -3.8", "-3.48 for random", "6 of 6 runs"):
         assert claim in readme
+
+
+def test_a_count_in_the_tables_reads_as_a_count_even_as_a_median_of_two_runs():
+    from icarus_lang.experiments.world_tables import _range
+
+    # statistics.median of an even number of counts is a float: 1,000 cycles, not 1e+03
+    assert _range({"n": 2, "median": 1000.0, "min": 1000, "max": 1000}) == "1,000"
+    assert _range({"n": 2, "median": 0.25, "min": 0.125, "max": 0.5}) == "0.25 (0.125 to 0.5)"

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 from rich.markup import escape
 
+import icarus_lang
 from icarus_lang import display
 from icarus_lang.world_loader import SHIPPED
 
@@ -105,6 +106,14 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
         for path in (job.plan, job.reward):
             if path and not Path(path).is_file():
                 abort(f"{path}: no such file (needed by {job.name})")
+    if protocol.fixed_policies:
+        from icarus_lang.experiments.policies import unreachable_preference
+        from icarus_lang.freeway.vocabulary import freeway_vocabulary
+
+        plans = {job.plan for job in jobs if job.policy}
+        problem = unreachable_preference(protocol.policies, [icarus_lang.load(p, freeway_vocabulary()) for p in plans])
+        if problem:
+            abort(f"--policies {problem}", 2)
     out = Path(out_dir)
     if protocol.world != "freeway" and click.get_current_context().get_parameter_source("out_dir") \
             is click.core.ParameterSource.DEFAULT:

@@ -19,7 +19,7 @@ from icarus_lang.errors import ConfigError
 
 from .app import abort, console, print_diagnostics_report, say
 from .training_loop import diagnostics_picture, earlier_diagnostics, print_saved, train_with_progress
-from .user_world import behaviour, drive_world, model_path, resume, start_training
+from .user_world import behaviour, drive_world, model_path, resume, start_training, warn_replacing
 
 
 def gym_options(command):
@@ -112,8 +112,9 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     _, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
                                             f"new episodes of {env_id}")
     agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
-    earlier = earlier_diagnostics(resume_file, start)
     cycles, window = start_training(agent, settings, env_id, iterations, start, window)
+    warn_replacing(out, resume_file)
+    earlier = earlier_diagnostics(resume_file, start, iterations - window + 1, agent.report())
     tally, described = Tally(world.reward_features), {"env": env_id, "binding": binding_file, "seed": seed}
     first = [0]  # the env's returns of the episodes ended in the window start at world.returns[first[0]]
 

@@ -52,6 +52,13 @@ def vocabulary(world: str, vocabulary_file: str | None):
     return load_world(world).vocabulary
 
 
+def one_vocabulary(world: str | None, vocabulary_file: str | None) -> None:
+    """A usage error for --world (given) and --vocabulary together: each names the sensors and actions."""
+    if world is not None and vocabulary_file:
+        raise click.UsageError(f"--world {world} and --vocabulary {vocabulary_file} each name the sensors and "
+                               "actions to check against: give one of them")
+
+
 @main.command(short_help="Check a plan file; exit 1 with diagnostics.")
 @plan_file
 @world_option
@@ -64,6 +71,8 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None, 
 
     Exits 0 when the file is clean, 1 with diagnostics (printed on stderr).
     """
+    given = click.get_current_context().get_parameter_source("world") is not click.core.ParameterSource.DEFAULT
+    one_vocabulary(world if given else None, vocabulary_file)
     if env_id or binding_file:  # the names a binding gives a Gymnasium env (docs/gymnasium.md)
         names = env_vocabulary(env_id, binding_file, world, vocabulary_file)
     else:
@@ -81,7 +90,7 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None, 
 @main.command(short_help="Draw the plan tree (and learned values).")
 @click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--world", metavar="freeway|none|MODULE:FACTORY",
-              help=f"{WORLD_HELP} Default: freeway, or with --model and no FILE the world the model was trained in.")
+              help=f"{WORLD_HELP} Default: freeway, or with --model the world the model was trained in.")
 @vocabulary_option
 @top_option
 @gym_options
@@ -98,6 +107,7 @@ def show(file: Path | None, world: str | None, vocabulary_file: str | None, top:
     """
     if file is None and model_file is None:
         raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
+    one_vocabulary(world, vocabulary_file)
     if model_file is not None and world is None and not (vocabulary_file or env_id or binding_file):
         if file is None:  # the plan file and the world it was trained on
             file, (world, env_id, binding_file) = trained_on(model_file)

@@ -7,7 +7,7 @@ import os
 import signal
 import time
 
-from .app import errors
+from .app import errors, tell
 
 
 @contextlib.contextmanager
@@ -47,8 +47,7 @@ def counting_runs(shown, task, started: float):
 
     def on_done(job, result, failure):
         if failure:
-            errors.print(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}", highlight=False,
-                         soft_wrap=True)
+            tell(f"[red]run {escape(job.name)} failed:[/] {escape(failure.error)}")
         else:
             cycles[0] += job.cycles
         rate = cycles[0] / max(time.perf_counter() - started, 1e-9)
@@ -64,10 +63,25 @@ def progress():
     """
     if not errors.is_terminal:
         return PlainProgress()
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TaskProgressColumn,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), console=errors, transient=True)
+    # A narrow terminal drops the bar, then the counts and the time left, before rich would cut the rate and
+    # the mean reward short: at 80 columns "training safe driver  23% 7,253 cycles/s  mean reward -0.107".
+    width = errors.width
+    columns = [TextColumn("{task.description}")]
+    if width >= 110:
+        columns.append(BarColumn(bar_width=30))
+    columns += [MofNCompleteColumn() if width >= 90 else TaskProgressColumn(), TextColumn("{task.fields[rate]}")]
+    if width >= 90:
+        columns.append(TimeRemainingColumn())
+    return Progress(*columns, console=errors, transient=True)
 
 
 class PlainProgress:

@@ -29,7 +29,7 @@ from .app import (
 from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import diagnostics_picture, earlier_diagnostics, print_saved, train_with_progress
-from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, world_option
+from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, warn_replacing, world_option
 
 
 @main.command(short_help="Train a driver (or a skill in your world) from a reward table.")
@@ -118,12 +118,14 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
     warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
+    warn_replacing(out, resume_file)
     if state is not None:
         given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
         window = checkpoints.resumed_window(state, iterations, window if given else None)
-    earlier = earlier_diagnostics(resume_file, start)
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
+    window_first = iterations - training.window + 1
+    earlier = earlier_diagnostics(resume_file, start, window_first, training.report())
     print_warnings(training.drive.interpreter.program)
     resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
 
@@ -136,7 +138,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         model = training.model()
         checkpoints.save_state(training, identity, checkpoints.state_path(out))
         save_model(model, out)
-        report = continued(earlier, training.report(), iterations - training.window + 1)
+        report = continued(earlier, training.report(), window_first)
         save_diagnostics(report, out)
         if picture:
             save_diagnostics(report, out, diagnostics_picture(report, title()))

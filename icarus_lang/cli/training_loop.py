@@ -61,9 +61,12 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
         abort(f"{what}: {error}; {kept}")
 
 
-def earlier_diagnostics(resume_file: str | None, start: int):
+def earlier_diagnostics(resume_file: str | None, start: int, window_first: int, fresh):
     """The diagnostics beside a resumed model, to be continued (``diagnostics_report.continued``), if they
-    end where the resumed run begins; read before training writes its own over them."""
+    end where the resumed run begins; read before training writes its own over them. ``fresh``: the resumed
+    run's report before its first cycle (its choice points); ``window_first``: where its final window starts.
+    Says what the joined diagnostics will not cover."""
+    from icarus_lang.learning.diagnostics_report import option_keys, window_start
     from icarus_lang.models import load_diagnostics
 
     if not resume_file:
@@ -73,16 +76,26 @@ def earlier_diagnostics(resume_file: str | None, start: int):
     except IcarusError as error:
         warn(f"{error}: the diagnostics will cover only the cycles trained from {start + 1:,} on")
         return None
-    if report is not None and report.cycles != start:
+    if report is None:
+        return None
+    if report.cycles != start:
         warn(f"the diagnostics beside {resume_file} end at cycle {report.cycles:,}, not {start:,}: the new ones "
              f"cover only the cycles trained from {start + 1:,} on")
         return None
+    if option_keys(report) != option_keys(fresh):
+        warn(f"the diagnostics beside {resume_file} count another skill's choices: the choice counts start again "
+             f"at cycle {start + 1:,} (the learning curve goes on)")
+    elif window_first <= start and window_start(report) != window_first:
+        warn(f"the final window starts at cycle {window_first:,}, but the run resumed counted no window from there: "
+             f"the diagnostics' window covers cycles {start + 1:,} on")
     return report
 
 
 def print_saved(out: Path, model) -> None:
+    from icarus_lang.models import beside
+
     say(f"model saved to [bold]{escape(str(out))}[/] ({model.cycles:,} cycles trained), "
-        f"diagnostics beside it ({escape(out.stem)}.*.csv, {escape(out.stem)}.diagnostics.png)")
+        f"diagnostics beside it ({escape(beside(out, '.*.csv').name)}, {escape(beside(out, '.diagnostics.png').name)})")
 
 
 def diagnostics_picture(report, title: str) -> bytes:

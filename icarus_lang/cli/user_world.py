@@ -55,7 +55,11 @@ def refuse_freeway_options(world: str, names: tuple[str, ...]) -> None:
             continue  # the density the SUMO world is built at (shipped_world)
         if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT:
             option = "--" + name.replace("_", "-")
-            abort(f"{option} sets up the freeway; the world {world} is set up by its factory", 2)
+            carried = ctx.params.get("model_file") and "world" in ctx.params and \
+                ctx.get_parameter_source("world") is click.core.ParameterSource.DEFAULT
+            hint = (f" (the world --model {ctx.params['model_file']} was trained in; add --world freeway to drive it "
+                    "on the built-in freeway)") if carried else ""
+            abort(f"{option} sets up the freeway; the world {world} is set up by its factory{hint}", 2)
 
 
 def model_path(out_file: str | None, resume_file: str | None, reward_file: str, seed: int) -> Path:
@@ -67,10 +71,14 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
         abort(f"--out {out}: cannot create {out.parent}: {error.strerror or error}")
     if out.is_dir():
         abort(f"--out {out}: is a folder; give a file name such as {out / 'model.json'}")
+    return out
+
+
+def warn_replacing(out: Path, resume_file: str | None) -> None:
+    """Once training is sure to start: a model at ``out`` that is not the one resumed is about to be lost."""
     if out.exists() and not (resume_file and out.resolve() == Path(resume_file).resolve()):
         warn(f"{out} exists and will be replaced by this run's model, with its checkpoint and diagnostics; "
              "give --out another file to keep it")
-    return out
 
 
 def new_tally(world):
@@ -179,8 +187,9 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
         warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
-    earlier = earlier_diagnostics(resume_file, start)
     cycles, window = start_training(agent, settings, world_spec, iterations, start, window)
+    warn_replacing(out, resume_file)
+    earlier = earlier_diagnostics(resume_file, start, iterations - window + 1, agent.report())
     tally = new_tally(world)
     described = {"factory": world_spec, "seed": seed}
 

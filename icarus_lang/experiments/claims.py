@@ -56,7 +56,7 @@ def _extreme(table: dict, runs: Runs, metric: str, driver: str, highest: bool, s
     missing = [d for d in PAPER_DRIVERS if not table.get(d)]
     if missing:
         return Claim(section, statement, None, f"not measured: the paper ranks its six drivers, and "
-                     f"{', '.join(missing)} {'was' if len(missing) == 1 else 'were'} not run")
+                     f"{', '.join(missing)} {'was' if len(missing) == 1 else 'were'} not run at {density} density")
     present = {d: table[d] for d in PAPER_DRIVERS if _mean(table[d], metric) is not None}
     if driver not in present or len(present) < 2:
         return Claim(section, statement, None, f"{driver} or the other drivers never measured {LABEL[metric]}")

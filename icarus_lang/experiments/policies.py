@@ -63,6 +63,20 @@ def check_policy(name: str, file: str = "--policies", key: str = "experiment.pol
                       "prefer-K (K an option's 0-based index)")
 
 
+def unreachable_preference(policies, programs) -> str | None:
+    """What is wrong with a ``prefer-K`` policy whose K no choice point of ``programs`` has: it would be the
+    first policy under another name. None if every K is some choice point's option."""
+    widest = max((len(plan.means.options) for program in programs for plan in program.plans.values()
+                  if plan.means and len(plan.means.options) > 1), default=0)
+    for name in policies:
+        found = _PREFER.fullmatch(name)
+        if found and int(found.group(1)) >= widest:
+            options = f"at most {widest} options (0-{widest - 1})" if widest else "no choice points"
+            return (f"{name}: the skill's choice points have {options}, so it would take the first applicable "
+                    "option everywhere, as the first policy does")
+    return None
+
+
 def chooser(name: str, seed: int):
     """The chooser of a fixed policy, for the run with ``seed``."""
     check_policy(name)

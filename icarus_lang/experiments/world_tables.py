@@ -9,8 +9,9 @@ from .tables import fixed_policy_table
 
 
 def _g(value) -> str:
-    if isinstance(value, int):
-        return f"{value:,}"
+    # A count kept as a float (a median of cycles, say) reads as one: 1,000, not 1e+03.
+    if isinstance(value, int) or (isinstance(value, float) and value.is_integer() and 1000 <= abs(value) < 1e15):
+        return f"{value:,.0f}"
     return "-" if value is None else f"{value:.3g}"
 
 

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 from dataclasses import astuple, dataclass, fields
 
@@ -101,37 +102,42 @@ class Report:
 
     @property
     def cycles(self) -> int:
-        """The model's cycle count when the report was made."""
-        return max((r.last_cycle for r in self.choices), default=0)
+        """The model's cycle count when the report was made (from the curve where no choice point has rows)."""
+        return max((r.last_cycle for r in self.choices), default=self.curve[-1].cycle if self.curve else 0)
+
+
+def option_keys(report: Report) -> set[tuple[str, str]]:
+    """The (choice point, option) pairs a report counts: which skill's choices they are."""
+    return {(r.choice_point, r.option) for r in report.choices if r.period == "training"}
+
+
+def window_start(report: Report) -> int | None:
+    """The cycle at which a report's final window starts, or None if its run never reached it."""
+    return min((r.first_cycle for r in report.choices if r.period == "window"), default=None)
 
 
 def continued(earlier: Report | None, later: Report, window_first: int) -> Report:
     """A resumed run's diagnostics joined to those of the run it continues, which ended where it began.
 
-    Training counts add up over both; the curve and the flips are the earlier ones followed by the later.
-    ``window_first``: the cycle at which the final window starts, counted as the model counts them. A
-    window that started before the resumed run adds the earlier run's window counts, if that run
-    counted from the same cycle; otherwise the window rows stay the resumed run's own.
+    ``window_first``: the cycle at which the final window starts, counted as the model counts them.
+    The curve is the earlier run's, then the later's. For the same skill's choices, training counts add up
+    over both; a window that started before the resumed run adds the earlier run's window counts if that
+    run's window started at the same cycle, and only then do its flips keep their place in the window.
     """
-    keys = lambda report: {(r.choice_point, r.option) for r in report.choices if r.period == "training"}  # noqa: E731
-    if earlier is None or keys(earlier) != keys(later):  # another skill's choices: they do not add up
+    if earlier is None:
         return later
+    same = option_keys(earlier) == option_keys(later)
+    joins = same and window_start(earlier) == window_first and window_start(later) == earlier.cycles + 1
     counts = ("met", "applicable", "greedy", "exploring")
-    before = {(r.period, r.choice_point, r.option): r for r in earlier.choices}
-    joined = []
+    before = {(r.period, r.choice_point, r.option): r for r in earlier.choices} if same else {}
+    choices = []
     for row in later.choices:
-        if row.period == "training":
-            base = before.get(("training", row.choice_point, row.option))
-        else:
-            base = before.get(("window", row.choice_point, row.option))
-            if base is None or base.first_cycle != window_first or row.first_cycle != base.last_cycle + 1:
-                base = None
-        if base is None:
-            joined.append(row)
-            continue
-        joined.append(ChoiceRow(row.period, base.first_cycle, row.last_cycle, row.choice_point, row.option,
-                                *(getattr(base, c) + getattr(row, c) for c in counts)))
-    return Report(joined, earlier.curve + later.curve, earlier.flips + later.flips)
+        base = before.get((row.period, row.choice_point, row.option)) if row.period == "training" or joins else None
+        choices.append(row if base is None else ChoiceRow(row.period, base.first_cycle, row.last_cycle,
+                                                          row.choice_point, row.option,
+                                                          *(getattr(base, c) + getattr(row, c) for c in counts)))
+    flips = [r if joins else dataclasses.replace(r, window=0) for r in earlier.flips]
+    return Report(choices, earlier.curve + later.curve, flips + later.flips)
 
 
 def rows_by_point(report: Report, period: str) -> dict[str, list[ChoiceRow]]:
@@ -157,8 +163,8 @@ def warnings(report: Report, min_met: int = MIN_MET) -> list[str]:
     for point, rows in rows_by_point(report, "training").items():
         met = rows[0].met
         if met == 0:
-            found.append(f"choice point {point} never came up with two or more options that applied: "
-                         "nothing was learned there")
+            found.append(f"choice point {point} never came up with two or more options that applied: the "
+                         "learner never chose there, so its options' values (learned whenever one ran) decided nothing")
             continue
         if met < min_met:
             found.append(f"choice point {point} was met {met:,} times in training, fewer than {min_met:,}: "
