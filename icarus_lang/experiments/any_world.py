@@ -26,6 +26,7 @@ from pathlib import Path
 
 from ..errors import IcarusError
 from ..heap import settled
+from ..sequential import total
 from .policies import window_reward
 from .runner import Outcome, code_inputs, recording, run_local, split_saved
 
@@ -101,7 +102,7 @@ class EpisodeFeatures:
 
 
 def returns(weights: dict[str, float], episodes: list[dict[str, float]]) -> list[float]:
-    return [sum(w * sums[f] for f, w in weights.items()) for sums in episodes]
+    return [total(w * sums[f] for f, w in weights.items()) for sums in episodes]
 
 
 def run_world_job(job: WorldJob, root: str = ".") -> dict:

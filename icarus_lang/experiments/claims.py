@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..sequential import total
 from .evidence import Runs, bootstrap_ratio, separated, sign_test, spearman
 from .protocol import PAPER_DRIVERS
 
@@ -162,8 +163,8 @@ def _direction(low: dict, high: dict, runs: Runs, drivers: list[str], metric: st
     both = [d for d in drivers if _mean(low[d], metric) is not None and _mean(high[d], metric) is not None]
     if not both:
         return Claim(section, statement, None, f"{LABEL[metric]} was not measured at both densities")
-    a = sum(low[d][metric]["mean"] for d in both) / len(both)
-    b = sum(high[d][metric]["mean"] for d in both) / len(both)
+    a = total(low[d][metric]["mean"] for d in both) / len(both)
+    b = total(high[d][metric]["mean"] for d in both) / len(both)
     better = (lambda h, lo: h > lo) if higher else (lambda h, lo: h < lo)
     # The paper says these "generally" happen: of the drivers, not of their mean, which a driver's hundreds of
     # lane changes would decide alone (counts differ across drivers by orders of magnitude).

@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy import stats
 
+from ..sequential import total
 from .summary import interval, mean_ci
 
 BOOTSTRAP_SEED = 0  # fixed, so that the same runs give the same report, byte for byte
@@ -55,7 +56,7 @@ class Runs:
         tables = [self.values(study, density, d, metric) for density in (second, first) for d in drivers]
         seeds = sorted(set.intersection(*(set(t) for t in tables))) if tables else []
         n = len(drivers)
-        return {s: (sum(t[s] for t in tables[:n]) / n, sum(t[s] for t in tables[n:]) / n) for s in seeds}
+        return {s: (total(t[s] for t in tables[:n]) / n, total(t[s] for t in tables[n:]) / n) for s in seeds}
 
     @staticmethod
     def separated_means(pairs: dict[int, tuple[float, float]]) -> bool | None:

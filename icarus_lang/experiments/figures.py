@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..sequential import total
 from .claims import LABEL, PROFILE
 
 UNIT = {"speed_deviation": "mph", "following_distance": "ft", "lane_changes": "count per window",
@@ -46,7 +47,7 @@ def _unit(low: dict, metric: str) -> tuple[float | None, bool]:
     if safe:
         return safe, False
     means = [t[metric]["mean"] for t in low.values() if t.get(metric, {}).get("mean") is not None]
-    mean = sum(means) / len(means) if means else 0.0
+    mean = total(means) / len(means) if means else 0.0
     return (mean or None), True
 
 

@@ -200,7 +200,7 @@ def shortfall_markdown(rows: list[dict], shown: int = 2) -> list[str]:
                 continue
             ranked = sorted(found["by_feature"].items(), key=lambda item: item[1])
             worst = [(f, v) for f, v in ranked[:shown] if v < 0]
-            rest = sum(v for f, v in ranked) - sum(v for f, v in worst)
+            rest = total(v for f, v in ranked) - total(v for f, v in worst)
             parts = [f"{f} {v:+.3g}" for f, v in worst] + ([f"the other features {rest:+.3g}"] if len(ranked) > len(worst) else [])
             lines.append(f"- {r['study']}, {r['density']}, {r['driver']}, against {policy}: " + ", ".join(parts)
                          + f" (gap {gap:+.3g} a cycle)")

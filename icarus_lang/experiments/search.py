@@ -31,6 +31,7 @@ from ..errors import ConfigError, IcarusError
 from ..freeway.features import FEATURES, METRICS
 from ..learning.settings import SharshaSettings
 from ..models import file_sha256
+from ..sequential import total
 from .policies import check_policy, window_reward
 from .protocol import Job
 from .runner import ray_session, run_jobs, write_json, write_text
@@ -175,8 +176,8 @@ def _fixed_runs(space: Space, out: Path, runs: int, cycles: int, window: int, se
 def shortfall(weights: dict[str, float], results: list[dict], fixed: dict[str, list[dict]]) -> tuple[float, dict]:
     """How far the trained runs' mean window reward falls below the best fixed policy's on the same table
     (< 0: they out-earn every one), and each policy's mean reward under the table."""
-    trained = sum(r["window_reward"] for r in results) / len(results)
-    earned = {policy: sum(window_reward(weights, means) for means in runs) / len(runs) for policy, runs in fixed.items()}
+    trained = total(r["window_reward"] for r in results) / len(results)
+    earned = {policy: total(window_reward(weights, means) for means in runs) / len(runs) for policy, runs in fixed.items()}
     return max(earned.values()) - trained, {"trained": trained, **earned}
 
 
