@@ -93,11 +93,11 @@ def load_space(path: str | Path) -> Space:
 
 def score(space: Space, results: list[dict]) -> float:
     """The objective: sum of coefficient times the metric's mean over the trial's runs."""
-    total = 0.0
+    found = 0.0
     for metric, coefficient in space.objective.items():
         values = [r["metrics"][metric] for r in results if r["metrics"].get(metric) is not None]
-        total += coefficient * (mean_ci(values)[0] if values else 0.0)
-    return total
+        found += coefficient * (mean_ci(values)[0] if values else 0.0)
+    return found
 
 
 def reward_toml(name: str, description: str, weights: dict[str, float], note: str = "") -> str:
