@@ -127,6 +127,19 @@ def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):
                     str(model), "--out", str(out), "--config", LEARNER, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "no checkpoint of its state" in result.stderr and json.loads(out.read_text())["cycles"] == 6500
+    # Its diagnostics go on from the model's: training counts add up over both runs, the curve goes on
+    from icarus_lang.learning.diagnostics_report import rows_by_point
+    from icarus_lang.models import load_diagnostics
+
+    before, after = load_diagnostics(model), load_diagnostics(out)
+    first = {r.option: r for r in before.choices if r.period == "training"}
+    for row in (r for r in after.choices if r.period == "training"):
+        assert (row.first_cycle, row.last_cycle) == (1, 6500)
+        assert row.greedy + row.exploring >= first[row.option].greedy + first[row.option].exploring
+    assert sum(rows[0].met for rows in rows_by_point(after, "training").values()) > \
+        sum(rows[0].met for rows in rows_by_point(before, "training").values())
+    assert [r.cycle for r in after.curve][:len(before.curve)] == [r.cycle for r in before.curve]
+    assert after.curve[-1].cycle == 6500
     assert "start again at zero" not in result.stderr  # the model's bins (none) kept
     binned = tmp_path / "binned.toml"
     binned.write_text(ROOM.joinpath("learner.toml").read_text() + "feature_bins = [0]\n")
