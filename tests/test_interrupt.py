@@ -350,3 +350,22 @@ def test_the_progress_bar_keeps_the_rate_and_the_mean_reward_whole_on_a_narrow_t
     line.print(bar.make_tasks_table(bar.tasks))
     text = line.file.getvalue()
     assert "training safe driver" in text and "7,253 cycles/s  mean reward -0.107" in text and "…" not in text
+
+
+def _parent_of_the_worker(job, root):
+    return {"parent": os.getppid(), "worker": os.getpid()}
+
+
+@linux_only
+def test_pool_workers_are_children_of_the_command_whatever_the_pythons_default(tmp_path):
+    """So the CPU time a command reports (os.times' children) counts them: under forkserver, Python 3.14's
+    default start method, they would be the fork server's children and their CPU time would go uncounted."""
+    from icarus_lang.experiments.protocol import ProtocolSettings
+    from icarus_lang.experiments.runner import run_local
+
+    jobs = ProtocolSettings(drivers=("safe",), runs=2, cycles=10, window=10, densities=("low",), road_rage=False,
+                            fixed_policies=False).jobs()
+    found = []
+    run_local(jobs, str(tmp_path), 2, lambda job, result, failure: found.append(result or failure),
+              _parent_of_the_worker)
+    assert [r["parent"] for r in found] == [os.getpid()] * 2 and len({r["worker"] for r in found}) >= 1

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -256,7 +258,8 @@ def run_local(pending: list, root: str, workers: int | None, finish, run=None) -
         for job in pending:
             finish(job, *_guarded(job, root, run))
         return
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),))
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),),
+                               mp_context=_start_method())
     try:
         futures = {pool.submit(_guarded, job, root, run): job for job in pending}
         for future in as_completed(futures):
@@ -265,6 +268,16 @@ def run_local(pending: list, root: str, workers: int | None, finish, run=None) -
         _stop(pool)  # waiting would run every queued job to its end only to discard it
         raise
     pool.shutdown()
+
+
+def _start_method():
+    """Fork on Linux, whichever Python: its workers are this process's children, so the CPU time the command
+    reports (``cli/progress.Stopwatch``, which reads os.times) counts them; under forkserver, Python 3.14's
+    default, they would be the fork server's and go uncounted. Results do not depend on it: an experiment
+    gave the same claims under fork, forkserver and spawn. Python 3.12+ warns of fork in a process with
+    threads (the progress bar's); a worker never prints, so it never takes the console's lock the thread may
+    have held. Elsewhere (macOS, Windows), the platform's default."""
+    return multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
 
 
 class _Terminated(BaseException):
