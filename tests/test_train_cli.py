@@ -363,3 +363,15 @@ def test_every_file_beside_a_model_shares_one_stem(tmp_path, name, stem):
     paths = [state_path(tmp_path / name), *diagnostics_paths(tmp_path / name).values()]
     assert {p.name for p in paths} == {f"{stem}{suffix}" for suffix in (
         ".state.json", ".choices.csv", ".curve.csv", ".flips.csv", ".diagnostics.png")}
+
+
+def test_a_model_without_value_functions_says_it_chooses_as_the_first_option_does(tmp_path):
+    from icarus_lang.freeway.train import Training
+
+    model = Training(str(DRIVE), reward=load_reward(REWARDS / "safe.toml", FEATURES), cycles=5,
+                     diagnostics=None).model().to_json()
+    model["value_functions"] = {}
+    path = tmp_path / "empty.json"
+    path.write_text(json.dumps(model))
+    result = icarus("run", str(DRIVE), "--model", str(path), "--cycles", "5", cwd=tmp_path)
+    assert result.returncode == 0 and "holds no value functions" in result.stderr, result.stderr
