@@ -192,6 +192,14 @@ def test_a_models_seed_and_cycles_are_whole_numbers_named_by_their_key(tmp_path,
     assert (raised.value.key, raised.value.expected) == (key, expected)
 
 
+def test_a_model_with_a_number_of_thousands_of_digits_is_a_clean_error(tmp_path):
+    bad = tmp_path / "huge.json"
+    bad.write_text('{"format": "icarus-model", "version": 2, "seed": 1' + "0" * 5000 + "}")
+    result = icarus("run", str(DRIVE), "--model", str(bad), "--cycles", "5", cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
+    assert "not an icarus model (a number of more than 4,300 digits)" in result.stderr
+
+
 def test_divergence_stops_training_and_keeps_the_last_checkpoint(tmp_path):
     config = tmp_path / "wild.toml"
     config.write_text("[learner]\nnormalize = false\nalpha = { start = 2.0, end = 2.0, shape = \"constant\" }\n")
@@ -375,3 +383,12 @@ def test_a_model_without_value_functions_says_it_chooses_as_the_first_option_doe
     path.write_text(json.dumps(model))
     result = icarus("run", str(DRIVE), "--model", str(path), "--cycles", "5", cwd=tmp_path)
     assert result.returncode == 0 and "holds no value functions" in result.stderr, result.stderr
+
+
+@pytest.mark.parametrize("content", [b"{not json", b"\xff\xfe", b'{"job": 1' + b"0" * 5000 + b"}", b"[" * 100_000])
+def test_a_saved_run_that_cannot_be_read_is_run_again_not_a_traceback(tmp_path, content):
+    from icarus_lang.experiments.runner import read_saved
+
+    path = tmp_path / "run.json"
+    path.write_bytes(content)
+    assert read_saved(path, {"name": "x"}, dict) is None

@@ -239,7 +239,7 @@ def read_saved(path: Path, job: dict, current_inputs: Callable[[], dict]) -> dic
         return None
     try:
         saved = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError:
+    except (ValueError, RecursionError):  # not JSON, not UTF-8, a 4,300-digit number, nested too deeply: run it again
         return None
     if saved.get("job") != job:
         return None
