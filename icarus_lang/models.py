@@ -144,7 +144,7 @@ def read_versioned_json(path: str | Path, what: str, format: str, version: int |
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (ValueError, RecursionError) as error:  # ValueError: bad JSON or UTF-8, or a number of 4,300+ digits
         detail = ("nested too deeply" if isinstance(error, RecursionError) else
-                  "a number of more than 4,300 digits" if "integer string conversion" in str(error) else
+                  "a number of more digits than Python reads (4,300 by default)" if "integer string conversion" in str(error) else
                   f"invalid JSON: {error}")
         raise ConfigError(file, "", f"not an icarus {what} ({detail})") from None
     except OSError as error:

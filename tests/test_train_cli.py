@@ -197,7 +197,7 @@ def test_a_model_with_a_number_of_thousands_of_digits_is_a_clean_error(tmp_path)
     bad.write_text('{"format": "icarus-model", "version": 2, "seed": 1' + "0" * 5000 + "}")
     result = icarus("run", str(DRIVE), "--model", str(bad), "--cycles", "5", cwd=tmp_path)
     assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
-    assert "not an icarus model (a number of more than 4,300 digits)" in result.stderr
+    assert "not an icarus model (a number of more digits than Python reads (4,300 by default))" in result.stderr
 
 
 def test_divergence_stops_training_and_keeps_the_last_checkpoint(tmp_path):
@@ -385,10 +385,38 @@ def test_a_model_without_value_functions_says_it_chooses_as_the_first_option_doe
     assert result.returncode == 0 and "holds no value functions" in result.stderr, result.stderr
 
 
-@pytest.mark.parametrize("content", [b"{not json", b"\xff\xfe", b'{"job": 1' + b"0" * 5000 + b"}", b"[" * 100_000])
+@pytest.mark.parametrize("content", [b"{not json", b"\xff\xfe", b'{"job": 1' + b"0" * 5000 + b"}", b"[" * 100_000,
+                                     b"[]", b"null", b'"x"'])
 def test_a_saved_run_that_cannot_be_read_is_run_again_not_a_traceback(tmp_path, content):
     from icarus_lang.experiments.runner import read_saved
 
     path = tmp_path / "run.json"
     path.write_bytes(content)
     assert read_saved(path, {"name": "x"}, dict) is None
+
+
+def test_no_replacing_warning_when_training_cannot_start(tmp_path):
+    bad = tmp_path / "bad.icarus"
+    bad.write_text("Drive () :means [ cruise( ]\n")
+    out = tmp_path / "m.json"
+    out.write_text("{}")
+    result = icarus("train", str(bad), "--reward", str(REWARDS / "safe.toml"), "--iterations", "100", "--out", str(out),
+                    cwd=tmp_path)
+    assert result.returncode == 1 and "will be replaced" not in result.stderr, result.stderr
+    assert out.read_text() == "{}"
+
+
+def test_a_value_functions_huge_observation_count_is_a_clean_error_not_an_overflow(tmp_path):
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.models import load_model
+
+    training = Training(str(DRIVE), reward=load_reward(REWARDS / "safe.toml", FEATURES), cycles=50, diagnostics=None)
+    for _ in range(50):
+        training.step()
+    model = training.model().to_json()
+    next(iter(model["value_functions"].values()))["normalization"]["count"] = 10 ** 400
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(model))
+    with pytest.raises(ConfigError) as raised:
+        load_model(path)
+    assert "normalization.count must be a whole number from 0 to 2**53" in str(raised.value)

@@ -108,6 +108,8 @@ def test_an_experiment_on_a_gymnasium_env_trains_by_the_bindings_reward(tmp_path
     (("--world", WORLD, "--reward", str(ROOT / "rewards" / "safe.toml")), 1, "safe.toml"),
     (("--world", WORLD, "--reward", COSY, "--reward", COSY), 1, "two reward tables are named cosy"),
     (("--world", WORLD, "--reward", COSY, "--policies", "worst"), 1, "unknown fixed policy 'worst'"),
+    (("--world", WORLD, "--reward", COSY, "--policies", "first,prefer-9"), 2,
+     "prefer-9: the skill's choice points have at most 2 options"),
     (("--world", WORLD, "--env", "CartPole-v1", "--reward", COSY), 2, "--env and --world name two worlds"),
 ])
 def test_a_mistake_is_one_clear_line(tmp_path, args, code, message):
@@ -141,3 +143,5 @@ def test_a_count_in_the_tables_reads_as_a_count_even_as_a_median_of_two_runs():
     # statistics.median of an even number of counts is a float: 1,000 cycles, not 1e+03
     assert _range({"n": 2, "median": 1000.0, "min": 1000, "max": 1000}) == "1,000"
     assert _range({"n": 2, "median": 0.25, "min": 0.125, "max": 0.5}) == "0.25 (0.125 to 0.5)"
+    assert _range({"n": 2, "median": 1000.5, "min": 1000, "max": 1001}) == "1,000 (1,000 to 1,001)"
+    assert _range({"n": 2, "median": -2000.5, "min": -2001.0, "max": -2000.0}) == "-2,000 (-2,001 to -2,000)"

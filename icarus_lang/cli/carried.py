@@ -19,8 +19,8 @@ def fit_model(model, program, plan_file: str | Path, model_file: str | Path) -> 
     from icarus_lang.models import file_sha256
 
     if not model.functions:
-        warn(f"{model_file} holds no value functions: every option is valued 0, so it chooses as the first "
-             "applicable option does")
+        warn(f"{model_file} holds no value functions: every option is valued 0 (driven, it takes the first "
+             "applicable option everywhere; trained on, it learns from zero)")
     carried = carry_over(model.functions, program)
     actual = file_sha256(plan_file)
     if actual == model.plan_sha256 and not carried.vanished:

@@ -112,8 +112,9 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
 
         plans = {job.plan for job in jobs if job.policy}
         problem = unreachable_preference(protocol.policies, [icarus_lang.load(p, freeway_vocabulary()) for p in plans])
-        if problem:
-            abort(f"--policies {problem}", 2)
+        if problem:  # named where the policies came from, as a config file's other errors are
+            abort(f"--policies {problem}" if policies or not config else f"{config}: experiment.policies: {problem}",
+                  2 if policies or not config else 1)
     out = Path(out_dir)
     if protocol.world != "freeway" and click.get_current_context().get_parameter_source("out_dir") \
             is click.core.ParameterSource.DEFAULT:

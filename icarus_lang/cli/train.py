@@ -118,12 +118,12 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
     warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
-    warn_replacing(out, resume_file)
     if state is not None:
         given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
         window = checkpoints.resumed_window(state, iterations, window if given else None)
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
+    warn_replacing(out, resume_file)
     window_first = iterations - training.window + 1
     earlier = earlier_diagnostics(resume_file, start, window_first, training.report())
     print_warnings(training.drive.interpreter.program)

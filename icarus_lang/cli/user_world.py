@@ -55,8 +55,9 @@ def refuse_freeway_options(world: str, names: tuple[str, ...]) -> None:
             continue  # the density the SUMO world is built at (shipped_world)
         if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT:
             option = "--" + name.replace("_", "-")
-            carried = ctx.params.get("model_file") and "world" in ctx.params and \
-                ctx.get_parameter_source("world") is click.core.ParameterSource.DEFAULT
+            carried = ctx.params.get("model_file") and "world" in ctx.params and all(  # the model's world, not the command's
+                ctx.get_parameter_source(given) is click.core.ParameterSource.DEFAULT
+                for given in ("world", "env_id", "binding_file") if given in ctx.params)
             hint = (f" (the world --model {ctx.params['model_file']} was trained in; add --world freeway to drive it "
                     "on the built-in freeway)") if carried else ""
             abort(f"{option} sets up the freeway; the world {world} is set up by its factory{hint}", 2)

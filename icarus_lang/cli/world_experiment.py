@@ -25,7 +25,7 @@ def world_experiment(plan: Path | None, world: str, env_id: str | None, binding_
     from icarus_lang.agent import Agent
     from icarus_lang.experiments.any_world import result_path, run_world_jobs, world_jobs
     from icarus_lang.experiments.any_world_report import write_world_report
-    from icarus_lang.experiments.policies import check_policy
+    from icarus_lang.experiments.policies import check_policy, unreachable_preference
     from icarus_lang.experiments.world_tables import world_tables
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -56,12 +56,15 @@ def world_experiment(plan: Path | None, world: str, env_id: str | None, binding_
     rewards = rewards or ("",)  # an env's: the binding's own reward, as icarus train --env has it
     for file in filter(None, rewards):  # every table checked against the world's features before any process starts
         load_reward(file, built.reward_features)
-    Agent(plan, built)  # and the plan against its names
+    agent = Agent(plan, built)  # and the plan against its names
     cycles = cycles or 32_000
     window = min(window or 20_000, cycles)
     names = (policies or ("first", "random")) if fixed_policies is not False else ()
     for name in names:
         check_policy(name)
+    problem = unreachable_preference(names, [agent.program])
+    if problem:
+        abort(f"--policies {problem}", 2)
     jobs = world_jobs(str(plan), "" if env_id else world, env_id or "", binding_file or "", list(rewards),
                       runs or 10, cycles, window, seed or 0, config or "", tuple(names))
     warn_exploration(learner, cycles, window)

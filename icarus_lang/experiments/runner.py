@@ -241,7 +241,7 @@ def read_saved(path: Path, job: dict, current_inputs: Callable[[], dict]) -> dic
         saved = json.loads(path.read_text(encoding="utf-8"))
     except (ValueError, RecursionError):  # not JSON, not UTF-8, a 4,300-digit number, nested too deeply: run it again
         return None
-    if saved.get("job") != job:
+    if not isinstance(saved, dict) or saved.get("job") != job:
         return None
     try:
         current = current_inputs()

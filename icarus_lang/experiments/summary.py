@@ -9,6 +9,8 @@ from collections import defaultdict
 
 from scipy import stats
 
+from ..sequential import total
+
 METRIC_ORDER = ("speed_deviation", "following_distance", "lane_changes", "speed_changes", "cutoffs",
                 "collisions", "passed", "lane_left", "lane_center", "lane_right")
 
@@ -25,10 +27,10 @@ def mean_ci(values: list[float]) -> tuple[float, float, int]:
     n = len(values)
     if n == 0:
         return math.nan, math.nan, 0
-    mean = sum(values) / n
+    mean = total(values) / n
     if n == 1:
         return mean, math.nan, 1
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    sd = math.sqrt(total((v - mean) ** 2 for v in values) / (n - 1))
     return mean, t95(n - 1) * sd / math.sqrt(n), n
 
 

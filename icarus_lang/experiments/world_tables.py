@@ -9,8 +9,8 @@ from .tables import fixed_policy_table
 
 
 def _g(value) -> str:
-    # A count kept as a float (a median of cycles, say) reads as one: 1,000, not 1e+03.
-    if isinstance(value, int) or (isinstance(value, float) and value.is_integer() and 1000 <= abs(value) < 1e15):
+    # Whole numbers from 1,000 on, floats too (a median of two counts): 1,000 and -2,001, not 1e+03 and -2e+03.
+    if isinstance(value, int) or (isinstance(value, float) and 1000 <= abs(value) < 1e15):
         return f"{value:,.0f}"
     return "-" if value is None else f"{value:.3g}"
 

@@ -95,7 +95,7 @@ class Report:
                         parsed.append(None if text == "" and parse is float else parse(text))
                     except ValueError:
                         raise ValueError(f"{name}: line {line}: {column}: expected {_EXPECTED[parse]}, "
-                                         f"found {text!r}") from None
+                                         f"found {text[:40]!r}{'...' if len(text) > 40 else ''}") from None
                 rows.append(row_type(*parsed))
             tables[name] = rows
         return cls(**tables)

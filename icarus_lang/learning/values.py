@@ -178,6 +178,8 @@ class ValueFunction:
         vf.weights = [float(w) for w in data["weights"]]
         norm = data["normalization"]
         vf.count = int(norm["count"])
+        if not 0 <= vf.count < 2 ** 53:  # a float's exact integers: the statistics divide by it
+            raise ValueError(f"value function {key}: normalization.count must be a whole number from 0 to 2**53")
         vf._mean, vf._m2 = [float(v) for v in norm["mean"]], [float(v) for v in norm["m2"]]
         if not (len(vf._mean) == len(vf._m2) == len(vf.names)) or len(vf.weights) != vf.width:
             raise ValueError(f"value function {key}: features, weights and statistics differ in length")
@@ -187,6 +189,8 @@ class ValueFunction:
         if applied is not None:
             vf._centre, vf._scale = [float(v) for v in applied["centre"]], [float(v) for v in applied["scale"]]
             vf._stamp = int(applied["at"])
+            if not -1 <= vf._stamp < 2 ** 53:
+                raise ValueError(f"value function {key}: normalization.applied.at must be a whole number below 2**53")
             if not len(vf._centre) == len(vf._scale) == len(vf.names):
                 raise ValueError(f"value function {key}: applied normalisation differs in length")
         return vf
