@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options, check_tables  # noqa: E402
+from run_options import add_run_options, check_tables, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.runner import feature_means  # noqa: E402
@@ -99,9 +99,9 @@ def main() -> None:
     add_run_options(parser, densities="low", workers=2)
     parser.add_argument("--config", default="", help="a TOML file with [learner] settings (default: the code's)")
     args = parser.parse_args()
-    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
+    drivers = listed(args.drivers)
     check_tables(parser, drivers)
-    densities = [d.strip() for d in args.densities.split(",") if d.strip()]
+    densities = listed(args.densities)
     tasks = [(args.plan, driver, density, seed, args.config, args.cycles, args.window)
              for density in densities for driver in drivers for seed in range(args.seed, args.seed + args.runs)]
     with ProcessPoolExecutor(args.workers) as pool:

@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options  # noqa: E402
+from run_options import add_run_options, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import spread_text  # noqa: E402
 
@@ -123,7 +123,7 @@ def main() -> None:
                         help="an experiment's results folder at the same seeds (its runs.csv)")
     args = parser.parse_args()
     seeds = range(args.seed, args.seed + args.runs)
-    names = [p.strip() for p in args.policies.split(",") if p.strip()]
+    names = listed(args.policies)
     for name in names:
         policy(name)  # a bad name fails before any run
     density = args.densities.split(",")[0]

@@ -42,7 +42,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options, check_tables  # noqa: E402
+from run_options import add_run_options, check_tables, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import RandomChooser, spread_text, window_reward  # noqa: E402
 from icarus_lang.experiments.reliability import identification  # noqa: E402
@@ -201,7 +201,7 @@ def main() -> None:
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.rewards import load_reward
 
-    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
+    drivers = listed(args.drivers)
     tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     seeds = range(args.seed, args.seed + args.runs)
     trained = window_rewards(args.trained / "runs.csv") if args.trained else {}

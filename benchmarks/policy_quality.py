@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options  # noqa: E402
+from run_options import add_run_options, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import cell, quality  # noqa: E402
 from icarus_lang.experiments.protocol import ProtocolSettings  # noqa: E402
@@ -33,7 +33,7 @@ from icarus_lang.experiments.runner import run_jobs  # noqa: E402
 
 
 def names(text: str) -> tuple[str, ...]:
-    return tuple(t.strip() for t in text.split(",") if t.strip())
+    return tuple(listed(text))
 
 
 def table(rows: list[dict]) -> str:

@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from order_policies import OrderChooser, _drive, driver_orders, parse_label  # noqa: E402
-from run_options import add_run_options, check_tables  # noqa: E402
+from run_options import add_run_options, check_tables, listed  # noqa: E402
 
 from icarus_lang.experiments.summary import window_rewards  # noqa: E402
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
@@ -153,10 +153,10 @@ def main() -> None:
     args = parser.parse_args()
     if not 0 < args.explore <= args.cycles - args.window:
         parser.error("--explore must end before the window begins")
-    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
+    drivers = listed(args.drivers)
     check_tables(parser, drivers)
     orders = driver_orders(parser, args.order, drivers)
-    densities = [d.strip() for d in args.densities.split(",") if d.strip()]
+    densities = listed(args.densities)
     trained = window_rewards(args.trained / "runs.csv") if args.trained else {}
     tasks = [(d, den, s, orders.get(d), args) for den in densities for d in drivers
              for s in range(args.seed, args.seed + args.runs)]

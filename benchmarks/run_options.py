@@ -27,6 +27,11 @@ def add_run_options(parser: argparse.ArgumentParser, *, densities: str = "low", 
     return parser
 
 
+def listed(text: str) -> list[str]:
+    """A comma-separated option's names (``--drivers``, ``--densities``, ...), blanks left out."""
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
 def check_tables(parser: argparse.ArgumentParser, drivers) -> None:
     """A usage error for the first of ``drivers`` with no reward table in rewards/."""
     missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options, check_tables  # noqa: E402
+from run_options import add_run_options, check_tables, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import spread_text  # noqa: E402
 
@@ -132,12 +132,12 @@ def main() -> None:
     parser.add_argument("--variants", default="", help=f"comma-separated, of {', '.join(VARIANTS)}: the trained "
                                                        "policy with options taken away, from the same start")
     args = parser.parse_args()
-    variants = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+    variants = tuple(listed(args.variants))
     if any(v not in VARIANTS for v in variants):
         parser.error(f"--variants: each of {', '.join(VARIANTS)}")
-    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
+    drivers = listed(args.drivers)
     check_tables(parser, drivers)
-    densities = [d.strip() for d in args.densities.split(",") if d.strip()]
+    densities = listed(args.densities)
     seeds = range(args.seed, args.seed + args.runs)
     jobs = [(k, d, s, args.cycles, args.window, args.plan, args.config, variants)
             for d in densities for k in drivers for s in seeds]

@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from order_policies import OrderChooser, _drive, parse_label  # noqa: E402
-from run_options import add_run_options, check_tables  # noqa: E402
+from run_options import add_run_options, check_tables, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.runner import feature_means  # noqa: E402
@@ -108,8 +108,8 @@ def main() -> None:
         among = parse_label(args.explore_among) if args.explore_among else None
     except ValueError:
         parser.error("--order and --explore-among take PLAN:i,j,... (option indices), e.g. Avoid-trouble-ahead:0,1")
-    densities = [d.strip() for d in args.densities.split(",") if d.strip()]
-    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
+    densities = listed(args.densities)
+    drivers = listed(args.drivers)
     check_tables(parser, drivers)
     tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     tasks = [(args.plan, density, seed, p, order, among, args.cycles, args.window) for density in densities
