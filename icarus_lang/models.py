@@ -199,8 +199,8 @@ def located(recorded: str, model_path: str | Path) -> Path:
     """Where a file a model names is: the path it records (relative to where training ran), or, if nothing
     is there, the file of that name beside the model (moved together with it)."""
     path = Path(recorded)
-    beside = Path(model_path).parent / path.name
-    return beside if not path.is_file() and beside.is_file() else path
+    moved = Path(model_path).parent / path.name
+    return moved if not path.is_file() and moved.is_file() else path
 
 
 def _structural_keys(model: Model, plan_file: str | Path, file: str) -> dict[str, ValueFunction]:

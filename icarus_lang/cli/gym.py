@@ -18,8 +18,8 @@ from icarus_lang import display
 from icarus_lang.errors import ConfigError
 
 from .app import abort, console, print_diagnostics_report, say
-from .training_loop import diagnostics_picture, earlier_diagnostics, print_saved, train_with_progress
-from .user_world import behaviour, drive_world, model_path, resume, start_training, warn_replacing
+from .training_loop import diagnostics_picture, print_saved, train_with_progress
+from .user_world import behaviour, drive_world, model_path, resume, start_training
 
 
 def gym_options(command):
@@ -97,7 +97,6 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
               checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
-    from icarus_lang.learning.diagnostics_report import continued
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward, reward_table
     from icarus_lang.settings import load_settings
@@ -112,16 +111,14 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     _, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
                                             f"new episodes of {env_id}")
     agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
-    cycles, window = start_training(agent, settings, env_id, iterations, start, window)
-    warn_replacing(out, resume_file)
-    earlier = earlier_diagnostics(resume_file, start, iterations - window + 1, agent.report())
+    cycles, window, continuing = start_training(agent, settings, env_id, iterations, start, window, out, resume_file)
     tally, described = Tally(world.reward_features), {"env": env_id, "binding": binding_file, "seed": seed}
     first = [0]  # the env's returns of the episodes ended in the window start at world.returns[first[0]]
 
     def save(picture: bool = False):
         model = agent.model(described, tally.summary())
         save_model(model, out)
-        report = continued(earlier, agent.report(), iterations - window + 1)
+        report = continuing(agent.report())
         title = f"{reward.name} in {env_id}, seed {seed}: {agent.learner.cycle:,} cycles"
         save_diagnostics(report, out, diagnostics_picture(report, title) if picture else None)
         return model, report, title

@@ -28,7 +28,7 @@ from .app import (
 )
 from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
-from .training_loop import diagnostics_picture, earlier_diagnostics, print_saved, train_with_progress
+from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, warn_replacing, world_option
 
 
@@ -85,7 +85,6 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
-    from icarus_lang.learning.diagnostics_report import continued
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -124,8 +123,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     warn_replacing(out, resume_file)
-    window_first = iterations - training.window + 1
-    earlier = earlier_diagnostics(resume_file, start, window_first, training.report())
+    continuing = continuing_diagnostics(resume_file, start, iterations - training.window + 1, training.report())
     print_warnings(training.drive.interpreter.program)
     resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
 
@@ -138,7 +136,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         model = training.model()
         checkpoints.save_state(training, identity, checkpoints.state_path(out))
         save_model(model, out)
-        report = continued(earlier, training.report(), window_first)
+        report = continuing(training.report())
         save_diagnostics(report, out)
         if picture:
             save_diagnostics(report, out, diagnostics_picture(report, title()))

@@ -61,11 +61,18 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
         abort(f"{what}: {error}; {kept}")
 
 
-def earlier_diagnostics(resume_file: str | None, start: int, window_first: int, fresh):
-    """The diagnostics beside a resumed model, to be continued (``diagnostics_report.continued``), if they
-    end where the resumed run begins; read before training writes its own over them. ``fresh``: the resumed
-    run's report before its first cycle (its choice points); ``window_first``: where its final window starts.
-    Says what the joined diagnostics will not cover."""
+def continuing_diagnostics(resume_file: str | None, start: int, window_first: int, fresh) -> Callable:
+    """What each save does to the run's report: join it to the diagnostics beside a resumed model
+    (``diagnostics_report.continued``) if they end where the resumed run begins; read now, before training
+    writes its own over them. ``fresh``: the resumed run's report before its first cycle (its choice
+    points); ``window_first``: where its final window starts. Says what the joined diagnostics will not cover."""
+    from icarus_lang.learning.diagnostics_report import continued
+
+    earlier = _earlier_diagnostics(resume_file, start, window_first, fresh)
+    return lambda report: continued(earlier, report, window_first)
+
+
+def _earlier_diagnostics(resume_file: str | None, start: int, window_first: int, fresh):
     from icarus_lang.learning.diagnostics_report import option_keys, window_start
     from icarus_lang.models import load_diagnostics
 

@@ -12,6 +12,7 @@ continues a model's values in a new run of the world.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import click
@@ -21,7 +22,7 @@ from icarus_lang import display
 from .app import abort, console, print_diagnostics_report, print_warnings, tell, warn, warn_exploration
 from .carried import warn_rebinned
 from .progress import progress
-from .training_loop import diagnostics_picture, earlier_diagnostics, print_saved, train_with_progress
+from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 
 FREEWAY = "freeway"
 WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high; pip install 'icarus-lang[sumo]'), "
@@ -155,9 +156,11 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
     return resumed, (functions, start, learner)
 
 
-def start_training(agent, settings, where: str, iterations: int, start: int, window: int) -> tuple[int, int]:
+def start_training(agent, settings, where: str, iterations: int, start: int, window: int, out: Path,
+                   resume_file: str | None) -> tuple[int, int, Callable]:
     """What ``icarus train`` does in any world once its agent is built: say what the settings and the program
-    need said, and record the diagnostics over the window. Returns (cycles to train, window)."""
+    need said, and record the diagnostics over the window, continuing a resumed model's. Returns (cycles to
+    train, window, what each save does to the report: ``training_loop.continuing_diagnostics``)."""
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
 
     if "reward_centering" in settings.learner_keys and settings.learner.reward_centering and not agent.learner.continuing:
@@ -167,13 +170,13 @@ def start_training(agent, settings, where: str, iterations: int, start: int, win
     cycles = iterations - start
     window = min(window, cycles)
     agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
-    return cycles, window
+    warn_replacing(out, resume_file)
+    return cycles, window, continuing_diagnostics(resume_file, start, iterations - window + 1, agent.report())
 
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
     from icarus_lang.agent import Agent
-    from icarus_lang.learning.diagnostics_report import continued
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -188,9 +191,8 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
         warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
-    cycles, window = start_training(agent, settings, world_spec, iterations, start, window)
-    warn_replacing(out, resume_file)
-    earlier = earlier_diagnostics(resume_file, start, iterations - window + 1, agent.report())
+    cycles, window, continuing = start_training(agent, settings, world_spec, iterations, start, window, out,
+                                                resume_file)
     tally = new_tally(world)
     described = {"factory": world_spec, "seed": seed}
 
@@ -200,7 +202,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     def save(picture: bool = False):
         model = agent.model(described, tally.summary())
         save_model(model, out)
-        report = continued(earlier, agent.report(), iterations - window + 1)
+        report = continuing(agent.report())
         save_diagnostics(report, out, diagnostics_picture(report, title()) if picture else None)
         return model, report, title()
 
