@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from run_options import check_tables  # benchmarks/, the script's folder, is on the path
+from run_options import check_tables, listed  # benchmarks/, the script's folder, is on the path
 
 from icarus_lang.errors import IcarusError
 from icarus_lang.experiments.baseline_report import write_report
@@ -71,9 +71,8 @@ def parse(argv: list[str] | None):
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "baselines", help="results folder")
     parser.add_argument("--report-only", action="store_true", help="only write the report from the runs saved")
     args = parser.parse_args(argv)
-    args.learners, args.drivers = args.learners.split(","), args.drivers.split(",")
-    args.densities = args.densities.split(",")
-    args.hyperparameters = ["default", "tuned"] if args.hyperparameters == "both" else args.hyperparameters.split(",")
+    args.learners, args.drivers, args.densities = listed(args.learners), listed(args.drivers), listed(args.densities)
+    args.hyperparameters = ["default", "tuned"] if args.hyperparameters == "both" else listed(args.hyperparameters)
     for learner in args.learners:
         if learner not in LEARNERS:
             parser.error(f"--learners: {learner!r} is none of {', '.join(LEARNERS)}")

@@ -126,7 +126,7 @@ def main() -> None:
     names = listed(args.policies)
     for name in names:
         policy(name)  # a bad name fails before any run
-    density = args.densities.split(",")[0]
+    density = listed(args.densities)[0]
     jobs = [(n, s, density, args.cycles, args.window) for n in names for s in seeds]
     with ProcessPoolExecutor(args.workers) as pool:
         runs = list(pool.map(drive, *zip(*jobs)))

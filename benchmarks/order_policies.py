@@ -205,7 +205,7 @@ def main() -> None:
     tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     seeds = range(args.seed, args.seed + args.runs)
     trained = window_rewards(args.trained / "runs.csv") if args.trained else {}
-    for density in (d.strip() for d in args.densities.split(",")):
+    for density in listed(args.densities):
         probes = [probe(args.plan, density, s, args.probe) for s in seeds]
         orders = distinct_orders(probes)
         chosen_runs = [r for path in args.choose_on if path.name.startswith(f"{density}-")

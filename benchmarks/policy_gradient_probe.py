@@ -27,6 +27,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from run_options import listed  # noqa: E402
 
 from icarus_lang.agent import EXPLORATION_SEED  # noqa: E402
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
@@ -122,8 +125,8 @@ def main() -> None:
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.rewards import load_reward
 
-    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
-    densities = [d.strip() for d in args.densities.split(",") if d.strip()]
+    drivers = listed(args.drivers)
+    densities = listed(args.densities)
     seeds = range(args.seed, args.seed + args.runs)
     trained = window_rewards(args.against / "runs.csv")
     tasks = [(d, den, s, args) for den in densities for d in drivers for s in seeds]

@@ -36,6 +36,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from run_options import listed  # noqa: E402
 
 DRIVERS = ("airport", "safe", "goldfish", "reckless", "crowd-lover", "crowd-hater", "road-rage")
 PLANS = {"road-rage": "plans/drive-flexible.icarus"}  # section 3.5's modified skill; the others drive plans/drive.icarus
@@ -198,8 +201,8 @@ def main() -> None:
     parser.add_argument("--out", default="results/seed-variance", help="folder for the runs")
     parser.add_argument("--json", default="", help="also write the decomposition here")
     args = parser.parse_args()
-    drivers = [d.strip() for d in args.drivers.split(",") if d.strip()]
-    densities = [d.strip() for d in args.densities.split(",") if d.strip()]
+    drivers = listed(args.drivers)
+    densities = listed(args.densities)
     worlds = list(range(args.world_seed, args.world_seed + args.worlds))
     explores = list(range(args.explore_seed, args.explore_seed + args.explorations))
     out = Path(args.out)

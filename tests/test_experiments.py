@@ -353,6 +353,17 @@ def test_search_space_errors(tmp_path):
         assert raised.value.key == key
 
 
+def test_a_search_refuses_a_must_beat_preference_its_skill_has_no_option_for(tmp_path):
+    space = tmp_path / "s.toml"
+    space.write_text(f'[search]\nplan = "{ROOT / "plans" / "drive.icarus"}"\nmust_beat = ["prefer-7"]\n'
+                     '[search.weights]\ncutoff = [0, 1]\n[search.objective]\ncutoffs = 1\n')
+    result = icarus("search", str(space), "--trials", "1", "--runs", "1", "--cycles", "100", "--out",
+                    str(tmp_path / "out"), cwd=tmp_path)
+    assert result.returncode == 1 and "search.must_beat: prefer-7: the skill's choice points have at most 4" \
+        in result.stderr, result.stderr
+    assert not (tmp_path / "out").exists()  # refused before any trial
+
+
 def test_ctrl_c_stops_an_experiment_cleanly_and_keeps_the_saved_runs(tmp_path):
     import os
     import signal

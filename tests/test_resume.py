@@ -326,13 +326,16 @@ def test_a_finished_run_trained_on_keeps_its_old_windows_flips_out_of_the_new_wi
     assert [r.cycle for r in joined.curve] == [1000, 2000, 3000, 4000]
 
 
-def test_another_skills_diagnostics_keep_their_curve_and_not_their_counts():
-    from icarus_lang.learning.diagnostics_report import ChoiceRow, CurveRow, Report
+def test_another_skills_diagnostics_keep_their_curve_and_not_their_counts_or_flips():
+    from icarus_lang.learning.diagnostics_report import ChoiceRow, CurveRow, FlipRow, Report
 
-    earlier = Report([ChoiceRow("training", 1, 100, "P", "P/0:a", 5, 5, 4, 1)], [CurveRow(100, 100, 0.5, 0.1, 5, 1)], [])
-    later = Report([ChoiceRow("training", 101, 200, "P", "P/0:b", 3, 3, 3, 0)], [CurveRow(200, 100, 0.7, 0.1, 3, 0)], [])
+    earlier = Report([ChoiceRow("training", 1, 100, "P", "P/0:a", 5, 5, 4, 1)], [CurveRow(100, 100, 0.5, 0.1, 5, 1)],
+                     [FlipRow(100, "P", 4, 1, 0)])
+    later = Report([ChoiceRow("training", 101, 200, "P", "P/0:b", 3, 3, 3, 0)], [CurveRow(200, 100, 0.7, 0.1, 3, 0)],
+                   [FlipRow(200, "P", 3, 0, 0)])
     joined = continued(earlier, later, 151)
     assert joined.choices == later.choices and [r.cycle for r in joined.curve] == [100, 200]
+    assert joined.flips == later.flips  # the earlier P was another skill's choice point of that name
 
 
 def test_a_report_without_choice_points_ends_where_its_curve_does():

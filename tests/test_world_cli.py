@@ -120,6 +120,21 @@ def test_run_with_the_model_prefers_the_pump_that_the_untrained_skill_never_take
     assert shown.returncode == 0 and "Too-cold" in shown.stdout, shown.stderr
 
 
+def test_a_users_world_model_without_value_functions_says_it_chooses_as_the_first_option_does(trained, tmp_path):
+    _, model, _ = trained
+    empty = json.loads(model.read_text())
+    empty["value_functions"] = {}
+    path = tmp_path / "empty.json"
+    path.write_text(json.dumps(empty))
+    ran = icarus("run", PLAN, "--world", WORLD, "--cycles", "50", "--model", str(path), cwd=tmp_path)
+    resumed = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "6050", "--resume",
+                     str(path), "--out", str(tmp_path / "more.json"), "--config", LEARNER, cwd=tmp_path)
+    for result in (ran, resumed):
+        assert result.returncode == 0 and "empty.json holds no value functions" in result.stderr, result.stderr
+    full = icarus("run", PLAN, "--world", WORLD, "--cycles", "50", "--model", str(model), cwd=tmp_path)
+    assert full.returncode == 0 and "holds no value functions" not in full.stderr, full.stderr
+
+
 def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):
     _, model, _ = trained
     out = tmp_path / "more.json"

@@ -18,9 +18,7 @@ def fit_model(model, program, plan_file: str | Path, model_file: str | Path) -> 
     from icarus_lang.learning.paths import carry_over
     from icarus_lang.models import file_sha256
 
-    if not model.functions:
-        warn(f"{model_file} holds no value functions: every option is valued 0 (driven, it takes the first "
-             "applicable option everywhere; trained on, it learns from zero)")
+    warn_if_empty(model.functions, model_file)
     carried = carry_over(model.functions, program)
     actual = file_sha256(plan_file)
     if actual == model.plan_sha256 and not carried.vanished:
@@ -40,6 +38,13 @@ def fit_model(model, program, plan_file: str | Path, model_file: str | Path) -> 
         if len(carried.vanished) > SHOWN:
             lines.append(f"  ... and {len(carried.vanished) - SHOWN:,} more")
     errors.print("[cyan]note:[/] " + escape("\n".join(lines)), highlight=False, soft_wrap=True)
+
+
+def warn_if_empty(functions: dict, model_file: str | Path) -> None:
+    """Say on stderr that a model without value functions chooses as the untrained skill does."""
+    if not functions:
+        warn(f"{model_file} holds no value functions: every option is valued 0 (driven, it takes the first "
+             "applicable option everywhere; trained on, it learns from zero)")
 
 
 def warn_rebinned(functions: dict, learner, model_file: str | Path) -> None:

@@ -174,6 +174,13 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     for path in (space.plan, space.baseline):
         if path and not Path(path).is_file():
             abort(f"{space_file}: {path}: no such file")
+    if space.must_beat:
+        from icarus_lang.experiments.policies import unreachable_preference
+        from icarus_lang.freeway.vocabulary import freeway_vocabulary
+
+        problem = unreachable_preference(space.must_beat, [icarus_lang.load(space.plan, freeway_vocabulary())])
+        if problem:
+            abort(f"{space_file}: search.must_beat: {problem}")
     with progress() as shown:
         task = shown.add_task(f"searching {space.name}", total=trials, rate="", unit="trial")
         best = {"score": None}

@@ -90,8 +90,8 @@ def _earlier_diagnostics(resume_file: str | None, start: int, window_first: int,
              f"cover only the cycles trained from {start + 1:,} on")
         return None
     if option_keys(report) != option_keys(fresh):
-        warn(f"the diagnostics beside {resume_file} count another skill's choices: the choice counts start again "
-             f"at cycle {start + 1:,} (the learning curve goes on)")
+        warn(f"the diagnostics beside {resume_file} count another skill's choices: the choice counts and flips start "
+             f"again at cycle {start + 1:,} (the learning curve goes on)")
     elif window_first <= start and window_start(report) != window_first:
         warn(f"the final window starts at cycle {window_first:,}, but the run resumed counted no window from there: "
              f"the diagnostics' window covers cycles {start + 1:,} on")

@@ -20,7 +20,7 @@ import click
 from icarus_lang import display
 
 from .app import abort, console, print_diagnostics_report, print_warnings, tell, warn, warn_exploration
-from .carried import warn_rebinned
+from .carried import warn_if_empty, warn_rebinned
 from .progress import progress
 from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 
@@ -108,7 +108,9 @@ def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: i
     from icarus_lang.agent import Agent
 
     if model_file:
-        agent = Agent.load(model_file, world, program=file).greedy()
+        agent = Agent.load(model_file, world, program=file)
+        warn_if_empty(agent.learner.functions, model_file)
+        agent = agent.greedy()
     else:  # a fresh agent's greedy copy: the first applicable option, its reward measured
         agent = Agent(file, world, reward=reward).greedy()
     print_warnings(agent.program)
@@ -148,6 +150,7 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
         resumed = load_model(resume_file, file)
         functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
         warn(f"{resume_file}'s values train on in {where} (a user world has no checkpoint of its state)")
+        warn_if_empty(functions, resume_file)
         warn_rebinned(functions, learner, resume_file)
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "

@@ -123,6 +123,7 @@ def continued(earlier: Report | None, later: Report, window_first: int) -> Repor
     The curve is the earlier run's, then the later's. For the same skill's choices, training counts add up
     over both; a window that started before the resumed run adds the earlier run's window counts if that
     run's window started at the same cycle, and only then do its flips keep their place in the window.
+    Another skill's diagnostics keep only their curve.
     """
     if earlier is None:
         return later
@@ -136,7 +137,8 @@ def continued(earlier: Report | None, later: Report, window_first: int) -> Repor
         choices.append(row if base is None else ChoiceRow(row.period, base.first_cycle, row.last_cycle,
                                                           row.choice_point, row.option,
                                                           *(getattr(base, c) + getattr(row, c) for c in counts)))
-    flips = [r if joins else dataclasses.replace(r, window=0) for r in earlier.flips]
+    # Another skill's flips are of its own choice points, even where one of ours has the same name.
+    flips = [r if joins else dataclasses.replace(r, window=0) for r in earlier.flips] if same else []
     return Report(choices, earlier.curve + later.curve, flips + later.flips)
 
 
