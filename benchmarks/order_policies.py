@@ -22,10 +22,13 @@ The best of many orders on the seeds it is measured on is an optimistic figure (
 those seeds' luck too); ``--choose-on`` takes the runs of an earlier call at other seeds and
 shows each table's best order there, driven on these seeds: an order chosen without them.
 
+``--claims DIR`` writes the best (or chosen) orders' runs as an experiment's runs.csv, one driver per
+table, and the paper's claims on them: which claims drivers that each take their table's best order meet.
+
 Run:  python benchmarks/order_policies.py --densities low --seed 4000 --runs 5 --trained results/x
           [--plan plans/drive.icarus] [--drivers airport,safe] [--cycles 32000] [--window 20000]
           [--workers 2] [--out results/order-policies]
-          [--choose-on results/order-policies/low-4000-5-32000.json [--only-chosen]]
+          [--choose-on results/order-policies/low-4000-5-32000.json [--only-chosen]] [--claims DIR]
 """
 
 from __future__ import annotations
@@ -196,6 +199,9 @@ def main() -> None:
     parser.add_argument("--only-chosen", action="store_true",
                         help="with --choose-on: drive only the orders chosen there, not every order")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "order-policies")
+    parser.add_argument("--claims", type=Path, default=None,
+                        help="a folder for the best (or chosen) orders' runs as an experiment's runs.csv, one driver "
+                             "per table, and the paper's claims evaluated on them (claims.json)")
     args = parser.parse_args()
 
     from icarus_lang.freeway.features import FEATURES
@@ -205,6 +211,7 @@ def main() -> None:
     tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     seeds = range(args.seed, args.seed + args.runs)
     trained = window_rewards(args.trained / "runs.csv") if args.trained else {}
+    claimed = []  # the runs of each table's best (or chosen) order, as an experiment's runs
     for density in listed(args.densities):
         probes = [probe(args.plan, density, s, args.probe) for s in seeds]
         orders = distinct_orders(probes)
@@ -259,12 +266,35 @@ def main() -> None:
             print(f"| {driver} | {best} | {spread} | {versus} |{chosen}")
             shown = here if chosen_runs else best  # chosen on other seeds, if given: no luck of these seeds in it
             if shown is not None:
-                best_runs += [{"job": {"study": "paper", "driver": driver, "density": density},
-                               "metrics": complete[shown][s]["metrics"]} for s in seeds]
+                best_runs += [{"job": {"study": "paper", "driver": driver, "density": density, "seed": s,
+                                       "cycles": args.cycles, "window": args.window},
+                               "metrics": complete[shown][s]["metrics"], "seconds": 0.0,
+                               "window_reward": window_reward(weights, complete[shown][s]["feature_means"])}
+                              for s in seeds]
         found = identification(best_runs).get(density)
         if found:
             print(f"\nsingle-run identification over the {'chosen' if chosen_runs else 'best'} order policies' runs: "
                   f"{found['accuracy']:.0%} ({found['hits']}/{found['runs']})")
+        claimed += best_runs
+    if args.claims:
+        write_claims(args.claims, claimed)
+
+
+def write_claims(folder: Path, runs: list[dict]) -> None:
+    """The runs as an experiment's runs.csv (what the outside readers read) and the paper's claims on them."""
+    from icarus_lang.experiments.claims import evaluate
+    from icarus_lang.experiments.summary import runs_csv, summarise
+    from icarus_lang.models import write_atomically
+
+    folder.mkdir(parents=True, exist_ok=True)
+    write_atomically(folder / "runs.csv", runs_csv(runs))
+    claims = evaluate(summarise(runs), sum(int(r["metrics"]["collisions"]) for r in runs), runs)
+    write_json(folder / "claims.json", {"claims": [claim.__dict__ for claim in claims]})
+    print(f"\nthe paper's claims on these orders' runs ({folder}/runs.csv):")
+    print("| § | claim | result | evidence |\n|---|---|---|---|")
+    for c in claims:
+        result = "not measured" if c.holds is None else "holds" if c.holds else "does not hold"
+        print(f"| {c.section} | {c.statement} | {result} | {c.evidence} |")
 
 
 if __name__ == "__main__":

@@ -60,3 +60,30 @@ def test_the_benchmark_drives_each_order_once_and_every_table_reads_its_reward(t
     assert "| airport |" in result.stdout and "| crowd-lover |" in result.stdout
     assert "single-run identification" in result.stdout
     assert list(tmp_path.glob("low-3-1-600.json"))
+
+
+def test_the_best_orders_runs_are_written_as_an_experiments_and_the_claims_read_from_them(tmp_path):
+    import csv
+    import json
+
+    from icarus_lang.experiments.protocol import PAPER_DRIVERS
+
+    lane_changes = {"airport": 40, "safe": 0, "goldfish": 3, "reckless": 12, "crowd-lover": 9, "crowd-hater": 51}
+    runs = []
+    for i, driver in enumerate(PAPER_DRIVERS):
+        for seed in (7, 8):
+            metrics = {"speed_deviation": 1.0 + i, "following_distance": 100.0 + 10 * i, "speed_changes": 50 + seed,
+                       "lane_changes": lane_changes[driver] + seed - 7, "cutoffs": i, "collisions": 0, "passed": 0,
+                       "lane_left": 0.2, "lane_center": 0.5, "lane_right": 0.3, "cycles": 300}
+            runs.append({"job": {"study": "paper", "driver": driver, "density": "low", "seed": seed, "cycles": 600,
+                                 "window": 300}, "metrics": metrics, "seconds": 0.0, "window_reward": -1.0})
+    order_policies.write_claims(tmp_path, runs)
+    rows = list(csv.DictReader((tmp_path / "runs.csv").open()))
+    assert len(rows) == 12 and {r["driver"] for r in rows} == set(PAPER_DRIVERS)
+    assert {(r["driver"], r["seed"], r["lane_changes"]) for r in rows} >= {("crowd-hater", "8", "52")}
+    claims = {c["statement"]: c for c in json.loads((tmp_path / "claims.json").read_text())["claims"]}
+    assert max(lane_changes, key=lane_changes.get) == "crowd-hater"  # in both seeds
+    assert claims["The airport driver makes the most lane changes"]["holds"] is False
+    assert claims["The goldfish driver makes the fewest lane changes"]["holds"] is False  # safe: 0 and 1
+    assert claims["The reckless teenager performs the most cutoffs"]["holds"] is False  # the crowd hater's are 5
+    assert claims["The goldfish driver performs the fewest cutoffs"]["holds"] is False  # the airport driver's are 0
