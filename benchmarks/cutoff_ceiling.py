@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options, listed  # noqa: E402
+from run_options import add_run_options, checked_densities, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import spread_text  # noqa: E402
 
@@ -126,7 +126,7 @@ def main() -> None:
     names = listed(args.policies)
     for name in names:
         policy(name)  # a bad name fails before any run
-    density = listed(args.densities)[0]
+    density = checked_densities(parser, args.densities)[0]
     jobs = [(n, s, density, args.cycles, args.window) for n in names for s in seeds]
     with ProcessPoolExecutor(args.workers) as pool:
         runs = list(pool.map(drive, *zip(*jobs)))

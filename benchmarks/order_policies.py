@@ -45,9 +45,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options, check_tables, listed  # noqa: E402
+from run_options import add_run_options, check_tables, checked_densities, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import RandomChooser, spread_text, window_reward  # noqa: E402
+from icarus_lang.experiments.protocol import PAPER_DRIVERS  # noqa: E402
 from icarus_lang.experiments.reliability import identification  # noqa: E402
 from icarus_lang.experiments.runner import feature_means, write_json  # noqa: E402
 from icarus_lang.experiments.summary import window_rewards  # noqa: E402
@@ -207,12 +208,20 @@ def main() -> None:
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.rewards import load_reward
 
-    drivers = listed(args.drivers)
+    drivers, densities = listed(args.drivers), checked_densities(parser, args.densities)
+    check_tables(parser, drivers)
+    check_claims_folder(parser, args.claims, args.trained)
+    if args.choose_on:
+        given = {path.name.split("-", 1)[0] for path in args.choose_on}
+        if args.only_chosen or args.claims:  # otherwise a density without a file shows only its own best orders
+            for density in densities:
+                if density not in given:
+                    parser.error(f"--choose-on: no file of {density}-density runs (DENSITY-*.json) among those given")
     tables = {d: load_reward(ROOT / "rewards" / f"{d}.toml", FEATURES).weights for d in drivers}
     seeds = range(args.seed, args.seed + args.runs)
     trained = window_rewards(args.trained / "runs.csv") if args.trained else {}
     claimed = []  # the runs of each table's best (or chosen) order, as an experiment's runs
-    for density in listed(args.densities):
+    for density in densities:
         probes = [probe(args.plan, density, s, args.probe) for s in seeds]
         orders = distinct_orders(probes)
         chosen_runs = [r for path in args.choose_on if path.name.startswith(f"{density}-")
@@ -280,6 +289,16 @@ def main() -> None:
         write_claims(args.claims, claimed)
 
 
+def check_claims_folder(parser: argparse.ArgumentParser, folder: Path | None, trained: Path | None) -> None:
+    """A usage error, before any run, for a --claims folder that cannot be written or holds an experiment."""
+    if folder is None:
+        return
+    if folder.exists() and not folder.is_dir():
+        parser.error(f"--claims {folder}: not a folder")
+    if (folder / "protocol.json").exists() or (trained is not None and folder.resolve() == trained.resolve()):
+        parser.error(f"--claims {folder}: an experiment's folder; its runs.csv would be replaced: give another")
+
+
 def write_claims(folder: Path, runs: list[dict]) -> None:
     """The runs as an experiment's runs.csv (what the outside readers read) and the paper's claims on them."""
     from icarus_lang.experiments.claims import evaluate
@@ -287,6 +306,12 @@ def write_claims(folder: Path, runs: list[dict]) -> None:
     from icarus_lang.models import write_atomically
 
     folder.mkdir(parents=True, exist_ok=True)
+    for density in sorted({r["job"]["density"] for r in runs}):
+        there = {r["job"]["driver"] for r in runs if r["job"]["density"] == density}
+        missing = [d for d in PAPER_DRIVERS if d not in there]
+        if missing:  # a pick from --choose-on that is no policy of these seeds: the claims ranking it go unmeasured
+            print(f"warning: no runs of {', '.join(missing)} at {density} density: the claims that rank the "
+                  "paper's six drivers there are not measured", file=sys.stderr)
     write_atomically(folder / "runs.csv", runs_csv(runs))
     claims = evaluate(summarise(runs), sum(int(r["metrics"]["collisions"]) for r in runs), runs)
     write_json(folder / "claims.json", {"claims": [claim.__dict__ for claim in claims]})

@@ -32,6 +32,22 @@ def listed(text: str) -> list[str]:
     return [name.strip() for name in text.split(",") if name.strip()]
 
 
+def checked_densities(parser: argparse.ArgumentParser, text: str) -> list[str]:
+    """--densities' names, each low, high or cars per mile per lane; a usage error for none or a bad one."""
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.freeway.run import parse_density
+
+    names = listed(text)
+    if not names:
+        parser.error("--densities: expected low, high or cars per mile per lane, e.g. low,high")
+    for name in names:
+        try:
+            parse_density(name)
+        except ConfigError as error:
+            parser.error(f"--densities: {error.expected}")
+    return names
+
+
 def check_tables(parser: argparse.ArgumentParser, drivers) -> None:
     """A usage error for the first of ``drivers`` with no reward table in rewards/."""
     missing = [d for d in drivers if not (ROOT / "rewards" / f"{d}.toml").is_file()]

@@ -3,41 +3,55 @@
 from __future__ import annotations
 
 import re
+import unicodedata
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-LINK = re.compile(r"\]\(([^)\s]+)\)")
-CODE = re.compile(r"```.*?```", re.S)
+FENCED = re.compile(r"^```.*?^```", re.S | re.M)
+INDENTED = re.compile(r"^ {4,}\S.*$", re.M)  # code blocks, and the commands shown in them
+INLINE = re.compile(r"`[^`\n]*`")
+LINK = re.compile(r"\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
+REFERENCE = re.compile(r"^ {0,3}\[[^\]]+\]:\s*(\S+)", re.M)
+
+
+def _prose(text: str) -> str:
+    return INDENTED.sub("", FENCED.sub("", text))
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor for a heading (github-slugger): its text as rendered, lower case, with only letters,
+    combining marks, decimal digits, hyphens, underscores and spaces kept, and spaces as hyphens."""
+    text = re.sub(r"\s+#+\s*$", "", heading.strip())  # a closing sequence of #s
+    text = re.sub(r"!?\[([^\]]*)\]\([^)]*\)", r"\1", text)  # a link or image: its text
+    text = re.sub(r"<[^>]+>", "", text)
+    kept = "".join(ch for ch in text.lower()
+                   if unicodedata.category(ch)[0] in "LM" or unicodedata.category(ch) == "Nd" or ch in "-_ ")
+    return kept.replace(" ", "-")
 
 
 def slugs(page: Path) -> set[str]:
-    """The anchors GitHub gives a page's headings: lower case, punctuation dropped, spaces as hyphens,
-    a repeated heading numbered -1, -2, ..."""
-    found: dict[str, int] = {}
-    for heading in re.findall(r"^#{1,6} (.+)$", CODE.sub("", page.read_text(encoding="utf-8")), re.M):
-        slug = re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
-        found[slug] = found.get(slug, -1) + 1
-        if found[slug]:
-            found[f"{slug}-{found[slug]}"] = 0
-    return set(found)
-
-
-def test_a_heading_becomes_githubs_anchor(tmp_path):
-    page = tmp_path / "p.md"
-    page.write_text("# A: b (c), d's\n## Notes\n```\n# not a heading\n```\n## Notes\n", encoding="utf-8")
-    assert slugs(page) == {"a-b-c-ds", "notes", "notes-1"}
+    """The anchors of a page's headings; a repeated one numbered -1, -2, ... as github-slugger numbers them."""
+    occurrences: dict[str, int] = {}
+    for heading in re.findall(r"^ {0,3}#{1,6} (.+)$", _prose(page.read_text(encoding="utf-8")), re.M):
+        base = result = slug(heading)
+        while result in occurrences:
+            occurrences[base] += 1
+            result = f"{base}-{occurrences[base]}"
+        occurrences[result] = 0
+    return set(occurrences)
 
 
 def broken_links(page: Path) -> list[str]:
+    text = INLINE.sub("", _prose(page.read_text(encoding="utf-8")))
     broken = []
-    for target in LINK.findall(CODE.sub("", page.read_text(encoding="utf-8"))):
+    for target in LINK.findall(text) + REFERENCE.findall(text):
         if re.match(r"[a-z]+:", target):  # https:, mailto:
             continue
         path, _, anchor = target.partition("#")
-        file = (page.parent / path).resolve() if path else page
+        file = page if not path else (ROOT / path.lstrip("/")) if path.startswith("/") else page.parent / path
         if not file.exists():
             broken.append(f"{target}: no such file")
         elif anchor and file.suffix == ".md" and anchor not in slugs(file):
@@ -45,13 +59,28 @@ def broken_links(page: Path) -> list[str]:
     return broken
 
 
+@pytest.mark.parametrize("heading, anchor", [
+    ("A: b (c), d's", "a-b-c-ds"), ("Road rage: 10× the cutoffs — measured", "road-rage-10-the-cutoffs--measured"),
+    ("`icarus train` ≥ 90%?", "icarus-train--90"), ("x² and ½", "x-and-"), ("See [the docs](x.md)", "see-the-docs"),
+    ("Closed ##", "closed"), ("Café", "café")])
+def test_a_heading_becomes_githubs_anchor(heading, anchor):
+    assert slug(heading) == anchor
+
+
+def test_repeated_headings_are_numbered_as_github_numbers_them(tmp_path):
+    page = tmp_path / "p.md"
+    page.write_text("# Notes 1\n## Notes\n```\n# not a heading\n```\n## Notes\n", encoding="utf-8")
+    assert slugs(page) == {"notes-1", "notes", "notes-2"}
+
+
 def test_a_missing_file_or_heading_is_a_broken_link(tmp_path):
     (tmp_path / "other.md").write_text("# Diagnostics\n", encoding="utf-8")
     page = tmp_path / "p.md"
-    page.write_text("# Top\n[a](other.md#diagnostics) [b](other.md#settings) [c](gone.md) [d](#top) [e](#tops)\n"
-                    "[f](https://example.com/x#y)\n```\n[g](in-code.md)\n```\n", encoding="utf-8")
+    page.write_text("# Top\n[a](other.md#diagnostics) [b](other.md#settings) [c](gone.md \"title\") [d](#top)\n"
+                    "[e](#tops) [f](https://example.com/x#y) `[g](in-code.md)`\n```\n[h](fenced.md)\n```\n"
+                    "    [i](indented.md)\n[ref]: lost.md\n", encoding="utf-8")
     assert broken_links(page) == ["other.md#settings: no heading with that anchor", "gone.md: no such file",
-                                  "#tops: no heading with that anchor"]
+                                  "#tops: no heading with that anchor", "lost.md: no such file"]
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)

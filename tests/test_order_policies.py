@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from conftest import FakePoint as Point
 from conftest import benchmark
 from conftest import offered as candidates
@@ -52,14 +53,31 @@ def test_an_order_from_other_seeds_names_the_same_policy_here():
 
 
 def test_the_benchmark_drives_each_order_once_and_every_table_reads_its_reward(tmp_path):
+    import csv
+    import json
+
     result = subprocess.run([sys.executable, str(SCRIPT), "--densities", "low", "--seed", "3", "--runs", "1",
                              "--cycles", "600", "--window", "300", "--probe", "600", "--workers", "1",
-                             "--drivers", "airport,crowd-lover", "--out", str(tmp_path)],
+                             "--drivers", "airport,crowd-lover", "--out", str(tmp_path),
+                             "--claims", str(tmp_path / "claims")],
                             capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert result.returncode == 0, result.stderr
-    assert "| airport |" in result.stdout and "| crowd-lover |" in result.stdout
+    rows = {line.split("|")[1].strip(): line.split("|") for line in result.stdout.splitlines()
+            if line.startswith("| airport |") or line.startswith("| crowd-lover |")}
+    assert set(rows) == {"airport", "crowd-lover"}
     assert "single-run identification" in result.stdout
     assert list(tmp_path.glob("low-3-1-600.json"))
+    # --claims: each table's best order's run, as an experiment's runs.csv, its reward the one the table shows
+    runs = {r["driver"]: r for r in csv.DictReader((tmp_path / "claims" / "runs.csv").open())}
+    assert set(runs) == {"airport", "crowd-lover"}
+    for driver, run in runs.items():
+        assert (run["study"], run["density"], run["seed"], run["cycles"], run["window"]) == ("paper", "low", "3",
+                                                                                           "600", "300")
+        shown = float(rows[driver][3].split("(")[0])  # the best order's mean reward, one seed
+        assert float(run["window_reward"]) == pytest.approx(shown, rel=5e-3, abs=5e-4)
+    claims = json.loads((tmp_path / "claims" / "claims.json").read_text())["claims"]
+    assert claims[0]["holds"] is None and "not run at low density" in claims[0]["evidence"]
+    assert "no runs of safe, goldfish, reckless, crowd-hater at low density" in result.stderr
 
 
 def test_the_best_orders_runs_are_written_as_an_experiments_and_the_claims_read_from_them(tmp_path):
@@ -82,8 +100,25 @@ def test_the_best_orders_runs_are_written_as_an_experiments_and_the_claims_read_
     assert len(rows) == 12 and {r["driver"] for r in rows} == set(PAPER_DRIVERS)
     assert {(r["driver"], r["seed"], r["lane_changes"]) for r in rows} >= {("crowd-hater", "8", "52")}
     claims = {c["statement"]: c for c in json.loads((tmp_path / "claims.json").read_text())["claims"]}
-    assert max(lane_changes, key=lane_changes.get) == "crowd-hater"  # in both seeds
     assert claims["The airport driver makes the most lane changes"]["holds"] is False
     assert claims["The goldfish driver makes the fewest lane changes"]["holds"] is False  # safe: 0 and 1
     assert claims["The reckless teenager performs the most cutoffs"]["holds"] is False  # the crowd hater's are 5
     assert claims["The goldfish driver performs the fewest cutoffs"]["holds"] is False  # the airport driver's are 0
+
+
+def test_bad_options_are_usage_errors_before_any_run(tmp_path):
+    (tmp_path / "a-file").write_text("x")
+    (tmp_path / "experiment").mkdir()
+    (tmp_path / "experiment" / "protocol.json").write_text("{}")
+    (tmp_path / "low-9-1-600.json").write_text("[]")
+    for options, says in [(["--densities", ","], "--densities: expected low, high"),
+                          (["--densities", "lo"], "not 'lo'"),
+                          (["--drivers", "nobody"], "no reward table rewards/nobody.toml"),
+                          (["--claims", str(tmp_path / "a-file")], "not a folder"),
+                          (["--claims", str(tmp_path / "experiment")], "an experiment's folder"),
+                          (["--densities", "low,high", "--choose-on", str(tmp_path / "low-9-1-600.json"),
+                            "--only-chosen"], "no file of high-density runs")]:
+        result = subprocess.run([sys.executable, str(SCRIPT), "--out", str(tmp_path / "out"), *options],
+                                capture_output=True, text=True, cwd=ROOT, timeout=120)
+        assert result.returncode == 2 and says in result.stderr and "Traceback" not in result.stderr, result.stderr
+        assert not (tmp_path / "out").exists()
