@@ -168,7 +168,11 @@ def test_a_small_experiment_end_to_end_is_deterministic_and_resumes(tmp_path):
     assert not any(r["driver"].startswith("policy-") for r in rows)  # the fixed policies stay out of runs.csv
     report = json.loads((out / "claims.json").read_text())
     # 13: with two drivers, section 3.4 is one claim, not measured
-    assert len(report["claims"]) == 13 and {r["driver"] for r in report["policy_quality"]} == {
+    # Every claim of the paper's 17 is listed; with two drivers at both densities section 3.4's are not measured
+    unmeasured = [c["statement"] for c in report["claims"] if c["section"] == "3.4"
+                  and c["holds"] is None and c["evidence"] == "fewer than three drivers were run at both densities"]
+    assert len(unmeasured) == 5 and "At high density there are fewer lane changes" in unmeasured
+    assert len(report["claims"]) == 17 and {r["driver"] for r in report["policy_quality"]} == {
         "safe", "crowd-lover", "road-rage", "reckless"}
     assert set(report["reliability"]["identification"]) == {"low", "high"}
     markdown = (out / "claims.md").read_text()

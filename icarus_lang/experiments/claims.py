@@ -125,12 +125,20 @@ def _extreme_drivers(table: dict, drivers: list[str], metric: str) -> tuple[set[
     return {d for d, v in values.items() if v == top}, {d for d, v in values.items() if v == bottom}
 
 
+DIRECTIONS = (  # section 3.4's shifts from low to high density: metric, whether it rises, the claim
+    ("speed_deviation", True, "At high density it is harder to keep the target speed"),
+    ("following_distance", False, "At high density following distances shrink"),
+    ("lane_changes", False, "At high density there are fewer lane changes"),
+    ("speed_changes", True, "At high density there are more speed changes"))
+
+
 def _densities(low: dict, high: dict, runs: Runs, section: str) -> list[Claim]:
     drivers = [d for d in low if d in high]
     statement = ("The behaviour profiles keep their shape from low to high density (each metric's driver "
                  "ordering preserved)")
-    if len(drivers) < 3:
-        return [Claim(section, statement, None, "fewer than three drivers were run at both densities")]
+    if len(drivers) < 3:  # each claim listed, unmeasured, so that a report counts the paper's 17 whatever was run
+        return [Claim(section, text, None, "fewer than three drivers were run at both densities")
+                for text in (statement, *(text for _, _, text in DIRECTIONS))]
     measured = [m for m in PROFILE if all(_mean(low[d], m) is not None and _mean(high[d], m) is not None
                                           for d in drivers)]
     missing = [LABEL[m] for m in PROFILE if m not in measured]
@@ -149,11 +157,7 @@ def _densities(low: dict, high: dict, runs: Runs, section: str) -> list[Claim]:
                 f"{len(shifts)} times{': ' + ', '.join(shifts) if shifts else ''} (the paper: {PAPER_SHIFTS})"
                 + (f"; not measured: {', '.join(missing)}" if missing else ""))
     out = [Claim(section, statement, all(r >= SHAPE_RHO for r in rhos.values()), evidence)]
-    for metric, higher, text in (
-            ("speed_deviation", True, "At high density it is harder to keep the target speed"),
-            ("following_distance", False, "At high density following distances shrink"),
-            ("lane_changes", False, "At high density there are fewer lane changes"),
-            ("speed_changes", True, "At high density there are more speed changes")):
+    for metric, higher, text in DIRECTIONS:
         out.append(_direction(low, high, runs, drivers, metric, higher, section, text))
     return out
 
