@@ -12,6 +12,7 @@ import difflib
 import importlib
 import importlib.util
 import inspect
+import re
 import sys
 import traceback
 from pathlib import Path
@@ -19,8 +20,16 @@ from pathlib import Path
 from .errors import ConfigError, IcarusError
 from .world import World
 
-# The worlds shipped beside the freeway, by short name: the SUMO ring at the freeway's densities (docs/sumo.md).
+# The worlds shipped beside the freeway, by short name: the SUMO ring at the freeway's densities (docs/sumo.md),
+# and at any other as sumo:CARS (cars per mile per lane).
 SHIPPED = {"sumo": "icarus_lang.sumo:low", "sumo:low": "icarus_lang.sumo:low", "sumo:high": "icarus_lang.sumo:high"}
+_SUMO_AT = re.compile(r"sumo:(.*)")  # after SHIPPED's names: any other is a density, or a mistake
+
+
+def shipped(spec: str) -> bool:
+    """Whether ``spec`` names a world shipped beside the freeway: ``sumo``, ``sumo:low``, ``sumo:high`` or
+    ``sumo:CARS``."""
+    return spec in SHIPPED or _SUMO_AT.fullmatch(spec) is not None
 
 
 def load_world(spec: str, seed: int | None = None) -> World:
@@ -28,8 +37,13 @@ def load_world(spec: str, seed: int | None = None) -> World:
     first) or ``path/to/file.py:factory``. The factory is called with ``seed=`` if it takes a seed.
 
     Every way this can fail is a ConfigError naming ``--world``: no traceback for a typo. A name of
-    ``SHIPPED`` (``sumo``) is the world shipped under it.
+    ``SHIPPED`` (``sumo``) is the world shipped under it; ``sumo:CARS`` SUMO's ring at that density.
     """
+    at = _SUMO_AT.fullmatch(spec) if spec not in SHIPPED else None
+    if at:
+        from .sumo import at_density
+
+        return at_density(_density(at.group(1)), seed or 0)
     spec = SHIPPED.get(spec, spec)
     where, _, name = spec.rpartition(":")
     if not where or not name.isidentifier():
@@ -79,6 +93,16 @@ def load_world(spec: str, seed: int | None = None) -> World:
         raise ConfigError("--world", "", f"{where}:{name}() returned {type(world).__name__}, not an icarus_lang.World "
                                          "(make one with icarus_lang.World() or a subclass of it)")
     return world
+
+
+def _density(text: str) -> float:
+    from .freeway.run import parse_density
+
+    try:
+        return float(parse_density(text))
+    except ConfigError:
+        raise ConfigError("--world", "", f"sumo:{text}: expected sumo:low, sumo:high or sumo:CARS, a density of "
+                                         "0 to 60 cars per mile per lane") from None
 
 
 def _failure(error: BaseException) -> str:

@@ -173,7 +173,7 @@ def test_train_and_run_from_the_command_line(libsumo, tmp_path):
     assert "action:cruise" in result.stdout and "sumo:high" in result.stdout
 
 
-def test_density_with_world_sumo_is_the_rings_density_and_other_densities_are_refused(libsumo, tmp_path):
+def test_density_with_world_sumo_is_the_rings_density_and_bad_densities_are_refused(libsumo, tmp_path):
     import json
 
     from test_cli import icarus
@@ -184,15 +184,46 @@ def test_density_with_world_sumo_is_the_rings_density_and_other_densities_are_re
                     cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert json.loads(model.read_text())["world"]["factory"] == "sumo:high"
-    for world, density, said in (("sumo", "12", "SUMO's ring is built at low or high density"),
-                                 ("sumo:high", "low", "--density sets up the freeway")):
-        refused = icarus("run", str(DRIVE), "--world", world, "--density", density, "--cycles", "10", cwd=tmp_path)
-        assert refused.returncode == 2 and said in refused.stderr and "Traceback" not in refused.stderr
+    for world, density, said, code in (
+            ("sumo", "99", "--density: expected a density between 0 and 60 cars per mile per lane, not 99", 2),
+            ("sumo:high", "low", "--density sets up the freeway", 2),
+            ("sumo:abc", None, "--world: sumo:abc: expected sumo:low, sumo:high or sumo:CARS", 1),
+            ("sumo:0", None, "--world: sumo:0: expected sumo:low", 1)):
+        refused = icarus("run", str(DRIVE), "--world", world, *(("--density", density) if density else ()), "--cycles",
+                         "10", cwd=tmp_path)
+        assert refused.returncode == code and said in refused.stderr and "Traceback" not in refused.stderr, \
+            refused.stderr
     # A model's world without FILE: its ring, or the ring at --density as --world sumo takes it
-    for args, ring in (((), "sumo:high"), (("--density", "low"), "sumo:low")):
+    for args, ring in (((), "sumo:high"), (("--density", "low"), "sumo:low"), (("--density", "12"), "sumo:12")):
         driven = icarus("run", "--model", str(model), *args, "--cycles", "10", cwd=tmp_path)
         assert driven.returncode == 0, driven.stderr
         assert ring in driven.stdout
+
+
+def test_a_ring_at_any_density(libsumo, tmp_path):
+    import json
+
+    from test_cli import icarus
+
+    from icarus_lang.sumo.world import SumoWorld
+    from icarus_lang.world_loader import load_world, shipped
+
+    world = load_world("sumo:12", seed=3)
+    assert isinstance(world, SumoWorld) and world.settings.density == 12.0 and world.seed == 3
+    cars = world.settings.traffic_cars
+    world.close()
+    low = load_world("sumo:low")
+    assert cars > low.settings.traffic_cars  # 12 cars per mile per lane against low's 8
+    low.close()
+    assert shipped("sumo:12") and shipped("sumo:high") and not shipped("mine:world")
+    model = tmp_path / "m.json"
+    trained = icarus("train", str(DRIVE), "--world", "sumo", "--density", "12", "--reward",
+                     str(ROOT / "rewards" / "safe.toml"), "--iterations", "200", "--window", "100", "--out",
+                     str(model), cwd=tmp_path)
+    assert trained.returncode == 0, trained.stderr
+    assert json.loads(model.read_text())["world"]["factory"] == "sumo:12"
+    driven = icarus("run", "--model", str(model), "--cycles", "10", cwd=tmp_path)  # in the ring it was trained in
+    assert driven.returncode == 0 and "sumo:12" in driven.stdout, driven.stderr
 
 
 def test_no_traffic_car_merges_beside_the_agent_while_it_changes_lanes(libsumo):

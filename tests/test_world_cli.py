@@ -52,6 +52,7 @@ BROKEN = {
     ("{tmp}/syntax.py:world", "importing {tmp}/syntax.py failed: SyntaxError:"),
     ("{tmp}/imports.py:world", "failed: ModuleNotFoundError: No module named 'no_such_package_here' (at imports.py:1)"),
     ("thermostat", "expected module:factory or file.py:factory, not 'thermostat'"),
+    ("room:smile:", "not 'room:smile:'"),  # printed as typed, not as rich's emoji code for :smile:
 ])
 def test_a_bad_world_is_a_clear_error_without_a_traceback(tmp_path, spec, says):
     for name, text in BROKEN.items():

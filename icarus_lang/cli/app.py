@@ -20,8 +20,8 @@ import icarus_lang
 from icarus_lang import display
 from icarus_lang.errors import IcarusError
 
-console = Console()
-errors = Console(stderr=True)
+console = Console(emoji=False)  # a :word: in a path, a world or a plan is text, not an emoji code
+errors = Console(stderr=True, emoji=False)
 
 PIPED_WIDTH = 1000  # columns of output to a file or pipe: tables at their natural width (COLUMNS still wins)
 

@@ -9,7 +9,7 @@ from rich.markup import escape
 
 import icarus_lang
 from icarus_lang import display
-from icarus_lang.world_loader import SHIPPED
+from icarus_lang.world_loader import shipped
 
 from .app import abort, console, main, say, warn, warn_exploration
 from .gym import gym_options
@@ -75,7 +75,7 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
     """
     split = lambda text: tuple(t.strip() for t in text.split(",") if t.strip()) if text else None  # noqa: E731
     # SUMO traffic runs the paper's protocol as the freeway does; with PLAN and --reward, any world's experiment.
-    sumo = world in SHIPPED and plan is None and not rewards and not (env_id or binding_file)
+    sumo = shipped(world) and plan is None and not rewards and not (env_id or binding_file)
     if not (is_freeway(world) or sumo) or env_id or binding_file:
         from .world_experiment import world_experiment
 

@@ -25,7 +25,7 @@ from .progress import progress
 from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 
 FREEWAY = "freeway"
-WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high; pip install 'icarus-lang[sumo]'), "
+WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high, sumo:CARS per mile per lane; pip install 'icarus-lang[sumo]'), "
               "or yours: a Python callable returning an icarus_lang.World, as "
               "module:factory (importable, the current folder first) or path/to/file.py:factory (given seed= if it "
               "takes one).")
@@ -38,13 +38,18 @@ def is_freeway(world: str) -> bool:
 
 
 def shipped_world(world: str) -> str:
-    """``--world sumo`` with ``--density low`` or ``high``: SUMO's ring at that density (``sumo:low``, ``sumo:high``)."""
+    """``--world sumo`` with ``--density``: SUMO's ring at that density (``sumo:low``, ``sumo:high``, ``sumo:CARS``)."""
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.freeway.run import parse_density
+
     ctx = click.get_current_context()
     if world != "sumo" or ctx.get_parameter_source("density") is click.core.ParameterSource.DEFAULT:
         return world
     density = ctx.params["density"]
-    if density not in ("low", "high"):
-        abort(f"--density {density}: SUMO's ring is built at low or high density (--world sumo:low, sumo:high)", 2)
+    try:
+        parse_density(density)
+    except ConfigError as error:
+        abort(f"--density: {error.expected}", 2)
     return f"sumo:{density}"
 
 

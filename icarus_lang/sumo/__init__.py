@@ -2,7 +2,8 @@
 
 Needs the optional extra: ``pip install 'icarus-lang[sumo]'`` (the eclipse-sumo and libsumo wheels; no
 system install). :func:`low` and :func:`high` are the ``--world sumo:low`` and ``--world sumo:high``
-factories (``--world sumo`` is ``sumo:low``), at the built-in world's densities. docs/sumo.md.
+factories (``--world sumo`` is ``sumo:low``), at the built-in world's densities; :func:`at_density` makes
+``--world sumo:CARS``. docs/sumo.md.
 """
 
 from __future__ import annotations
@@ -37,3 +38,10 @@ def high(seed: int = 0):
     from .world import SumoWorld
 
     return SumoWorld("high", seed)
+
+
+def at_density(cars: float, seed: int = 0):
+    """SUMO traffic at ``cars`` per mile per lane (``--world sumo:CARS``, ``--world sumo --density CARS``)."""
+    from .world import SumoWorld
+
+    return SumoWorld(cars, seed)
