@@ -25,8 +25,8 @@ from .progress import progress
 from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 
 FREEWAY = "freeway"
-WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high, sumo:CARS per mile per lane; pip install 'icarus-lang[sumo]'), "
-              "or yours: a Python callable returning an icarus_lang.World, as "
+WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high, sumo:CARS per mile per lane; "
+              "pip install 'icarus-lang[sumo]'), or yours: a Python callable returning an icarus_lang.World, as "
               "module:factory (importable, the current folder first) or path/to/file.py:factory (given seed= if it "
               "takes one).")
 world_option = click.option("--world", default=FREEWAY, show_default=True, metavar="freeway|sumo|MODULE:FACTORY",
