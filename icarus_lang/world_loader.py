@@ -21,15 +21,32 @@ from .errors import ConfigError, IcarusError
 from .world import World
 
 # The worlds shipped beside the freeway, by short name: the SUMO ring at the freeway's densities (docs/sumo.md),
-# and at any other as sumo:CARS (cars per mile per lane).
+# and at any other as sumo:CARS (cars per mile per lane). A sumo:NAME that is no number is a module's factory,
+# as it always was (a sumo.py of the user's in the current folder).
 SHIPPED = {"sumo": "icarus_lang.sumo:low", "sumo:low": "icarus_lang.sumo:low", "sumo:high": "icarus_lang.sumo:high"}
-_SUMO_AT = re.compile(r"sumo:(.*)")  # after SHIPPED's names: any other is a density, or a mistake
+_SUMO_AT = re.compile(r"sumo:([-+]?(?:[0-9][0-9.eE+-]*|\.[0-9][0-9eE+-]*|nan|inf|infinity))", re.I)
 
 
 def shipped(spec: str) -> bool:
     """Whether ``spec`` names a world shipped beside the freeway: ``sumo``, ``sumo:low``, ``sumo:high`` or
     ``sumo:CARS``."""
     return spec in SHIPPED or _SUMO_AT.fullmatch(spec) is not None
+
+
+def sumo_density(text: str, option: str = "--world") -> str:
+    """The density of a SUMO ring as its spec names it: ``low``, ``high`` or cars per mile per lane written
+    as ``%g`` (8 and 25 are low and high), so that one ring has one name; a ConfigError naming ``option``."""
+    from .freeway.params import DENSITIES
+    from .freeway.run import parse_density
+
+    try:
+        density = parse_density(text)
+    except ConfigError:
+        raise ConfigError(option, "", f"{text!r}: expected low, high or a density between 0 and 60 cars per mile "
+                                      "per lane") from None
+    if isinstance(density, str):
+        return density
+    return next((name for name, cars in DENSITIES.items() if cars == density), f"{density:g}")
 
 
 def load_world(spec: str, seed: int | None = None) -> World:
@@ -43,7 +60,10 @@ def load_world(spec: str, seed: int | None = None) -> World:
     if at:
         from .sumo import at_density
 
-        return at_density(_density(at.group(1)), seed or 0)
+        density = sumo_density(at.group(1), f"--world {spec}")
+        spec = f"sumo:{density}"
+        if spec not in SHIPPED:
+            return at_density(float(density), seed or 0)
     spec = SHIPPED.get(spec, spec)
     where, _, name = spec.rpartition(":")
     if not where or not name.isidentifier():
@@ -76,6 +96,8 @@ def load_world(spec: str, seed: int | None = None) -> World:
         known = sorted(k for k, v in vars(module).items() if callable(v) and not k.startswith("_"))
         close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean {close[0]}?" if close else f"; its callables: {', '.join(known)}" if known else ""
+        if where == "sumo":  # most likely SUMO's own package, not a world of the user's
+            hint = "; SUMO's ring is --world sumo, sumo:low, sumo:high or sumo:CARS (cars per mile per lane)"
         raise ConfigError("--world", "", f"{where} has no {name}{hint}")
     if not callable(factory):
         raise ConfigError("--world", "", f"{where}:{name} is a {type(factory).__name__}, not a function returning a World")
@@ -93,16 +115,6 @@ def load_world(spec: str, seed: int | None = None) -> World:
         raise ConfigError("--world", "", f"{where}:{name}() returned {type(world).__name__}, not an icarus_lang.World "
                                          "(make one with icarus_lang.World() or a subclass of it)")
     return world
-
-
-def _density(text: str) -> float:
-    from .freeway.run import parse_density
-
-    try:
-        return float(parse_density(text))
-    except ConfigError:
-        raise ConfigError("--world", "", f"sumo:{text}: expected sumo:low, sumo:high or sumo:CARS, a density of "
-                                         "0 to 60 cars per mile per lane") from None
 
 
 def _failure(error: BaseException) -> str:

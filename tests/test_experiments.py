@@ -167,7 +167,6 @@ def test_a_small_experiment_end_to_end_is_deterministic_and_resumes(tmp_path):
     assert len(rows) == len(runs) and {r["cycles"] for r in rows} == {"600"} and {r["window"] for r in rows} == {"300"}
     assert not any(r["driver"].startswith("policy-") for r in rows)  # the fixed policies stay out of runs.csv
     report = json.loads((out / "claims.json").read_text())
-    # 13: with two drivers, section 3.4 is one claim, not measured
     # Every claim of the paper's 17 is listed; with two drivers at both densities section 3.4's are not measured
     unmeasured = [c["statement"] for c in report["claims"] if c["section"] == "3.4"
                   and c["holds"] is None and c["evidence"] == "fewer than three drivers were run at both densities"]
@@ -460,3 +459,20 @@ def _spin(seconds: float) -> None:
     end = time.process_time() + seconds
     while time.process_time() < end:
         pass
+
+
+def test_a_sumo_ring_of_one_density_refuses_other_densities_and_bad_ones_before_any_run(tmp_path):
+    for world, densities, code, says in (("sumo:8", "high", 2, "--world sumo:8 is the ring at low density alone"),
+                                         ("sumo:0", None, 1, "--world sumo:0: '0': expected low, high or a density")):
+        result = icarus("experiment", "--world", world, *(("--densities", densities) if densities else ()),
+                        "--out", str(tmp_path / "out"), cwd=ROOT)
+        assert result.returncode == code and says in result.stderr and "Traceback" not in result.stderr, result.stderr
+        assert not (tmp_path / "out").exists()
+
+
+def test_section_3_4_says_which_density_was_not_run():
+    summary = {"paper": {"low": {d: {"lane_changes": {"mean": 1.0, "ci95": None}} for d in ("safe", "airport")}}}
+    claims = [c for c in evaluate(summary, 0) if c.section == "3.4"]
+    assert len(claims) == 5 and all(c.holds is None for c in claims)
+    assert all(c.evidence == "section 3.4 compares low and high density, and no high-density runs were made"
+               for c in claims)

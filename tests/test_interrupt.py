@@ -369,3 +369,19 @@ def test_pool_workers_are_children_of_the_command_whatever_the_pythons_default(t
     run_local(jobs, str(tmp_path), 2, lambda job, result, failure: found.append(result or failure),
               _parent_of_the_worker)
     assert [r["parent"] for r in found] == [os.getpid()] * 2 and len({r["worker"] for r in found}) >= 1
+
+
+def test_the_progress_bar_prints_a_task_as_written_not_as_markup_or_emoji(monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    from icarus_lang.cli import progress as shown
+
+    monkeypatch.setattr(shown, "errors", Console(file=io.StringIO(), width=140, force_terminal=True,
+                                                  color_system=None))
+    bar = shown.progress()
+    bar.add_task("experiment in worlds/:smile:/w.py:make [b]x[/b]", total=10, rate="")
+    line = Console(file=io.StringIO(), width=140, force_terminal=True, color_system=None)
+    line.print(bar.make_tasks_table(bar.tasks))
+    assert "experiment in worlds/:smile:/w.py:make [b]x[/b]" in line.file.getvalue()

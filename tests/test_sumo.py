@@ -185,10 +185,11 @@ def test_density_with_world_sumo_is_the_rings_density_and_bad_densities_are_refu
     assert result.returncode == 0, result.stderr
     assert json.loads(model.read_text())["world"]["factory"] == "sumo:high"
     for world, density, said, code in (
-            ("sumo", "99", "--density: expected a density between 0 and 60 cars per mile per lane, not 99", 2),
-            ("sumo:high", "low", "--density sets up the freeway", 2),
-            ("sumo:abc", None, "--world: sumo:abc: expected sumo:low, sumo:high or sumo:CARS", 1),
-            ("sumo:0", None, "--world: sumo:0: expected sumo:low", 1)):
+            ("sumo", "99", "--density: '99': expected low, high or a density between 0 and 60 cars per mile", 2),
+            ("sumo:high", "low", "--world sumo:high sets the ring's density already; give --world sumo --density low",
+             2),
+            ("sumo:abc", None, "sumo has no abc; SUMO's ring is --world sumo, sumo:low, sumo:high or sumo:CARS", 1),
+            ("sumo:0", None, "--world sumo:0: '0': expected low, high or a density between 0 and 60", 1)):
         refused = icarus("run", str(DRIVE), "--world", world, *(("--density", density) if density else ()), "--cycles",
                          "10", cwd=tmp_path)
         assert refused.returncode == code and said in refused.stderr and "Traceback" not in refused.stderr, \
@@ -212,10 +213,15 @@ def test_a_ring_at_any_density(libsumo, tmp_path):
     assert isinstance(world, SumoWorld) and world.settings.density == 12.0 and world.seed == 3
     cars = world.settings.traffic_cars
     world.close()
-    low = load_world("sumo:low")
-    assert cars > low.settings.traffic_cars  # 12 cars per mile per lane against low's 8
+    low = load_world("sumo:8.0")  # the low ring by another name
+    assert cars > low.settings.traffic_cars and low.settings.density == 8.0  # 12 cars per mile per lane against 8
     low.close()
-    assert shipped("sumo:12") and shipped("sumo:high") and not shipped("mine:world")
+    assert shipped("sumo:12") and shipped("sumo:high") and not shipped("mine:world") and not shipped("sumo:factory")
+    # One ring, one name: the model records the canonical one, whichever way the density was given
+    ran = icarus("run", str(DRIVE), "--world", "sumo:12.0", "--cycles", "10", cwd=tmp_path)
+    assert ran.returncode == 0 and "in sumo:12," in ran.stdout, ran.stderr
+    ran = icarus("run", str(DRIVE), "--world", "sumo", "--density", "25", "--cycles", "10", cwd=tmp_path)
+    assert ran.returncode == 0 and "in sumo:high," in ran.stdout, ran.stderr
     model = tmp_path / "m.json"
     trained = icarus("train", str(DRIVE), "--world", "sumo", "--density", "12", "--reward",
                      str(ROOT / "rewards" / "safe.toml"), "--iterations", "200", "--window", "100", "--out",

@@ -184,3 +184,11 @@ def test_a_freeway_reward_table_is_checked_against_the_users_features(tmp_path):
     result = icarus("train", PLAN, "--world", WORLD, "--reward", str(ROOT / "rewards" / "safe.toml"), cwd=tmp_path)
     assert result.returncode == 1
     assert "unknown reward feature; the features are comfort, energy" in result.stderr
+
+
+def test_a_module_of_the_users_named_sumo_is_still_a_world_of_theirs(tmp_path):
+    (tmp_path / "sumo.py").write_text("import icarus_lang\n\ndef factory():\n    w = icarus_lang.World()\n"
+                                      "    w.add_action('noop', lambda: None)\n    return w\n")
+    (tmp_path / "p.icarus").write_text("Top ()\n  :means [ noop() ]\n")
+    result = icarus("check", "p.icarus", "--world", "sumo:factory", cwd=tmp_path)
+    assert result.returncode == 0 and "ok p.icarus" in result.stdout, result.stderr

@@ -66,8 +66,8 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
                out_dir, workers, backend, address, world, env_id, binding_file, rewards) -> None:
     """Reproduce the paper's experiments: train every driver many times, summarise, check the claims.
 
-    With --world sumo (or sumo:high): the same on SUMO traffic (pip install 'icarus-lang[sumo]'), its results in
-    results/sumo unless --out says otherwise.
+    With --world sumo (or sumo:high, sumo:12 for one density): the same on SUMO traffic (pip install
+    'icarus-lang[sumo]'), its results in results/sumo unless --out says otherwise.
 
     With PLAN --world MODULE:FACTORY (or --env ID --binding FILE) and --reward
     once per table: train the skill on each table --runs times in your world,
@@ -90,8 +90,18 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
     from icarus_lang.settings import load_settings
 
     settings = load_settings(config)
-    if sumo:
-        densities = densities or world.partition(":")[2] or None  # sumo:high: that density alone
+    if sumo and ":" in world:  # sumo:high, sumo:12: that density alone
+        from icarus_lang.errors import ConfigError
+        from icarus_lang.world_loader import sumo_density
+
+        try:
+            ring = sumo_density(world.partition(":")[2], f"--world {world}")
+        except ConfigError as error:
+            abort(str(error))
+        if densities and split(densities) != (ring,):
+            abort(f"--densities {densities}: --world {world} is the ring at {ring} density alone; give --world sumo "
+                  f"--densities {densities}", 2)
+        densities = ring
     protocol = settings.experiment.with_options(drivers=split(drivers), runs=runs, cycles=cycles, window=window,
                                                 densities=split(densities), seed=seed, road_rage=road_rage,
                                                 fixed_policies=fixed_policies, policies=split(policies),

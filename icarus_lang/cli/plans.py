@@ -25,9 +25,11 @@ from .app import (
 from .carried import trained_in, trained_on
 from .gym import env_vocabulary, gym_options
 
-WORLD_HELP = ("Check names against this world's sensors and actions ('none': plans and built-ins only; "
-              "MODULE:FACTORY or path/to/file.py:FACTORY: a Python callable returning a World of yours).")
-world_option = click.option("--world", default="freeway", show_default=True, metavar="freeway|none|MODULE:FACTORY",
+WORLD_HELP = ("Check names against this world's sensors and actions ('none': plans and built-ins only; sumo, "
+              "sumo:high, sumo:CARS: SUMO's ring; MODULE:FACTORY or path/to/file.py:FACTORY: a Python callable "
+              "returning a World of yours).")
+world_option = click.option("--world", default="freeway", show_default=True,
+                            metavar="freeway|none|sumo|MODULE:FACTORY",
                             help=WORLD_HELP)
 vocabulary_option = click.option("--vocabulary", "vocabulary_file", type=click.Path(exists=True, dir_okay=False),
                                  help="Check against sensors and actions declared in a TOML file instead.")

@@ -38,29 +38,44 @@ def is_freeway(world: str) -> bool:
 
 
 def shipped_world(world: str) -> str:
-    """``--world sumo`` with ``--density``: SUMO's ring at that density (``sumo:low``, ``sumo:high``, ``sumo:CARS``)."""
+    """``--world sumo`` with ``--density``: SUMO's ring at that density (``sumo:low``, ``sumo:high``, ``sumo:CARS``);
+    ``sumo:CARS`` by one name for one ring (``sumo:8.0`` is ``sumo:low``), as the model records it."""
     from icarus_lang.errors import ConfigError
-    from icarus_lang.freeway.run import parse_density
+    from icarus_lang.world_loader import shipped, sumo_density
 
     ctx = click.get_current_context()
-    if world != "sumo" or ctx.get_parameter_source("density") is click.core.ParameterSource.DEFAULT:
-        return world
-    density = ctx.params["density"]
     try:
-        parse_density(density)
+        if world.startswith("sumo:") and shipped(world):
+            return f"sumo:{sumo_density(world.partition(':')[2], f'--world {world}')}"
+        if world != "sumo" or ctx.get_parameter_source("density") is click.core.ParameterSource.DEFAULT:
+            return world
+        return f"sumo:{sumo_density(ctx.params['density'], '--density')}"
     except ConfigError as error:
-        abort(f"--density: {error.expected}", 2)
-    return f"sumo:{density}"
+        abort(str(error), 2 if world == "sumo" else 1)
+
+
+def _names_ring(world: str, density: str | None) -> bool:
+    """Whether ``density`` is the density of the SUMO ring ``world`` (``sumo:high`` and 25 are one ring)."""
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.world_loader import sumo_density
+
+    try:
+        return density is not None and world == f"sumo:{sumo_density(density)}"
+    except ConfigError:
+        return False
 
 
 def refuse_freeway_options(world: str, names: tuple[str, ...]) -> None:
     """A freeway option given for a user world is a mistake worth saying, not ignoring."""
     ctx = click.get_current_context()
     for name in names:
-        if name == "density" and world == f"sumo:{ctx.params.get('density')}":
+        if name == "density" and world.startswith("sumo:") and _names_ring(world, ctx.params.get("density")):
             continue  # the density the SUMO world is built at (shipped_world)
         if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT:
             option = "--" + name.replace("_", "-")
+            if name == "density" and world.startswith("sumo:"):
+                abort(f"--density: --world {world} sets the ring's density already; give --world sumo --density "
+                      f"{ctx.params.get('density')}, or --world sumo:{ctx.params.get('density')}", 2)
             carried = ctx.params.get("model_file") and "world" in ctx.params and all(  # the model's world, not the command's
                 ctx.get_parameter_source(given) is click.core.ParameterSource.DEFAULT
                 for given in ("world", "env_id", "binding_file") if given in ctx.params)

@@ -137,8 +137,10 @@ def _densities(low: dict, high: dict, runs: Runs, section: str) -> list[Claim]:
     statement = ("The behaviour profiles keep their shape from low to high density (each metric's driver "
                  "ordering preserved)")
     if len(drivers) < 3:  # each claim listed, unmeasured, so that a report counts the paper's 17 whatever was run
-        return [Claim(section, text, None, "fewer than three drivers were run at both densities")
-                for text in (statement, *(text for _, _, text in DIRECTIONS))]
+        missing = [name for name, table in (("low", low), ("high", high)) if not table]
+        why = (f"section 3.4 compares low and high density, and no {' or '.join(missing)}-density runs were made"
+               if missing else "fewer than three drivers were run at both densities")
+        return [Claim(section, text, None, why) for text in (statement, *(text for _, _, text in DIRECTIONS))]
     measured = [m for m in PROFILE if all(_mean(low[d], m) is not None and _mean(high[d], m) is not None
                                           for d in drivers)]
     missing = [LABEL[m] for m in PROFILE if m not in measured]
