@@ -36,17 +36,13 @@ def shipped(spec: str) -> bool:
 def sumo_density(text: str, option: str = "--world") -> str:
     """The density of a SUMO ring as its spec names it: ``low``, ``high`` or cars per mile per lane written
     as ``%g`` (8 and 25 are low and high), so that one ring has one name; a ConfigError naming ``option``."""
-    from .freeway.params import DENSITIES
-    from .freeway.run import parse_density
+    from .freeway.run import density_name
 
     try:
-        density = parse_density(text)
+        return density_name(text)
     except ConfigError:
         raise ConfigError(option, "", f"{text!r}: expected low, high or a density between 0 and 60 cars per mile "
                                       "per lane") from None
-    if isinstance(density, str):
-        return density
-    return next((name for name, cars in DENSITIES.items() if cars == density), f"{density:g}")
 
 
 def load_world(spec: str, seed: int | None = None) -> World:

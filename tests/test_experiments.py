@@ -476,3 +476,11 @@ def test_section_3_4_says_which_density_was_not_run():
     assert len(claims) == 5 and all(c.holds is None for c in claims)
     assert all(c.evidence == "section 3.4 compares low and high density, and no high-density runs were made"
                for c in claims)
+
+
+def test_a_density_has_one_name_so_that_its_runs_are_reported_together(tmp_path):
+    from icarus_lang.experiments.protocol import ProtocolSettings, protocol_from_table
+
+    assert ProtocolSettings().with_options(densities=("8", "12.0", "low", "25")).densities == ("low", "12", "high")
+    protocol = protocol_from_table({"densities": [8.0, "30"], "road_rage_density": "25"}, "x.toml")
+    assert protocol.densities == ("low", "30") and protocol.road_rage_density == "high"

@@ -127,6 +127,7 @@ class ProtocolSettings:
         check_world(protocol.world)
         if "densities" in changes:
             check_densities(protocol.densities, "--densities", "")
+            protocol = dataclasses.replace(protocol, densities=named(protocol.densities))
         if protocol.window > protocol.cycles:
             protocol = dataclasses.replace(protocol, window=protocol.cycles)
         return protocol
@@ -156,7 +157,15 @@ def protocol_from_table(data, file: str) -> ProtocolSettings:
     check_world(protocol.world, file)
     check_densities(protocol.densities, file, "experiment.densities")
     check_densities((protocol.road_rage_density,), file, "experiment.road_rage_density")
-    return dataclasses.replace(protocol, config=file)
+    return dataclasses.replace(protocol, config=file, densities=named(protocol.densities),
+                               road_rage_density=named((protocol.road_rage_density,))[0])
+
+
+def named(densities) -> tuple[str, ...]:
+    """Checked densities by one name each (``freeway.run.density_name``: 8 is low), each once, in order."""
+    from ..freeway.run import density_name
+
+    return tuple(dict.fromkeys(density_name(d) for d in densities))
 
 
 def check_densities(densities, file: str, key: str) -> None:

@@ -30,6 +30,15 @@ def parse_density(text: str) -> float | str:
     return value
 
 
+def density_name(text: str) -> str:
+    """One name for one density: ``low``, ``high``, or cars per mile per lane as ``%g`` (8 is low, 25 is
+    high, 12.0 is 12), so that runs at one density are reported together; a ConfigError as for parse_density."""
+    density = parse_density(text)
+    if isinstance(density, str):
+        return density
+    return next((name for name, cars in DENSITIES.items() if cars == density), f"{density:g}")
+
+
 # The reward features Metrics.record reads: a checkpoint keeps these of each cycle recorded.
 RECORDED_FEATURES = ("speed-deviation", "lane-change", "cutoff", "collision", "passed")
 
