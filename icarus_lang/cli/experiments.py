@@ -45,7 +45,8 @@ def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str,
 @click.option("--runs", type=click.IntRange(1), help="Runs per driver and density (default 10).")
 @click.option("--cycles", type=click.IntRange(1), help="Cycles per run (default 32,000).")
 @click.option("--window", type=click.IntRange(1), help="Metrics over the last N cycles (default 20,000).")
-@click.option("--densities", help="Comma-separated densities: low, high or cars per mile per lane (8 is low, 25 high; default: low,high).")
+@click.option("--densities", help="Comma-separated densities: low, high or cars per mile per lane (8 is low, 25 "
+                                   "high; default: low,high).")
 @click.option("--seed", type=int, help="Seed of the first run (default 0).")
 @click.option("--road-rage/--no-road-rage", default=None, help="Also run section 3.5 (default: yes).")
 @click.option("--fixed-policies/--no-fixed-policies", default=None,
