@@ -45,6 +45,12 @@ def sumo_density(text: str, option: str = "--world") -> str:
                                       "per lane") from None
 
 
+def ring_density(spec: str) -> str:
+    """The density of the SUMO ring ``spec`` names (``sumo:high``, ``sumo:12.0``) by its one name (``high``,
+    ``12``); a ConfigError naming ``--world spec``."""
+    return sumo_density(spec.partition(":")[2], f"--world {spec}")
+
+
 def load_world(spec: str, seed: int | None = None) -> World:
     """The world a factory makes: ``spec`` is ``module:factory`` (an importable module, the current folder
     first) or ``path/to/file.py:factory``. The factory is called with ``seed=`` if it takes a seed.
@@ -56,7 +62,7 @@ def load_world(spec: str, seed: int | None = None) -> World:
     if at:
         from .sumo import at_density
 
-        density = sumo_density(at.group(1), f"--world {spec}")
+        density = ring_density(spec)
         spec = f"sumo:{density}"
         if spec not in SHIPPED:
             return at_density(float(density), seed or 0)

@@ -93,10 +93,10 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
     settings = load_settings(config)
     if sumo and ":" in world:  # sumo:high, sumo:12: that density alone
         from icarus_lang.errors import ConfigError
-        from icarus_lang.world_loader import sumo_density
+        from icarus_lang.world_loader import ring_density
 
         try:
-            ring = sumo_density(world.partition(":")[2], f"--world {world}")
+            ring = ring_density(world)
         except ConfigError as error:
             abort(str(error))
         if densities and split(densities) != (ring,):

@@ -41,12 +41,12 @@ def shipped_world(world: str) -> str:
     """``--world sumo`` with ``--density``: SUMO's ring at that density (``sumo:low``, ``sumo:high``, ``sumo:CARS``);
     ``sumo:CARS`` by one name for one ring (``sumo:8.0`` is ``sumo:low``), as the model records it."""
     from icarus_lang.errors import ConfigError
-    from icarus_lang.world_loader import shipped, sumo_density
+    from icarus_lang.world_loader import ring_density, shipped, sumo_density
 
     ctx = click.get_current_context()
     try:
         if world.startswith("sumo:") and shipped(world):
-            return f"sumo:{sumo_density(world.partition(':')[2], f'--world {world}')}"
+            return f"sumo:{ring_density(world)}"
         if world != "sumo" or ctx.get_parameter_source("density") is click.core.ParameterSource.DEFAULT:
             return world
         return f"sumo:{sumo_density(ctx.params['density'], '--density')}"

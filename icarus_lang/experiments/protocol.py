@@ -126,8 +126,7 @@ class ProtocolSettings:
                 check_policy(policy, "--policies")
         check_world(protocol.world)
         if "densities" in changes:
-            check_densities(protocol.densities, "--densities", "")
-            protocol = dataclasses.replace(protocol, densities=named(protocol.densities))
+            protocol = dataclasses.replace(protocol, densities=named(protocol.densities, "--densities", ""))
         if protocol.window > protocol.cycles:
             protocol = dataclasses.replace(protocol, window=protocol.cycles)
         return protocol
@@ -155,28 +154,23 @@ def protocol_from_table(data, file: str) -> ProtocolSettings:
     for policy in protocol.policies:
         check_policy(policy, file)
     check_world(protocol.world, file)
-    check_densities(protocol.densities, file, "experiment.densities")
-    check_densities((protocol.road_rage_density,), file, "experiment.road_rage_density")
-    return dataclasses.replace(protocol, config=file, densities=named(protocol.densities),
-                               road_rage_density=named((protocol.road_rage_density,))[0])
+    return dataclasses.replace(protocol, config=file, densities=named(protocol.densities, file, "experiment.densities"),
+                               road_rage_density=named((protocol.road_rage_density,), file,
+                                                       "experiment.road_rage_density")[0])
 
 
-def named(densities) -> tuple[str, ...]:
-    """Checked densities by one name each (``freeway.run.density_name``: 8 is low), each once, in order."""
+def named(densities, file: str, key: str) -> tuple[str, ...]:
+    """The densities by one name each (``freeway.run.density_name``: 8 is low), each once, in order; a
+    ConfigError naming ``file`` and ``key`` for the first a run could not drive at, before any runs."""
     from ..freeway.run import density_name
 
-    return tuple(dict.fromkeys(density_name(d) for d in densities))
-
-
-def check_densities(densities, file: str, key: str) -> None:
-    """A ConfigError naming ``file`` and ``key`` for the first density a run could not drive at, before any runs."""
-    from ..freeway.run import parse_density
-
+    names = []
     for density in densities:
         try:
-            parse_density(density)
+            names.append(density_name(density))
         except ConfigError as error:
             raise ConfigError(file, key, error.expected) from None
+    return tuple(dict.fromkeys(names))
 
 
 def _as_field(key: str, value):
