@@ -353,6 +353,18 @@ def choices_table(report) -> Table:
     return table
 
 
+def against_table(found, name: str) -> Table:
+    """The trained policy's reward per cycle over the window beside each fixed policy's (``against.Against``)."""
+    table = Table(title=f"{name} against fixed policies, seed {found.seed}", title_justify="left")
+    table.add_column("policy")
+    table.add_column(f"reward per cycle, last {found.window:,} cycles", justify="right")
+    table.add_column("trained minus it", justify="right")
+    table.add_row("trained", f"{found.trained:+.4f}", "")
+    for policy, reward in found.fixed.items():
+        table.add_row(policy, f"{reward:+.4f}", f"{found.trained - reward:+.4f}")
+    return table
+
+
 def learning_curve(report) -> Text:
     """The learning curve in one line: the first and last bins' mean reward and mean |TD error|."""
     curve = report.curve

@@ -17,6 +17,7 @@ from rich.markup import escape
 from icarus_lang import display
 from icarus_lang.errors import ConfigError
 
+from .against import checked, compare
 from .app import abort, console, print_diagnostics_report, say
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import behaviour, drive_world, model_path, resume, start_training
@@ -94,7 +95,7 @@ def print_env_returns(returns: list[float], env_id: str, span: str) -> None:
 
 def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, iterations: int,
               seed: int, window: int, out_file: str | None, resume_file: str | None, config: str | None,
-              checkpoint: int, min_met: int) -> None:
+              checkpoint: int, min_met: int, against: str | None = None) -> None:
     from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
     from icarus_lang.models import save_diagnostics, save_model
@@ -111,6 +112,7 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     _, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
                                             f"new episodes of {env_id}")
     agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
+    policies = checked(against, [agent.program])
     cycles, window, continuing = start_training(agent, settings, env_id, iterations, start, window, out, resume_file)
     tally, described = Tally(world.reward_features), {"env": env_id, "binding": binding_file, "seed": seed}
     first = [0]  # the env's returns of the episodes ended in the window start at world.returns[first[0]]
@@ -138,4 +140,6 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
     print_diagnostics_report(report, min_met)
     print_env_returns(world.returns[first[0]:], env_id, f"{window:,} cycles")
+    compare(policies, plan=file, new_world=lambda: gym_world(env_id, binding_file, seed)[0], seed=seed, reward=reward,
+            cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
     print_saved(out, model)

@@ -15,6 +15,7 @@ import icarus_lang
 from icarus_lang import display
 
 from . import user_world
+from .against import against_option, checked, compare
 from .app import (
     abort,
     console,
@@ -59,11 +60,12 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
 @click.option("--checkpoint", default=4_000, show_default=True, type=click.IntRange(0),
               help="Save the model and its checkpoint every N cycles (0: only at the end).")
 @min_met
+@against_option
 @world_option
 @gym_options
 def train(file: Path, reward_file: str | None, iterations: int, density: str | None, seed: int | None, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
-          world: str, env_id: str | None, binding_file: str | None) -> None:
+          against: str | None, world: str, env_id: str | None, binding_file: str | None) -> None:
     """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
     report what it learned.
 
@@ -74,17 +76,18 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
         return train_gym(file, env_id, binding_file, reward_file, iterations, seed or 0, window, out_file,
-                         resume_file, config, checkpoint, min_met)
+                         resume_file, config, checkpoint, min_met, against)
     if reward_file is None:
         abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
     world = shipped_world(world)
     if not is_freeway(world):
         refuse_freeway_options(world, ("density",))
         return user_world.train(file, world, reward_file, iterations, seed or 0, window, out_file, resume_file,
-                                config, checkpoint, min_met)
+                                config, checkpoint, min_met, against)
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
+    from icarus_lang.freeway.world import FreewayWorld
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
@@ -122,6 +125,12 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         window = checkpoints.resumed_window(state, iterations, window if given else None)
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
+    policies = checked(against, [training.drive.interpreter.program])
+    # The cycles this process runs of the run's world (an exact resume's world began at cycle 0), and the last of
+    # them that the fixed policies are compared over.
+    driven = iterations if state is not None else iterations - start
+    compared = min(training.window, iterations - start)
+    earned = [0.0]
     warn_replacing(out, resume_file)
     continuing = continuing_diagnostics(resume_file, start, iterations - training.window + 1, training.report())
     print_warnings(training.drive.interpreter.program)
@@ -142,12 +151,20 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
             save_diagnostics(report, out, diagnostics_picture(report, title()))
         return model, report, title()
 
-    model, report, _ = train_with_progress(lambda: (training.step(), training.drive.reward)[1], lambda: training.cycle,
-                                           start=start, iterations=iterations, label=reward.name, save=save,
-                                           checkpoint=checkpoint, out=out, resumed_here=resumed_here)
+    def step() -> float:
+        done = training.step()
+        if training.cycle > iterations - compared:
+            earned[0] += done.reward
+        return done.reward
+
+    model, report, _ = train_with_progress(step, lambda: training.cycle, start=start, iterations=iterations,
+                                           label=reward.name, save=save, checkpoint=checkpoint, out=out,
+                                           resumed_here=resumed_here)
     program = training.drive.interpreter.program
     console.print(display.coefficients_table(program, model.functions, top=6))
     console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
                                         f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
     print_diagnostics_report(report, min_met)
+    compare(policies, plan=file, new_world=lambda: FreewayWorld(freeway, seed), seed=seed, reward=reward,
+            cycles=driven, window=compared, trained=earned[0] / compared, out=out)
     print_saved(out, model)

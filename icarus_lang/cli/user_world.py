@@ -19,6 +19,7 @@ import click
 
 from icarus_lang import display
 
+from .against import checked, compare
 from .app import abort, console, print_diagnostics_report, print_warnings, tell, warn, warn_exploration
 from .carried import warn_if_empty, warn_rebinned
 from .progress import progress
@@ -198,7 +199,8 @@ def start_training(agent, settings, where: str, iterations: int, start: int, win
 
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
-          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int) -> None:
+          out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
+          against: str | None = None) -> None:
     from icarus_lang.agent import Agent
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
@@ -214,6 +216,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
         warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
+    policies = checked(against, [agent.program])
     cycles, window, continuing = start_training(agent, settings, world_spec, iterations, start, window, out,
                                                 resume_file)
     tally = new_tally(world)
@@ -241,4 +244,6 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
     print_diagnostics_report(report, min_met)
+    compare(policies, plan=file, new_world=lambda: load_world(world_spec, seed), seed=seed, reward=reward,
+            cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
     print_saved(out, model)

@@ -1,0 +1,74 @@
+"""One trained run against fixed policies on its own world, seed and window: did training beat never learning?
+
+``icarus train --against first,random`` asks this of a single run; ``icarus
+experiment`` asks it over seeds (``experiments/policies.py``, whose choosers
+these are). A fixed policy drives a world built as the trained run's was
+(same factory, same seed) for as many cycles, and earns the trained run's
+reward table over the same last cycles. One seed is one sample: a trained
+policy may lose to a fixed one on a seed and beat it on most others.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .agent import Agent
+from .check import CheckedProgram
+from .errors import ConfigError
+from .experiments.policies import check_policy, chooser, unreachable_preference
+from .heap import settled
+from .rewards import RewardTable
+from .world import World
+
+PROGRESS_EVERY = 500  # cycles between two calls of ``progress``
+
+
+@dataclass(frozen=True)
+class Against:
+    """The trained run's reward per cycle over the window, and each fixed policy's on the same world and seed."""
+
+    trained: float  #: the trained run's mean reward per cycle over the window
+    fixed: dict[str, float]  #: fixed policy name -> its mean reward per cycle over the same window
+    window: int  #: cycles the means are over (the last of the run)
+    seed: int  #: the world's seed (and the random policy's)
+
+    def losses(self) -> list[str]:
+        """The fixed policies that earned more than the trained one."""
+        return [name for name, reward in self.fixed.items() if reward > self.trained]
+
+    def ties(self) -> list[str]:
+        """The fixed policies that earned exactly as much: a tie is not a win."""
+        return [name for name, reward in self.fixed.items() if reward == self.trained]
+
+
+def policies_option(text: str, programs: list[CheckedProgram], option: str = "--against") -> tuple[str, ...]:
+    """The fixed policies a comma-separated ``text`` names, each once (first, random, prefer-K), checked
+    against the skills' choice points; a ConfigError naming ``option`` otherwise."""
+    names = [name.strip() for name in text.split(",")]
+    if not all(names):
+        raise ConfigError(option, "", f"expected fixed policies separated by commas (first, random, prefer-K), not {text!r}")
+    for name in names:
+        check_policy(name, option, "")
+    unreachable = unreachable_preference(names, programs)
+    if unreachable:
+        raise ConfigError(option, "", unreachable)
+    return tuple(dict.fromkeys(names))
+
+
+def fixed_reward(program: CheckedProgram, world: World, policy: str, seed: int, reward: RewardTable, cycles: int,
+                 window: int, progress: Callable[[int], None] | None = None) -> float:
+    """Mean reward per cycle over the last ``window`` of ``cycles`` cycles of ``policy`` driving ``world``
+    (built as the trained run's was, with ``seed``), by the trained run's ``reward`` table."""
+    if not 0 < window <= cycles:
+        raise ValueError(f"window {window} must lie in 1..{cycles} cycles")
+    agent = Agent(program, world, chooser=chooser(policy, seed))
+    first, earned = cycles - window, 0.0
+    with settled():
+        for cycle in range(cycles):
+            features = agent.step().features
+            if cycle >= first:
+                earned += reward.reward(features)
+            if progress is not None and cycle % PROGRESS_EVERY == PROGRESS_EVERY - 1:
+                progress(cycle + 1)
+    return earned / window

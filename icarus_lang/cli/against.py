@@ -1,0 +1,70 @@
+"""``icarus train --against POLICIES``: after training, each fixed policy on the run's own world and seed.
+
+The library drives them (``icarus_lang/against.py``); this adds the option,
+its check before training starts, progress, and what is printed.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import click
+from rich.markup import escape
+
+from icarus_lang import display
+
+from .app import console, say, tell, warn
+from .progress import progress
+
+against_option = click.option(
+    "--against", metavar="POLICIES",
+    help="After training, drive each of these fixed policies (comma-separated: first, the first applicable option; "
+         "random, a uniform pick; prefer-K, option K whenever it applies) on the same world and seed for as many "
+         "cycles, and compare its reward per cycle over the window with the trained policy's.")
+
+
+def checked(text: str | None, programs) -> tuple[str, ...]:
+    """The --against policies, checked against the skill before any training (a ConfigError otherwise)."""
+    if text is None:
+        return ()
+    from icarus_lang.against import policies_option
+
+    return policies_option(text, list(programs))
+
+
+def compare(policies: tuple[str, ...], *, plan, new_world: Callable[[], object], seed: int, reward, cycles: int,
+            window: int, trained: float, out) -> None:
+    """Drive each policy in ``new_world()`` (the trained run's world afresh) and print how the trained one compares.
+
+    ``cycles``: how many the trained run's world ran in this process; ``window``: the last of them compared.
+    """
+    if not policies:
+        return
+    from icarus_lang.against import Against, fixed_reward
+
+    fixed = {}
+    try:
+        with progress() as shown:
+            for policy in policies:
+                task = shown.add_task(f"driving {policy}", total=cycles, rate="")
+                fixed[policy] = fixed_reward(plan, new_world(), policy, seed, reward, cycles, window,
+                                             lambda done, task=task: shown.update(task, completed=done))
+    except KeyboardInterrupt:
+        tell(f"[yellow]interrupted while driving the fixed policies: the model is saved in {escape(str(out))}[/]")
+        sys.exit(130)
+    found = Against(trained, fixed, window, seed)
+    console.print(display.against_table(found, reward.name))
+    losses, ties = found.losses(), found.ties()
+    wins = [name for name in fixed if name not in losses and name not in ties]
+    if losses:
+        warn(f"on seed {seed} the trained policy earns less than {_names(losses)}: training did not beat "
+             f"{'it' if len(losses) == 1 else 'them'} here. One seed is one sample; icarus experiment compares "
+             "over seeds (docs/learning.md, \"Diagnostics\")")
+    said = ([f"more than {_names(wins)}"] if wins else []) + (
+        [f"exactly as much as {_names(ties)} (a tie, not a win)"] if ties else [])
+    if said:
+        say(escape(f"on seed {seed} the trained policy earns " + "; ".join(said)))
+
+def _names(names: list[str]) -> str:
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]

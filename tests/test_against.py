@@ -1,0 +1,156 @@
+"""``icarus train --against``: the trained run's window reward beside fixed policies' on its own world and seed.
+
+Every figure printed is checked against the experiment's own runs of the same job (``run_job``,
+``run_world_job``), which reach it another way: the mean of each reward feature over the window, weighed.
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from test_cli import DRIVE, ROOT, icarus
+
+from icarus_lang.against import Against, fixed_reward, policies_option
+from icarus_lang.errors import ConfigError
+from icarus_lang.experiments.policies import window_reward
+
+AIRPORT = str(ROOT / "rewards" / "airport.toml")
+ROOM = ROOT / "examples" / "room"
+ROW = re.compile(r"│ (\S+)\s+│\s+([+-]\d+\.\d{4}) │")
+
+
+def printed(out: str) -> dict[str, float]:
+    """The against table's rows: policy -> reward per cycle, as printed (four decimals)."""
+    return {name: float(value) for name, value in ROW.findall(out)}
+
+
+def freeway_runs(cycles: int, window: int, seed: int, policies: tuple[str, ...]) -> dict[str, float]:
+    from icarus_lang.experiments.protocol import Job
+    from icarus_lang.experiments.runner import run_job
+
+    base = dict(study="paper", plan=str(DRIVE), density="low", seed=seed, cycles=cycles, window=window)
+    trained = run_job(Job(reward=AIRPORT, driver="airport", **base))
+    found = {"trained": trained["window_reward"]}
+    for policy in policies:
+        run = run_job(Job(reward="", driver=f"policy-{policy}", policy=policy, **base))
+        found[policy] = window_reward(trained["weights"], run["feature_means"])
+    return found
+
+
+def assert_same(shown: dict[str, float], expected: dict[str, float]) -> None:
+    assert shown.keys() == expected.keys()
+    for name, value in expected.items():
+        assert shown[name] == pytest.approx(value, abs=6e-5), name
+
+
+def verdict_matches(result, expected: dict[str, float]) -> None:
+    """The warning names exactly the policies that out-earned the trained one."""
+    losers = [p for p, v in expected.items() if p != "trained" and v > expected["trained"]]
+    warned = re.search(r"earns less than (.*?): training did not beat", result.stderr)
+    assert (warned is not None) == bool(losers), result.stderr
+    if warned:
+        assert all(p in warned.group(1) for p in losers)
+
+
+def test_freeway_figures_are_the_experiments(tmp_path):
+    policies = ("first", "random", "prefer-2")
+    result = icarus("train", str(DRIVE), "--reward", AIRPORT, "--iterations", "2500", "--window", "1000",
+                    "--seed", "3", "--against", ",".join(policies), "--out", str(tmp_path / "m.json"), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "airport driver against fixed policies, seed 3" in result.stdout
+    assert "reward per cycle, last 1,000 cycles" in result.stdout
+    expected = freeway_runs(2500, 1000, 3, policies)
+    assert_same(printed(result.stdout), expected)
+    verdict_matches(result, expected)
+    assert result.stdout.rstrip().splitlines()[-1].startswith("model saved to")
+
+
+def test_an_exact_resume_compares_the_cycles_it_ran(tmp_path):
+    """Resumed from its checkpoint at 1,500, a run to 2,500 compares cycles 1,501-2,500 of the seed's one world,
+    as the uninterrupted run's last 1,000; the fixed policies drive that world from its start."""
+    model = str(tmp_path / "m.json")
+    first = icarus("train", str(DRIVE), "--reward", AIRPORT, "--iterations", "1500", "--seed", "3", "--out", model,
+                   cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    result = icarus("train", str(DRIVE), "--reward", AIRPORT, "--iterations", "2500", "--window", "2000",
+                    "--resume", model, "--against", "first", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "reward per cycle, last 1,000 cycles" in result.stdout
+    assert_same(printed(result.stdout), freeway_runs(2500, 1000, 3, ("first",)))
+
+
+def test_a_user_world_and_a_gym_env(tmp_path):
+    from icarus_lang.experiments.any_world import WorldJob, run_world_job
+
+    world = f"{ROOM / 'room.py'}:Room"
+    cases = [(("--world", world, "--reward", str(ROOM / "cosy.toml")),
+              dict(plan=str(ROOM / "thermostat.icarus"), world=world, env="", binding="", reward=str(ROOM / "cosy.toml"))),
+             (("--env", "CartPole-v1", "--binding", str(ROOT / "bindings" / "cartpole.toml")),
+              dict(plan=str(ROOT / "plans" / "cartpole.icarus"), world="", env="CartPole-v1",
+                   binding=str(ROOT / "bindings" / "cartpole.toml"), reward=""))]
+    for options, job in cases:
+        plan = job.pop("plan")
+        result = icarus("train", plan, *options, "--iterations", "2000", "--window", "800", "--seed", "1",
+                        "--against", "first,random", "--out", str(tmp_path / "m.json"), cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        base = dict(plan=plan, seed=1, cycles=2000, window=800, **job)
+        trained = run_world_job(WorldJob(driver="trained", **base))
+        expected = {"trained": trained["window_reward"]}
+        for policy in ("first", "random"):
+            run = run_world_job(WorldJob(driver=f"policy-{policy}", policy=policy, **{**base, "reward": ""}))
+            expected[policy] = window_reward(trained["weights"], run["feature_means"])
+        assert_same(printed(result.stdout), expected)
+        verdict_matches(result, expected)
+
+
+@pytest.mark.parametrize("given, says", [
+    ("first,bogus", "unknown fixed policy 'bogus'"),
+    ("prefer-4", "prefer-4: the skill's choice points have at most 4 options (0-3)"),
+    ("first,,random", "expected fixed policies separated by commas"),
+])
+def test_bad_policies_stop_before_training(tmp_path, given, says):
+    model = tmp_path / "m.json"
+    result = icarus("train", str(DRIVE), "--reward", AIRPORT, "--iterations", "200", "--against", given,
+                    "--out", str(model), cwd=tmp_path)
+    assert result.returncode == 1 and f"error: --against: {says}" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr and not model.exists()
+
+
+def test_policies_are_named_once_and_checked_against_the_skill():
+    from icarus_lang import load
+    from icarus_lang.freeway.vocabulary import freeway_vocabulary
+
+    program = load(DRIVE, freeway_vocabulary())
+    assert policies_option(" first, random,first ,prefer-3", [program]) == ("first", "random", "prefer-3")
+    with pytest.raises(ConfigError, match="at most 4 options"):
+        policies_option("prefer-4", [program])
+
+
+def test_a_tie_is_not_a_win_nor_a_loss():
+    found = Against(0.0, {"first": 0.0, "random": -0.5, "prefer-1": 0.25}, 100, 7)
+    assert found.losses() == ["prefer-1"] and found.ties() == ["first"]
+
+
+def test_fixed_reward_is_the_windows_mean(tmp_path):
+    """A world whose reward is the cycle's number: the mean over the last 3 of 10 cycles is (8 + 9 + 10) / 3."""
+    from icarus_lang.rewards import reward_table
+    from icarus_lang.world import World
+
+    class Clock(World):
+        def __init__(self):
+            super().__init__()
+            self.ticks = 0
+            self.add_action("tick", lambda: None)
+            self.add_feature("tick", lambda: float(self.ticks))
+
+        def advance(self):
+            self.ticks += 1
+
+    plan = tmp_path / "clock.icarus"
+    plan.write_text("Run ()\n  :means [ tick() ]\n")
+    world = Clock()
+    reward = reward_table({"tick": 1.0}, world.reward_features)
+    assert fixed_reward(plan, world, "first", 0, reward, 10, 3) == pytest.approx(9.0)
+    with pytest.raises(ValueError):
+        fixed_reward(plan, Clock(), "first", 0, reward, 10, 11)
