@@ -24,7 +24,7 @@ from icarus_lang.freeway.run import RECORDED_FEATURES
 from icarus_lang.freeway.train import Training
 from icarus_lang.learning.diagnostics_report import continued
 from icarus_lang.learning.settings import SharshaSettings
-from icarus_lang.models import load_diagnostics, save_model
+from icarus_lang.models import load_diagnostics, save_diagnostics, save_model
 from icarus_lang.rewards import load_reward
 
 REWARD = ROOT / "rewards" / "safe.toml"
@@ -90,10 +90,19 @@ def test_half_a_run_resumed_for_the_other_half_is_the_whole_run(reference, densi
     if density == "high":  # traffic changed lanes after the checkpoint: MOBIL's decisions were resumed too
         halfway = checkpoint.load_state(tmp_path / f"{CYCLES // 2}.state.json")["world"]["lane"]
         assert halfway != expected["state"]["world"]["lane"]
-    assert outcome(resumed, density) == expected
-    # From a later checkpoint too: any of them continues to the same end.
+    # The diagnostics of the first run counted its own window (all its cycles), so the resumed run's start afresh;
+    # everything else is the whole run's state.
+    assert not resumed.diagnostics_restored
+    found = outcome(resumed, density)
+    assert found["state"].pop("diagnostics") != expected["state"]["diagnostics"]
+    assert found == {**expected, "state": {k: v for k, v in expected["state"].items() if k != "diagnostics"}}
+    # From a later checkpoint too: any of them continues to the same end. Its diagnostics began at the first
+    # resume, so they too start afresh (and icarus train joins them to those beside the model).
     late = run_to(training(density, CYCLES, checkpoint.load_state(tmp_path / f"{CYCLES - EVERY}.state.json")), CYCLES)
-    assert outcome(late, density) == expected
+    assert not late.diagnostics_restored
+    found = outcome(late, density)
+    found["state"].pop("diagnostics")
+    assert found == {**expected, "state": {k: v for k, v in expected["state"].items() if k != "diagnostics"}}
 
 
 def test_a_run_killed_with_sigkill_after_a_checkpoint_resumes_to_the_same_model(reference, tmp_path):
@@ -149,6 +158,9 @@ def test_ctrl_c_between_checkpoints_saves_a_whole_cycle_and_resumes_exactly(refe
     whole = run_to(training("low", CYCLES), CYCLES).report()
     assert load_diagnostics(out).choices == whole.choices
     assert {r.first_cycle for r in whole.choices if r.period == "window"} == {CYCLES - WINDOW + 1}
+    # The curve's bins and the flip sample too: the checkpoint holds the diagnostics' whole state.
+    save_diagnostics(whole, tmp_path / "whole.json")
+    assert load_diagnostics(out) == load_diagnostics(tmp_path / "whole.json")
     assert "diagnostics" not in result.stderr
 
 
@@ -290,17 +302,47 @@ def test_resume_trains_on_in_the_freeway_the_model_was_trained_in(tmp_path):
     assert result.exit_code == 0 and "freeway.density: 8.0 (checkpoint: 30.0)" in result.output
 
 
-def test_diagnostics_resumed_inside_the_window_add_up_to_the_run_never_stopped():
-    """Stopped in the window's middle: the resumed run's diagnostics, continued from the saved ones, are
-    the whole run's choices, both periods; the curve's bins are the first run's, then the resumed run's."""
+def test_diagnostics_resumed_from_a_checkpoint_are_the_run_never_stopped():
+    """Stopped in the window's middle and between two points of the curve: the diagnostics the checkpoint
+    holds go on as those of the run never stopped, choice counts, curve bins and the flip sample alike."""
+    whole = run_to(training("low", CYCLES), CYCLES).report()
+    first = run_to(training("low", CYCLES), 2230)
+    state = json.loads(json.dumps(checkpoint.capture(first, identity("low"))))
+    resumed = training("low", CYCLES, state)
+    assert resumed.diagnostics_restored
+    report = run_to(resumed, CYCLES).report()
+    assert report == whole and any(r.window for r in whole.flips)
+
+
+def test_a_checkpoint_without_diagnostics_joins_those_saved_beside_the_model():
+    """A checkpoint of an older icarus (no diagnostics in it), or with another window: the resumed run's
+    diagnostics start at the resume, and joined to the saved ones add up to the whole run's choices."""
     whole = run_to(training("low", CYCLES), CYCLES).report()
     first = run_to(training("low", CYCLES), 2000)
     state = json.loads(json.dumps(checkpoint.capture(first, identity("low"))))
-    resumed = run_to(training("low", CYCLES, state), CYCLES)
+    del state["diagnostics"]
+    resumed = training("low", CYCLES, state)
+    assert not resumed.diagnostics_restored
+    run_to(resumed, CYCLES)
     joined = continued(first.report(), resumed.report(), CYCLES - WINDOW + 1)
     assert joined.choices == whole.choices
     assert [r.cycle for r in joined.curve] == [r.cycle for r in whole.curve]
     assert continued(None, resumed.report(), CYCLES - WINDOW + 1) == resumed.report()
+    state = json.loads(json.dumps(checkpoint.capture(first, identity("low"))))
+    assert not training("low", CYCLES, state, window=WINDOW - 100).diagnostics_restored  # the window moved
+
+
+@pytest.mark.parametrize("damage", [lambda d: d["points"].pop(), lambda d: d.update(counts=[[1, 2]]),
+                                    lambda d: d.pop("curve"), lambda d: d["points"][0].update(met="many"),
+                                    lambda d: d.clear()])
+def test_malformed_diagnostics_in_a_checkpoint_are_a_clear_error(damage):
+    from icarus_lang.errors import ConfigError
+
+    state = json.loads(json.dumps(checkpoint.capture(run_to(training("low", 1000), 600), identity("low"))))
+    damage(state["diagnostics"])
+    state["file"] = "m.state.json"
+    with pytest.raises(ConfigError, match=r"m.state.json: diagnostics: malformed training checkpoint"):
+        training("low", 1000, state)
 
 
 def test_a_model_resumed_in_a_new_run_counts_its_window_from_the_models_cycles():

@@ -132,7 +132,9 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     compared = min(training.window, iterations - start)
     earned = [0.0]
     warn_replacing(out, resume_file)
-    continuing = continuing_diagnostics(resume_file, start, iterations - training.window + 1, training.report())
+    # Diagnostics restored from the checkpoint are the whole run's already; others join those beside the model.
+    continuing = continuing_diagnostics(None if training.diagnostics_restored else resume_file, start,
+                                        iterations - training.window + 1, training.report())
     print_warnings(training.drive.interpreter.program)
     resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
 

@@ -73,9 +73,12 @@ class Training:
         if state is not None:
             self.restore(state)
         self.diagnostics = None
+        self.diagnostics_restored = False  # whether they go on from the checkpoint's, as the run never stopped
         if diagnostics is not None:  # it passes every choice on to the learner
             # The window's start counted from this run's first cycle, as the diagnostics count.
             self.diagnostics = self.drive.record_diagnostics(diagnostics, cycles - self.window - self.learner.cycle)
+            if state is not None:
+                self._restore_diagnostics(state)
 
     @property
     def cycle(self) -> int:
@@ -88,9 +91,13 @@ class Training:
     def state(self) -> dict:
         """The whole state of the run between two cycles, as JSON values: what a checkpoint holds
         (``icarus_lang/checkpoint.py``) besides the identity of the run."""
-        return {"cycles": self.cycle, "planned": self.cycles, "window": self.requested_window,
-                "world": self.world.state(), "interpreter": self.drive.interpreter.state(),
-                "learner": self.learner.state(), "drive": self.drive.state()}
+        state = {"cycles": self.cycle, "planned": self.cycles, "window": self.requested_window,
+                 "world": self.world.state(), "interpreter": self.drive.interpreter.state(),
+                 "learner": self.learner.state(), "drive": self.drive.state()}
+        if self.diagnostics is not None:
+            state["diagnostics"] = {"settings": dataclasses.asdict(self.diagnostics.settings),
+                                    **self.diagnostics.state()}
+        return state
 
     def restore(self, state: dict) -> None:
         """Put this freshly built run into the state of a checkpoint of a run of the same identity."""
@@ -101,6 +108,28 @@ class Training:
                 holder.restore(state[part])
             except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
                 raise ConfigError(file, part, f"malformed training checkpoint: {error}") from None
+
+    def _restore_diagnostics(self, state: dict) -> None:
+        """Go on with the checkpoint's diagnostics if it has them, counted from the run's first cycle, of the
+        same settings and final window; otherwise these start afresh at the resume, and the caller joins them
+        to those saved beside the model (``diagnostics_report.continued``)."""
+        saved = state.get("diagnostics")
+        fresh = self.diagnostics
+        if saved is None:  # a checkpoint of a run without diagnostics, or of an older icarus
+            return
+        try:
+            if saved["settings"] != dataclasses.asdict(fresh.settings):
+                return
+            # Only diagnostics counted from the run's first cycle stand alone: those of a run that itself
+            # began from a model are joined to the model's (the caller's part). The window must begin where
+            # this run's does.
+            if saved["start"] != 0 or saved["window_from"] != self.cycles - self.window:
+                return
+            fresh.restore(saved)
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
+            raise ConfigError(state.get("file", "checkpoint"), "diagnostics",
+                              f"malformed training checkpoint: {error}") from None
+        self.diagnostics_restored = True
 
     def report(self) -> Report | None:
         """The diagnostics so far, or None without them."""

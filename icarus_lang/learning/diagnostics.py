@@ -17,6 +17,7 @@ model to the last bit (tests/test_diagnostics.py checks that).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 from dataclasses import dataclass
@@ -99,7 +100,7 @@ class Diagnostics:
     def __init__(self, learner, points, window_from: int = 0, settings: DiagnosticsSettings | None = None):
         self.learner = learner
         self.settings = settings or DiagnosticsSettings()
-        rng = random.Random(self.settings.seed)
+        rng = self._random = random.Random(self.settings.seed)  # one stream for every point's sample
         self._points = {p: _Point(p, _Reservoir(self.settings.sample, rng)) for p in points if len(p.options) > 1}
         self._counts = {site: [0, 0, 0] for p in self._points for site in p.options}  # applicable, greedy, exploring
         self._pending: list[tuple] = []  # commit-mode choices of this cycle, resolved at its end
@@ -272,6 +273,72 @@ class Diagnostics:
             if state.evaluated:
                 self._flips.append(FlipRow(self.start + self.cycles, point.plan, compared, flipped, int(in_window)))
             state.evaluated = True
+
+    # -- checkpoints ------------------------------------------------------------------------------
+
+    def state(self) -> dict:
+        """Everything the diagnostics' future depends on, as JSON values, between two cycles
+        (``icarus_lang/checkpoint.py``): a run restored from it reports what the run never stopped reports."""
+        if self._pending:
+            self._resolve()
+        version, internal, gauss = self._random.getstate()
+        points = []
+        for point, state in self._points.items():
+            reservoir = state.reservoir
+            points.append({"plan": point.plan, "options": [site.key for site in state.sites], "met": state.met,
+                           "evaluated": state.evaluated, "seen": reservoir.seen, "due": reservoir.due,
+                           "w": getattr(reservoir, "_w", None),
+                           "sample": [{"last": item.last, "options": [[i, key, list(x)] for i, key, x in item.options]}
+                                      for item in reservoir.items]})
+        sites = list(self._counts)
+        base = None if self._window_base is None else {
+            "met": [self._window_base[0][p] for p in self._points], "counts": [self._window_base[1][s] for s in sites]}
+        return {"random": [version, list(internal), gauss], "start": self.start, "cycles": self.cycles,
+                "window_from": self.window_from, "due": self._due, "points": points,
+                "counts": [self._counts[site] for site in sites], "window_base": base,
+                "curve": [list(dataclasses.astuple(row)) for row in self._curve],
+                "flips": [list(dataclasses.astuple(row)) for row in self._flips],
+                "rewards": list(self._rewards), "errors": list(self._errors), "bin_base": list(self._bin_base)}
+
+    def restore(self, state: dict) -> None:
+        """Take the state :meth:`state` saved, of diagnostics of the same choice points and settings;
+        ValueError (or KeyError, TypeError) if it does not fit them."""
+        points = list(self._points.items())
+        saved = state["points"]
+        if [(p.plan, [s.key for s in st.sites]) for p, st in points] != [(d["plan"], d["options"]) for d in saved]:
+            raise ValueError("the diagnostics are of other choice points")
+        version, internal, gauss = state["random"]
+        self._random.setstate((int(version), tuple(int(i) for i in internal), None if gauss is None else float(gauss)))
+        for (point, st), data in zip(points, saved):
+            st.met, st.evaluated = int(data["met"]), bool(data["evaluated"])
+            reservoir = st.reservoir
+            reservoir.seen, reservoir.due = int(data["seen"]), int(data["due"])
+            if data["w"] is not None:
+                reservoir._w = float(data["w"])
+            reservoir.items = []
+            for item in data["sample"]:
+                situation = _Situation([(int(i), None if key is None else str(key), [float(v) for v in x])
+                                        for i, key, x in item["options"]])
+                situation.last = int(item["last"])
+                reservoir.items.append(situation)
+            if len(reservoir.items) > reservoir.size:
+                raise ValueError(f"{point.plan}: a sample larger than {reservoir.size}")
+        sites = list(self._counts)
+        counts = [[int(c) for c in row] for row in state["counts"]]
+        if len(counts) != len(sites) or any(len(row) != 3 for row in counts):
+            raise ValueError("the choice counts are of other options")
+        self._counts = dict(zip(sites, counts))
+        base = state["window_base"]
+        self._window_base = None if base is None else (
+            {p: int(m) for (p, _), m in zip(points, base["met"], strict=True)},
+            {s: [int(c) for c in row] for s, row in zip(sites, base["counts"], strict=True)})
+        self.start, self.cycles = int(state["start"]), int(state["cycles"])
+        self.window_from, self._due = int(state["window_from"]), int(state["due"])
+        self._curve = [CurveRow(*row) for row in state["curve"]]
+        self._flips = [FlipRow(*row) for row in state["flips"]]
+        self._rewards = [None if r is None else float(r) for r in state["rewards"]]
+        self._errors = [float(e) for e in state["errors"]]
+        self._bin_base = tuple(int(b) for b in state["bin_base"])
 
     # -- the report -------------------------------------------------------------------------------
 
