@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from run_options import add_run_options, check_tables, listed  # noqa: E402
+from run_options import add_run_options, check_tables, checked_densities, listed  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.runner import feature_means  # noqa: E402
@@ -101,7 +101,7 @@ def main() -> None:
     args = parser.parse_args()
     drivers = listed(args.drivers)
     check_tables(parser, drivers)
-    densities = listed(args.densities)
+    densities = checked_densities(parser, args.densities)
     tasks = [(args.plan, driver, density, seed, args.config, args.cycles, args.window)
              for density in densities for driver in drivers for seed in range(args.seed, args.seed + args.runs)]
     with ProcessPoolExecutor(args.workers) as pool:

@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from order_policies import OrderChooser, driver_orders, parse_label  # noqa: E402
-from run_options import add_run_options, listed  # noqa: E402
+from run_options import add_run_options, checked_densities  # noqa: E402
 
 from icarus_lang.freeway.features import FEATURES  # noqa: E402
 from icarus_lang.freeway.run import parse_density  # noqa: E402
@@ -121,7 +121,7 @@ def main() -> None:
     parser.add_argument("--order", action="append", required=True, help="DRIVER=LABEL (repeatable)")
     args = parser.parse_args()
     orders = driver_orders(parser, args.order)
-    densities = listed(args.densities)
+    densities = checked_densities(parser, args.densities)
     tasks = [(driver, density, seed, label, args) for density in densities for driver, label in orders.items()
              for seed in range(args.seed, args.seed + args.runs)]
     with ProcessPoolExecutor(args.workers) as pool:

@@ -143,3 +143,13 @@ def test_randomized_improvement_keeps_its_base_order_where_it_has_no_model():
 def test_a_situation_is_the_bias_the_numbers_of_the_frame_and_the_lane():
     assert rollout.situation(Frame(None, 2, True, 1.5)) == [1.0, 0.0, 2.0, 0.0, 1.5]
     assert rollout.situation(Frame(3.0), lane=2) == [1.0, 3.0, 0.0, 1.0, 0.0]
+
+
+@pytest.mark.parametrize("script, extra", [
+    ("order_evaluation.py", ["--order", "crowd-hater=Avoid-trouble-ahead:1"]),
+    ("choice_margins.py", []),
+])
+def test_a_bad_density_is_refused_before_any_run(script, extra):
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--densities", "low,medium", *extra],
+                          capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert done.returncode == 2 and "--densities: expected low or high" in done.stderr, done.stderr
