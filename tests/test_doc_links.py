@@ -10,15 +10,38 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-FENCED = re.compile(r"^```.*?^```", re.S | re.M)
-INDENTED = re.compile(r"^ {4,}\S.*$", re.M)  # code blocks, and the commands shown in them
+FENCED = re.compile(r"^ *```.*?^ *```", re.S | re.M)
+LIST_ITEM = re.compile(r"^( *)(?:[-*+]|\d+[.)])( +|$)")
 INLINE = re.compile(r"`[^`\n]*`")
 LINK = re.compile(r"\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 REFERENCE = re.compile(r"^ {0,3}\[[^\]]+\]:\s*(\S+)", re.M)
 
 
 def _prose(text: str) -> str:
-    return INDENTED.sub("", FENCED.sub("", text))
+    """The text without its code: fenced blocks, and indented ones (CommonMark's: four spaces past the
+    content of the list item they are in, after a blank line), so that a list item's own lines indented
+    that far are still prose."""
+    kept, items, blank, code = [], [0], True, False  # items: the content column of each open list item
+    for line in FENCED.sub("", text).splitlines():
+        body = line.lstrip(" ")
+        if not body:
+            kept.append(line)
+            blank = True
+            continue
+        indent = len(line) - len(body)
+        if (code or blank) and indent >= items[-1] + 4:
+            code, blank = True, False
+            continue
+        code = False
+        item = LIST_ITEM.match(line)
+        if item or blank:  # a new item, or a paragraph after a blank line, closes the items it is left of
+            while len(items) > 1 and indent < items[-1]:
+                items.pop()
+        if item:
+            items.append(len(item.group(0)) if item.group(2) else indent + 2)
+        kept.append(line)
+        blank = False
+    return "\n".join(kept)
 
 
 def slug(heading: str) -> str:
@@ -81,6 +104,15 @@ def test_a_missing_file_or_heading_is_a_broken_link(tmp_path):
                     "    [i](indented.md)\n[ref]: lost.md\n", encoding="utf-8")
     assert broken_links(page) == ["other.md#settings: no heading with that anchor", "gone.md: no such file",
                                   "#tops: no heading with that anchor", "lost.md: no such file"]
+
+
+def test_code_is_left_out_but_a_nested_list_items_lines_are_prose(tmp_path):
+    page = tmp_path / "p.md"
+    page.write_text("# Top\n\n- item\n  - nested, [a](gone-a.md)\n\n        [b](code-b.md)\n\n"
+                    "      - deeper item, [c](gone-c.md)\n\n          its paragraph, [d](gone-d.md)\n\n"
+                    "Back at the margin.\n\n    [e](code-e.md)\n\n1. one\n\n   ```\n   [f](fenced-f.md)\n   ```\n",
+                    encoding="utf-8")
+    assert broken_links(page) == ["gone-a.md: no such file", "gone-c.md: no such file", "gone-d.md: no such file"]
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
