@@ -334,7 +334,7 @@ def test_a_ray_search_starts_ray_once_and_sizes_its_batches_by_the_cluster(tmp_p
     assert result["trials"] == 4
 
 
-@pytest.mark.parametrize("width", [80, 100, 140])
+@pytest.mark.parametrize("width", [40, 63, 64, 80, 100, 140])
 def test_the_progress_bar_keeps_the_rate_and_the_mean_reward_whole_on_a_narrow_terminal(monkeypatch, width):
     import io
 
@@ -349,7 +349,8 @@ def test_the_progress_bar_keeps_the_rate_and_the_mean_reward_whole_on_a_narrow_t
     line = Console(file=io.StringIO(), width=width, force_terminal=True, color_system=None)
     line.print(bar.make_tasks_table(bar.tasks))
     text = line.file.getvalue()
-    assert "training safe driver" in text and "7,253 cycles/s  mean reward -0.107" in text and "…" not in text
+    assert "7,253 cycles/s  mean reward -0.107" in text and "…" not in text and ("23%" in text or "7253/32000" in text)
+    assert ("training safe driver" in text) == (width >= 64)  # below, the name goes first: the command says it
 
 
 def _parent_of_the_worker(job, root):

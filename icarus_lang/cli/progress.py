@@ -72,10 +72,11 @@ def progress():
         TimeRemainingColumn,
     )
 
-    # A narrow terminal drops the bar, then the counts and the time left, before rich would cut the rate and
-    # the mean reward short: at 80 columns "training safe driver  23% 7,253 cycles/s  mean reward -0.107".
+    # A narrow terminal drops the bar, then the counts and the time left, then the task's name (the command
+    # line says it), before rich would cut the rate and the mean reward short: at 80 columns
+    # "training safe driver  23% 7,253 cycles/s  mean reward -0.107", at 40 "23% 7,253 cycles/s  mean reward -0.107".
     width = errors.width
-    columns = [TextColumn("{task.description}", markup=False)]  # a world's or table's name as written
+    columns = [TextColumn("{task.description}", markup=False)] if width >= 64 else []  # a name as written
     if width >= 110:
         columns.append(BarColumn(bar_width=30))
     columns += [MofNCompleteColumn() if width >= 90 else TaskProgressColumn(), TextColumn("{task.fields[rate]}")]
