@@ -178,3 +178,57 @@ def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch,
         icarus_lang.Agent.load(file, world, program).train(3)
     except (ConfigError, Divergence):  # a finite but huge weight may overflow: training stops, as documented
         return
+
+
+@pytest.fixture(scope="module")
+def saved_checkpoint():
+    """A short freeway run's checkpoint, 10 cycles before its diagnostics' first evaluation (every 1,000)."""
+    import json
+
+    from test_cli import DRIVE, ROOT
+
+    from icarus_lang import checkpoint
+    from icarus_lang.freeway.features import FEATURES
+    from icarus_lang.freeway.params import FreewaySettings
+    from icarus_lang.freeway.train import Training
+    from icarus_lang.rewards import load_reward
+
+    reward = load_reward(ROOT / "rewards" / "airport.toml", FEATURES)
+
+    def training(state=None):
+        return Training(str(DRIVE), reward=reward, freeway=FreewaySettings(), seed=4, cycles=1200, window=600,
+                        state=state)
+
+    run = training()
+    while run.cycle < 990:
+        run.step()
+    identity = checkpoint.identity(str(DRIVE), reward, FreewaySettings(), run.learner.settings, 4)
+    return training, json.loads(json.dumps(checkpoint.capture(run, identity)))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_a_mutated_checkpoints_diagnostics_are_a_config_error_or_go_on(saved_checkpoint, scratch, data):
+    # Any value in the diagnostics a checkpoint holds replaced by any JSON value: resuming raises a ConfigError,
+    # or the diagnostics go on through an evaluation of the flip sample and are saved and read back.
+    import copy
+
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.models import load_diagnostics, save_diagnostics
+
+    training, state = saved_checkpoint
+    state = copy.deepcopy(state)
+    path = data.draw(st.sampled_from([p for p in _paths(state["diagnostics"]) if p]))
+    *parent, last = path
+    node = state["diagnostics"]
+    for key in parent:
+        node = node[key]
+    node[last] = data.draw(JSON_VALUES)
+    try:
+        run = training(state)
+    except ConfigError:
+        return
+    while run.cycle < 1010:
+        run.step()
+    save_diagnostics(run.report(), scratch / "m.json")
+    load_diagnostics(scratch / "m.json")

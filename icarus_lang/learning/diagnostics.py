@@ -71,6 +71,36 @@ class _Reservoir:
         self.due = self.seen + 1 + int(math.log(self._uniform()) / math.log1p(-w))
 
 
+def _whole(value, least: int = 0) -> int:
+    """A whole number of at least ``least`` from a checkpoint (JSON: an int, not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise ValueError(f"expected a whole number of at least {least}, not {value!r}"[:120])
+    return value
+
+
+def _number(value) -> float:
+    """A finite number from a checkpoint."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"expected a finite number, not {value!r}"[:120])
+    return float(value)
+
+
+def _maybe(value) -> float | None:
+    return None if value is None else _number(value)
+
+
+def _list(value) -> list:
+    if not isinstance(value, list):
+        raise ValueError(f"expected a list, not {type(value).__name__}")
+    return value
+
+
+def _text(value) -> str:
+    if not isinstance(value, str):
+        raise ValueError(f"expected a string, not {type(value).__name__}")
+    return value
+
+
 class _Situation:
     """A situation met at a choice point: each option offered, with the features it was valued by."""
 
@@ -301,44 +331,67 @@ class Diagnostics:
                 "rewards": list(self._rewards), "errors": list(self._errors), "bin_base": list(self._bin_base)}
 
     def restore(self, state: dict) -> None:
-        """Take the state :meth:`state` saved, of diagnostics of the same choice points and settings;
-        ValueError (or KeyError, TypeError) if it does not fit them."""
+        """Take the state :meth:`state` saved, of diagnostics of the same choice points, settings and learner;
+        ValueError (or KeyError, TypeError, IndexError) if it does not fit them, before anything is changed."""
         points = list(self._points.items())
         saved = state["points"]
         if [(p.plan, [s.key for s in st.sites]) for p, st in points] != [(d["plan"], d["options"]) for d in saved]:
             raise ValueError("the diagnostics are of other choice points")
         version, internal, gauss = state["random"]
-        self._random.setstate((int(version), tuple(int(i) for i in internal), None if gauss is None else float(gauss)))
+        random_state = (_whole(version), tuple(_whole(i) for i in internal), None if gauss is None else _number(gauss))
+        random.Random().setstate(random_state)  # checked on a stream of its own first
+        functions = self.learner.functions
+        restored = []
         for (point, st), data in zip(points, saved):
-            st.met, st.evaluated = int(data["met"]), bool(data["evaluated"])
-            reservoir = st.reservoir
-            reservoir.seen, reservoir.due = int(data["seen"]), int(data["due"])
-            if data["w"] is not None:
-                reservoir._w = float(data["w"])
-            reservoir.items = []
-            for item in data["sample"]:
-                situation = _Situation([(int(i), None if key is None else str(key), [float(v) for v in x])
-                                        for i, key, x in item["options"]])
-                situation.last = int(item["last"])
-                reservoir.items.append(situation)
-            if len(reservoir.items) > reservoir.size:
-                raise ValueError(f"{point.plan}: a sample larger than {reservoir.size}")
+            sample = []
+            for item in _list(data["sample"]):
+                options = []
+                for index, key, x in _list(item["options"]):
+                    if not 0 <= _whole(index) < len(st.sites):
+                        raise ValueError(f"{point.plan}: option {index} of {len(st.sites)}")
+                    if key is not None and (key not in functions or len(_list(x)) != functions[key].width):
+                        raise ValueError(f"{point.plan}: a situation valued by a function the learner has not")
+                    options.append((index, key, [_number(v) for v in _list(x)]))
+                situation = _Situation(options)
+                situation.last = _whole(item["last"], -1)
+                sample.append(situation)
+            if len(sample) > st.reservoir.size:
+                raise ValueError(f"{point.plan}: a sample larger than {st.reservoir.size}")
+            w = None if data["w"] is None else _number(data["w"])
+            if w is None and len(sample) == st.reservoir.size:
+                raise ValueError(f"{point.plan}: a full sample without its weight")
+            restored.append((_whole(data["met"]), data["evaluated"] is True, _whole(data["seen"]), _whole(data["due"]),
+                             w, sample))
         sites = list(self._counts)
-        counts = [[int(c) for c in row] for row in state["counts"]]
+        counts = [[_whole(c) for c in _list(row)] for row in _list(state["counts"])]
         if len(counts) != len(sites) or any(len(row) != 3 for row in counts):
             raise ValueError("the choice counts are of other options")
-        self._counts = dict(zip(sites, counts))
         base = state["window_base"]
-        self._window_base = None if base is None else (
-            {p: int(m) for (p, _), m in zip(points, base["met"], strict=True)},
-            {s: [int(c) for c in row] for s, row in zip(sites, base["counts"], strict=True)})
-        self.start, self.cycles = int(state["start"]), int(state["cycles"])
-        self.window_from, self._due = int(state["window_from"]), int(state["due"])
-        self._curve = [CurveRow(*row) for row in state["curve"]]
-        self._flips = [FlipRow(*row) for row in state["flips"]]
-        self._rewards = [None if r is None else float(r) for r in state["rewards"]]
-        self._errors = [float(e) for e in state["errors"]]
-        self._bin_base = tuple(int(b) for b in state["bin_base"])
+        window_base = None if base is None else (
+            {p: _whole(m) for (p, _), m in zip(points, _list(base["met"]), strict=True)},
+            {s: [_whole(c) for c in _list(row)] for s, row in zip(sites, _list(base["counts"]), strict=True)})
+        if window_base is not None and any(len(row) != 3 for row in window_base[1].values()):
+            raise ValueError("the window's choice counts are of other options")
+        curve = [CurveRow(_whole(c), _whole(n), _maybe(r), _maybe(e), _whole(k), _whole(x))
+                 for c, n, r, e, k, x in _list(state["curve"])]
+        flips = [FlipRow(_whole(c), _text(p), _whole(n), _whole(f), _whole(w)) for c, p, n, f, w in _list(state["flips"])]
+        rewards = [_maybe(r) for r in _list(state["rewards"])]
+        errors = [_number(e) for e in _list(state["errors"])]
+        picks, exploring = _list(state["bin_base"])
+        numbers = [_whole(state[key]) for key in ("start", "cycles", "window_from", "due")]
+        # Checked whole: now take it.
+        self._random.setstate(random_state)
+        for (_, st), (met, evaluated, seen, due, w, sample) in zip(points, restored):
+            st.met, st.evaluated = met, evaluated
+            reservoir = st.reservoir
+            reservoir.seen, reservoir.due, reservoir.items = seen, due, sample
+            if w is not None:
+                reservoir._w = w
+        self._counts = dict(zip(sites, counts))
+        self._window_base = window_base
+        self.start, self.cycles, self.window_from, self._due = numbers
+        self._curve, self._flips, self._rewards, self._errors = curve, flips, rewards, errors
+        self._bin_base = (_whole(picks), _whole(exploring))
 
     # -- the report -------------------------------------------------------------------------------
 
