@@ -42,15 +42,15 @@ class Against:
         return [name for name, reward in self.fixed.items() if reward == self.trained]
 
 
-def policies_option(text: str, programs: list[CheckedProgram], option: str = "--against") -> tuple[str, ...]:
+def policies_option(text: str, programs: list[CheckedProgram] | None, option: str = "--against") -> tuple[str, ...]:
     """The fixed policies a comma-separated ``text`` names, each once (first, random, prefer-K), checked
-    against the skills' choice points; a ConfigError naming ``option`` otherwise."""
+    against the skills' choice points (``programs``; None: only the names); a ConfigError naming ``option``
+    otherwise."""
     names = [name.strip() for name in text.split(",")]
     if not all(names):
         raise ConfigError(option, "", f"expected fixed policies separated by commas (first, random, prefer-K), not {text!r}")
-    for name in names:
-        check_policy(name, option, "")
-    unreachable = unreachable_preference(names, programs)
+    names = [check_policy(name, option, "") for name in names]
+    unreachable = unreachable_preference(names, programs) if programs is not None else None
     if unreachable:
         raise ConfigError(option, "", unreachable)
     return tuple(dict.fromkeys(names))

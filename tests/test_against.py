@@ -50,7 +50,7 @@ def verdict_matches(result, expected: dict[str, float]) -> None:
     warned = re.search(r"earns less than (.*?): training did not beat", result.stderr)
     assert (warned is not None) == bool(losers), result.stderr
     if warned:
-        assert all(p in warned.group(1) for p in losers)
+        assert sorted(re.split(r", | and ", warned.group(1))) == sorted(losers), result.stderr
 
 
 def test_freeway_figures_are_the_experiments(tmp_path):
@@ -80,6 +80,31 @@ def test_an_exact_resume_compares_the_cycles_it_ran(tmp_path):
     assert_same(printed(result.stdout), freeway_runs(2500, 1000, 3, ("first",)))
 
 
+def test_an_exact_resume_of_a_run_begun_from_a_model_drives_as_many_cycles_as_its_world(tmp_path):
+    """A run begun from a 1,000-cycle model, in a new world at high density, checkpointed at 2,000 and resumed to
+    3,000: its world ran 2,000 cycles, and so do the fixed policies, compared over the last 1,000."""
+    from icarus_lang.experiments.protocol import Job
+    from icarus_lang.experiments.runner import run_job
+    from icarus_lang.freeway.features import FEATURES
+    from icarus_lang.rewards import load_reward
+
+    first, second = str(tmp_path / "m1.json"), str(tmp_path / "m2.json")
+    for options in (("--iterations", "1000", "--out", first),
+                    ("--iterations", "2000", "--density", "high", "--window", "1000", "--resume", first,
+                     "--out", second)):
+        done = icarus("train", str(DRIVE), "--reward", AIRPORT, "--seed", "3", *options, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+    result = icarus("train", str(DRIVE), "--reward", AIRPORT, "--iterations", "3000", "--resume", second,
+                    "--against", "prefer-2", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "reward per cycle, last 1,000 cycles" in result.stdout
+    # (The first option's window reward at this seed is the same after 2,000 and 3,000 cycles; prefer-2's is not.)
+    run = run_job(Job(reward="", driver="policy-prefer-2", policy="prefer-2", study="paper", plan=str(DRIVE),
+                      density="high", seed=3, cycles=2000, window=1000))
+    expected = window_reward(load_reward(AIRPORT, FEATURES).weights, run["feature_means"])
+    assert printed(result.stdout)["prefer-2"] == pytest.approx(expected, abs=6e-5)
+
+
 def test_a_user_world_and_a_gym_env(tmp_path):
     from icarus_lang.experiments.any_world import WorldJob, run_world_job
 
@@ -104,17 +129,20 @@ def test_a_user_world_and_a_gym_env(tmp_path):
         verdict_matches(result, expected)
 
 
-@pytest.mark.parametrize("given, says", [
-    ("first,bogus", "unknown fixed policy 'bogus'"),
-    ("prefer-4", "prefer-4: the skill's choice points have at most 4 options (0-3)"),
-    ("first,,random", "expected fixed policies separated by commas"),
+@pytest.mark.parametrize("given, says, first_thing", [
+    ("first,bogus", "unknown fixed policy 'bogus'", True),
+    ("prefer-4", "prefer-4: the skill's choice points have at most 4 options (0-3)", False),
+    ("first,,random", "expected fixed policies separated by commas", True),
 ])
-def test_bad_policies_stop_before_training(tmp_path, given, says):
+def test_bad_policies_stop_before_training(tmp_path, given, says, first_thing):
+    """A name no policy has is refused before anything else is said (here, that 200 cycles end exploration
+    early); an option the skill lacks, once the skill is loaded."""
     model = tmp_path / "m.json"
     result = icarus("train", str(DRIVE), "--reward", AIRPORT, "--iterations", "200", "--against", given,
                     "--out", str(model), cwd=tmp_path)
     assert result.returncode == 1 and f"error: --against: {says}" in result.stderr, result.stderr
     assert "Traceback" not in result.stderr and not model.exists()
+    assert ("warning" not in result.stderr) == first_thing, result.stderr
 
 
 def test_policies_are_named_once_and_checked_against_the_skill():
@@ -123,6 +151,8 @@ def test_policies_are_named_once_and_checked_against_the_skill():
 
     program = load(DRIVE, freeway_vocabulary())
     assert policies_option(" first, random,first ,prefer-3", [program]) == ("first", "random", "prefer-3")
+    assert policies_option("prefer-1,prefer-01", [program]) == ("prefer-1",)  # one policy, driven once
+    assert policies_option("prefer-99", None) == ("prefer-99",)  # the names alone, before the skill is loaded
     with pytest.raises(ConfigError, match="at most 4 options"):
         policies_option("prefer-4", [program])
 

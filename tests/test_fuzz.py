@@ -203,14 +203,22 @@ def saved_checkpoint():
     while run.cycle < 990:
         run.step()
     identity = checkpoint.identity(str(DRIVE), reward, FreewaySettings(), run.learner.settings, 4)
-    return training, json.loads(json.dumps(checkpoint.capture(run, identity)))
+    state = json.loads(json.dumps(checkpoint.capture(run, identity)))
+    taken = [p.reservoir.seen for p in run.diagnostics._points.values()]
+    while run.cycle < 1200:
+        run.step()
+    # What a mutation could break later is reached: a full sample takes a situation after the resume.
+    assert any(p.reservoir.seen > seen and p.reservoir.seen > p.reservoir.size
+               for p, seen in zip(run.diagnostics._points.values(), taken, strict=True))
+    return training, state
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_a_mutated_checkpoints_diagnostics_are_a_config_error_or_go_on(saved_checkpoint, scratch, data):
     # Any value in the diagnostics a checkpoint holds replaced by any JSON value: resuming raises a ConfigError,
-    # or the diagnostics go on through an evaluation of the flip sample and are saved and read back.
+    # or the diagnostics go on, through an evaluation of the flip sample and a full sample's next take, to the
+    # run's end, and are saved and read back.
     import copy
 
     from icarus_lang.errors import ConfigError
@@ -228,7 +236,7 @@ def test_a_mutated_checkpoints_diagnostics_are_a_config_error_or_go_on(saved_che
         run = training(state)
     except ConfigError:
         return
-    while run.cycle < 1010:
+    while run.cycle < 1200:
         run.step()
     save_diagnostics(run.report(), scratch / "m.json")
     load_diagnostics(scratch / "m.json")

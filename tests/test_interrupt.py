@@ -351,6 +351,11 @@ def test_the_progress_bar_keeps_the_rate_and_the_mean_reward_whole_on_a_narrow_t
     text = line.file.getvalue()
     assert "7,253 cycles/s  mean reward -0.107" in text and "…" not in text and ("23%" in text or "7253/32000" in text)
     assert ("training safe driver" in text) == (width >= 64)  # below, the name goes first: the command says it
+    named = shown.progress(named=True)  # several short tasks one after another (train --against) keep theirs
+    named.add_task("driving prefer-2", total=32_000, completed=7_253, rate="")
+    line = Console(file=io.StringIO(), width=width, force_terminal=True, color_system=None)
+    line.print(named.make_tasks_table(named.tasks))
+    assert "driving prefer-2" in line.file.getvalue() and "…" not in line.file.getvalue()
 
 
 def _parent_of_the_worker(job, root):

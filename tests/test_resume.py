@@ -31,10 +31,10 @@ REWARD = ROOT / "rewards" / "safe.toml"
 SEED, CYCLES, WINDOW, EVERY = 3, 3000, 2000, 500
 
 
-
 def other_warnings(output: str) -> list[str]:
     """Warnings about the resume itself (short runs also get warnings about exploration and choice points)."""
     return [line for line in output.splitlines() if line.startswith("warning") and "checkpoint" in line]
+
 
 def training(density: str, cycles: int, state: dict | None = None, plan=DRIVE, window: int = WINDOW) -> Training:
     reward = load_reward(REWARD, FEATURES)
@@ -332,13 +332,26 @@ def test_a_checkpoint_without_diagnostics_joins_those_saved_beside_the_model():
     assert not training("low", CYCLES, state, window=WINDOW - 100).diagnostics_restored  # the window moved
 
 
-@pytest.mark.parametrize("damage", [lambda d: d["points"].pop(), lambda d: d.update(counts=[[1, 2]]),
-                                    lambda d: d.pop("curve"), lambda d: d["points"][0].update(met="many"),
-                                    lambda d: d.clear()])
+def _full(diagnostics: dict) -> dict:
+    """The first choice point whose flip sample is full."""
+    return next(p for p in diagnostics["points"] if p["w"] is not None)
+
+
+@pytest.mark.parametrize("damage", [
+    lambda d: d["points"].pop(), lambda d: d.update(counts=[[1, 2]]), lambda d: d.pop("curve"),
+    lambda d: d["points"][0].update(met="many"), lambda d: d.clear(),
+    # Values of the right kinds that would stop the run later, or make its diagnostics quietly another's:
+    lambda d: _full(d).update(w=0.0), lambda d: _full(d).update(w=1e-320), lambda d: _full(d).update(w=1.0),
+    lambda d: _full(d).update(w=None), lambda d: _full(d).update(due=_full(d)["met"]),
+    lambda d: _full(d).update(met=_full(d)["met"] + 10**6), lambda d: _full(d)["sample"].pop(),
+    lambda d: _full(d)["sample"][0].update(last=9), lambda d: d.update(due=d["cycles"]),
+    lambda d: d.update(due=d["due"] + 1), lambda d: d.update(window_base=None), lambda d: d["rewards"].pop(),
+    lambda d: d.update(cycles=d["cycles"] + 1)])
 def test_malformed_diagnostics_in_a_checkpoint_are_a_clear_error(damage):
     from icarus_lang.errors import ConfigError
 
     state = json.loads(json.dumps(checkpoint.capture(run_to(training("low", 1000), 600), identity("low"))))
+    assert state["diagnostics"]["window_base"] is not None and _full(state["diagnostics"])  # what they damage
     damage(state["diagnostics"])
     state["file"] = "m.state.json"
     with pytest.raises(ConfigError, match=r"m.state.json: diagnostics: malformed training checkpoint"):

@@ -24,13 +24,14 @@ against_option = click.option(
          "cycles, and compare its reward per cycle over the window with the trained policy's.")
 
 
-def checked(text: str | None, programs) -> tuple[str, ...]:
-    """The --against policies, checked against the skill before any training (a ConfigError otherwise)."""
+def checked(text: str | None, programs=None) -> tuple[str, ...]:
+    """The --against policies, checked against the skill's choice points (``programs``; None: only their names,
+    as the first thing a command does) before any training; a ConfigError otherwise."""
     if text is None:
         return ()
     from icarus_lang.against import policies_option
 
-    return policies_option(text, list(programs))
+    return policies_option(text, None if programs is None else list(programs))
 
 
 def compare(policies: tuple[str, ...], *, plan, new_world: Callable[[], object], seed: int, reward, cycles: int,
@@ -45,7 +46,7 @@ def compare(policies: tuple[str, ...], *, plan, new_world: Callable[[], object],
 
     fixed = {}
     try:
-        with progress() as shown:
+        with progress(named=True) as shown:  # which policy is driving, at any width
             for policy in policies:
                 task = shown.add_task(f"driving {policy}", total=cycles, rate="")
                 fixed[policy] = fixed_reward(plan, new_world(), policy, seed, reward, cycles, window,
@@ -65,6 +66,7 @@ def compare(policies: tuple[str, ...], *, plan, new_world: Callable[[], object],
         [f"exactly as much as {_names(ties)} (a tie, not a win)"] if ties else [])
     if said:
         say(escape(f"on seed {seed} the trained policy earns " + "; ".join(said)))
+
 
 def _names(names: list[str]) -> str:
     return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]

@@ -55,11 +55,12 @@ def counting_runs(shown, task, started: float):
     return on_done
 
 
-def progress():
+def progress(named: bool = False):
     """Progress on stderr, tasks carrying a ``rate`` text field (and a ``unit``, "cycle" by default).
 
     On a terminal, a bar that disappears when done; elsewhere (a CI log, a
     file) plain lines, since a bar would print nothing there until the end.
+    ``named``: the task's name is shown at any width (short names of several tasks, one after another).
     """
     if not errors.is_terminal:
         return PlainProgress()
@@ -76,7 +77,7 @@ def progress():
     # line says it), before rich would cut the rate and the mean reward short: at 80 columns
     # "training safe driver  23% 7,253 cycles/s  mean reward -0.107", at 40 "23% 7,253 cycles/s  mean reward -0.107".
     width = errors.width
-    columns = [TextColumn("{task.description}", markup=False)] if width >= 64 else []  # a name as written
+    columns = [TextColumn("{task.description}", markup=False)] if width >= 64 or named else []  # as written
     if width >= 110:
         columns.append(BarColumn(bar_width=30))
     columns += [MofNCompleteColumn() if width >= 90 else TaskProgressColumn(), TextColumn("{task.fields[rate]}")]

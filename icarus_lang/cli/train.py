@@ -72,6 +72,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     Beside the model go its training diagnostics (docs/learning.md, "Diagnostics"):
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
+    checked(against)  # the policies' names first; whether the skill has their options, once it is loaded
     if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
@@ -126,9 +127,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     policies = checked(against, [training.drive.interpreter.program])
-    # The cycles this process runs of the run's world (an exact resume's world began at cycle 0), and the last of
-    # them that the fixed policies are compared over.
-    driven = iterations if state is not None else iterations - start
+    # The last cycles of this process's that the fixed policies are compared over.
     compared = min(training.window, iterations - start)
     earned = [0.0]
     warn_replacing(out, resume_file)
@@ -167,6 +166,9 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
                                         f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
     print_diagnostics_report(report, min_met)
+    # They drive as many cycles as the run's world did: an exact resume's began where its run did, at cycle 0 or,
+    # for a run begun from a model, at that model's cycles.
+    driven = training.world.cycle - training.world.warmup_cycles
     compare(policies, plan=file, new_world=lambda: FreewayWorld(freeway, seed), seed=seed, reward=reward,
             cycles=driven, window=compared, trained=earned[0] / compared, out=out)
     print_saved(out, model)

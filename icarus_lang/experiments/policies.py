@@ -57,8 +57,12 @@ class PreferChooser:
 
 
 def check_policy(name: str, file: str = "--policies", key: str = "experiment.policies") -> str:
-    if name in ("first", "random") or _PREFER.fullmatch(name):
+    """``name`` as one spelling of its policy (``prefer-01`` is ``prefer-1``); a ConfigError if it names none."""
+    if name in ("first", "random"):
         return name
+    found = _PREFER.fullmatch(name)
+    if found:
+        return f"prefer-{int(found.group(1))}"
     raise ConfigError(file, key, f"unknown fixed policy {name!r}; expected first, random or "
                       "prefer-K (K an option's 0-based index)")
 
@@ -71,9 +75,9 @@ def unreachable_preference(policies, programs) -> str | None:
     for name in policies:
         found = _PREFER.fullmatch(name)
         if found and int(found.group(1)) >= widest:
-            options = f"at most {widest} options (0-{widest - 1})" if widest else "no choice points"
-            return (f"{name}: the skill's choice points have {options}, so it would take the first applicable "
-                    "option everywhere, as the first policy does")
+            has = f"the skill's choice points have at most {widest} options (0-{widest - 1})" if widest else (
+                "the skill has no choice points")
+            return f"{name}: {has}, so it would take the first applicable option everywhere, as the first policy does"
     return None
 
 

@@ -38,6 +38,10 @@ def evaluation_learner(model: Model, world: FreewayWorld, seed: int = 0) -> Lear
                    **reward_state(world, model.reward["weights"], frozen))
 
 
+# What a checkpoint's values of the wrong shape raise as they are taken: a ConfigError for the user.
+_MALFORMED = (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError)
+
+
 class Training:
     """One training run to ``cycles`` cycles in all; metrics over the last ``window`` of them.
 
@@ -106,7 +110,7 @@ class Training:
                              ("learner", self.learner), ("drive", self.drive)):
             try:
                 holder.restore(state[part])
-            except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
+            except _MALFORMED as error:
                 raise ConfigError(file, part, f"malformed training checkpoint: {error}") from None
 
     def _restore_diagnostics(self, state: dict) -> None:
@@ -125,8 +129,10 @@ class Training:
             # this run's does.
             if saved["start"] != 0 or saved["window_from"] != self.cycles - self.window:
                 return
+            if saved["cycles"] != state["cycles"]:
+                raise ValueError(f"diagnostics of {saved['cycles']!r} cycles in a run of {state['cycles']!r}")
             fresh.restore(saved)
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
+        except _MALFORMED as error:
             raise ConfigError(state.get("file", "checkpoint"), "diagnostics",
                               f"malformed training checkpoint: {error}") from None
         self.diagnostics_restored = True

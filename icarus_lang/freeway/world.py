@@ -73,10 +73,11 @@ class FreewayWorld(DrivingWorld):
         self.ax, self.av = 0.0, 0.0  # position (ft) and speed (ft/s)
         self.command = 0.0  # commanded acceleration this cycle (ft/s^2)
         self.present = False
+        self.warmup_cycles = 0 if scene is not None else int(warmup / s.dt)  # steps of traffic alone, first
         if scene is not None:
             self._set_scene(*scene)
         else:
-            for _ in range(int(warmup / s.dt)):
+            for _ in range(self.warmup_cycles):
                 self._step()
             self._place_agent()
         self.started_change = False

@@ -26,6 +26,7 @@ from operator import itemgetter
 import numpy as np
 
 from .diagnostics_report import ChoiceRow, CurveRow, FlipRow, Report
+from .saved_state import checked_random_state, listed, maybe_number, number, random_state, text, whole
 from .values import Encoding
 
 _value = itemgetter(1)
@@ -71,34 +72,10 @@ class _Reservoir:
         self.due = self.seen + 1 + int(math.log(self._uniform()) / math.log1p(-w))
 
 
-def _whole(value, least: int = 0) -> int:
-    """A whole number of at least ``least`` from a checkpoint (JSON: an int, not a bool)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < least:
-        raise ValueError(f"expected a whole number of at least {least}, not {value!r}"[:120])
-    return value
-
-
-def _number(value) -> float:
-    """A finite number from a checkpoint."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"expected a finite number, not {value!r}"[:120])
-    return float(value)
-
-
-def _maybe(value) -> float | None:
-    return None if value is None else _number(value)
-
-
-def _list(value) -> list:
-    if not isinstance(value, list):
-        raise ValueError(f"expected a list, not {type(value).__name__}")
-    return value
-
-
-def _text(value) -> str:
-    if not isinstance(value, str):
-        raise ValueError(f"expected a string, not {type(value).__name__}")
-    return value
+def _next_event(cycles: int, window_from: int, every: int) -> int:
+    """The cycle count after ``cycles`` at which the window starts or a bin of ``every`` cycles ends."""
+    due = (cycles // every + 1) * every
+    return min(due, window_from) if window_from > cycles else due
 
 
 class _Situation:
@@ -230,9 +207,7 @@ class Diagnostics:
             self._due = self._next_event()
 
     def _next_event(self) -> int:
-        every = self.settings.every
-        due = (self.cycles // every + 1) * every
-        return min(due, self.window_from) if self.window_from > self.cycles else due
+        return _next_event(self.cycles, self.window_from, self.settings.every)
 
     def _picks(self) -> tuple[int, int]:
         return sum(c[1] + c[2] for c in self._counts.values()), sum(c[2] for c in self._counts.values())
@@ -311,7 +286,6 @@ class Diagnostics:
         (``icarus_lang/checkpoint.py``): a run restored from it reports what the run never stopped reports."""
         if self._pending:
             self._resolve()
-        version, internal, gauss = self._random.getstate()
         points = []
         for point, state in self._points.items():
             reservoir = state.reservoir
@@ -323,7 +297,7 @@ class Diagnostics:
         sites = list(self._counts)
         base = None if self._window_base is None else {
             "met": [self._window_base[0][p] for p in self._points], "counts": [self._window_base[1][s] for s in sites]}
-        return {"random": [version, list(internal), gauss], "start": self.start, "cycles": self.cycles,
+        return {"random": random_state(self._random), "start": self.start, "cycles": self.cycles,
                 "window_from": self.window_from, "due": self._due, "points": points,
                 "counts": [self._counts[site] for site in sites], "window_base": base,
                 "curve": [list(dataclasses.astuple(row)) for row in self._curve],
@@ -337,50 +311,61 @@ class Diagnostics:
         saved = state["points"]
         if [(p.plan, [s.key for s in st.sites]) for p, st in points] != [(d["plan"], d["options"]) for d in saved]:
             raise ValueError("the diagnostics are of other choice points")
-        version, internal, gauss = state["random"]
-        random_state = (_whole(version), tuple(_whole(i) for i in internal), None if gauss is None else _number(gauss))
-        random.Random().setstate(random_state)  # checked on a stream of its own first
+        stream = checked_random_state(state["random"])
         functions = self.learner.functions
         restored = []
         for (point, st), data in zip(points, saved):
             sample = []
-            for item in _list(data["sample"]):
+            for item in listed(data["sample"]):
                 options = []
-                for index, key, x in _list(item["options"]):
-                    if not 0 <= _whole(index) < len(st.sites):
+                for index, key, x in listed(item["options"]):
+                    if not 0 <= whole(index) < len(st.sites):
                         raise ValueError(f"{point.plan}: option {index} of {len(st.sites)}")
-                    if key is not None and (key not in functions or len(_list(x)) != functions[key].width):
+                    if key is not None and (key not in functions or len(listed(x)) != functions[key].width):
                         raise ValueError(f"{point.plan}: a situation valued by a function the learner has not")
-                    options.append((index, key, [_number(v) for v in _list(x)]))
+                    options.append((index, key, [number(v) for v in listed(x)]))
                 situation = _Situation(options)
-                situation.last = _whole(item["last"], -1)
+                situation.last = whole(item["last"], -1)
+                if situation.last >= len(st.sites):
+                    raise ValueError(f"{point.plan}: a greedy option {situation.last} of {len(st.sites)}")
                 sample.append(situation)
-            if len(sample) > st.reservoir.size:
-                raise ValueError(f"{point.plan}: a sample larger than {st.reservoir.size}")
-            w = None if data["w"] is None else _number(data["w"])
-            if w is None and len(sample) == st.reservoir.size:
-                raise ValueError(f"{point.plan}: a full sample without its weight")
-            restored.append((_whole(data["met"]), data["evaluated"] is True, _whole(data["seen"]), _whole(data["due"]),
-                             w, sample))
+            met, seen, due = whole(data["met"]), whole(data["seen"]), whole(data["due"])
+            # Every situation met is offered to the sample until it is full, and the next one it takes lies ahead.
+            if len(sample) != min(met, st.reservoir.size) or not seen <= met < due:
+                raise ValueError(f"{point.plan}: a sample of {len(sample)} after {met} met, seen {seen}, due {due}")
+            w = None if data["w"] is None else number(data["w"])
+            # A full sample's weight falls about as size / situations met: below 1e-300 it could not be reached,
+            # and the skip to the next situation taken would overflow.
+            if (w is None) == (len(sample) == st.reservoir.size) or w is not None and not 1e-300 <= w < 1:
+                raise ValueError(f"{point.plan}: a weight {w} for a sample of {len(sample)} "
+                                 "(a full one's lies in [1e-300, 1))")
+            restored.append((met, data["evaluated"] is True, seen, due, w, sample))
         sites = list(self._counts)
-        counts = [[_whole(c) for c in _list(row)] for row in _list(state["counts"])]
+        counts = [[whole(c) for c in listed(row)] for row in listed(state["counts"])]
         if len(counts) != len(sites) or any(len(row) != 3 for row in counts):
             raise ValueError("the choice counts are of other options")
         base = state["window_base"]
         window_base = None if base is None else (
-            {p: _whole(m) for (p, _), m in zip(points, _list(base["met"]), strict=True)},
-            {s: [_whole(c) for c in _list(row)] for s, row in zip(sites, _list(base["counts"]), strict=True)})
+            {p: whole(m) for (p, _), m in zip(points, listed(base["met"]), strict=True)},
+            {s: [whole(c) for c in listed(row)] for s, row in zip(sites, listed(base["counts"]), strict=True)})
         if window_base is not None and any(len(row) != 3 for row in window_base[1].values()):
             raise ValueError("the window's choice counts are of other options")
-        curve = [CurveRow(_whole(c), _whole(n), _maybe(r), _maybe(e), _whole(k), _whole(x))
-                 for c, n, r, e, k, x in _list(state["curve"])]
-        flips = [FlipRow(_whole(c), _text(p), _whole(n), _whole(f), _whole(w)) for c, p, n, f, w in _list(state["flips"])]
-        rewards = [_maybe(r) for r in _list(state["rewards"])]
-        errors = [_number(e) for e in _list(state["errors"])]
-        picks, exploring = _list(state["bin_base"])
-        numbers = [_whole(state[key]) for key in ("start", "cycles", "window_from", "due")]
+        curve = [CurveRow(whole(c), whole(n), maybe_number(r), maybe_number(e), whole(k), whole(x))
+                 for c, n, r, e, k, x in listed(state["curve"])]
+        flips = [FlipRow(whole(c), text(p), whole(n), whole(f), whole(w)) for c, p, n, f, w in listed(state["flips"])]
+        rewards = [maybe_number(r) for r in listed(state["rewards"])]
+        errors = [number(e) for e in listed(state["errors"])]
+        picks, exploring = listed(state["bin_base"])
+        numbers = [whole(state[key]) for key in ("start", "cycles", "window_from", "due")]
+        _, cycles, window_from, due = numbers
+        every = self.settings.every
+        if due != _next_event(cycles, window_from, every) or (window_base is None) != (window_from > cycles):
+            raise ValueError(f"the diagnostics' next event at cycle {due} or their window's counts do not fit "
+                             f"cycle {cycles} of a window from {window_from}")
+        if len(rewards) != cycles % every or len(errors) > len(rewards):
+            raise ValueError(f"{len(rewards)} rewards and {len(errors)} errors in a bin of {cycles % every} cycles")
         # Checked whole: now take it.
-        self._random.setstate(random_state)
+        self._random.setstate(stream)
         for (_, st), (met, evaluated, seen, due, w, sample) in zip(points, restored):
             st.met, st.evaluated = met, evaluated
             reservoir = st.reservoir
@@ -391,7 +376,7 @@ class Diagnostics:
         self._window_base = window_base
         self.start, self.cycles, self.window_from, self._due = numbers
         self._curve, self._flips, self._rewards, self._errors = curve, flips, rewards, errors
-        self._bin_base = (_whole(picks), _whole(exploring))
+        self._bin_base = (whole(picks), whole(exploring))
 
     # -- the report -------------------------------------------------------------------------------
 

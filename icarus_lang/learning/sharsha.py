@@ -39,6 +39,7 @@ from ..errors import IcarusError
 from ..runtime import Action, Frame
 from ..sequential import total
 from .running import RunningMoments
+from .saved_state import checked_random_state, random_state
 from .settings import SharshaSettings
 from .values import Encoder, Encoding, ValueFunction, bin_edges
 
@@ -382,18 +383,16 @@ class Learner:
         Between cycles the encoder's cache is empty; the values offered at the
         last choices are for display only.
         """
-        version, internal, gauss = self.random.getstate()
         previous = None if self._previous is None else [
             {"function": e.vf.key, "raw": list(e.raw), "x": None if e.x is None else list(e.x)} for e in self._previous]
-        return {"random": [version, list(internal), gauss], "cycle": self.cycle, "scale": self._scale,
+        return {"random": random_state(self.random), "cycle": self.cycle, "scale": self._scale,
                 "accumulator": self._accumulator, "previous": previous,
                 "average_reward": self.rewards.state(), "mean_square_td": self.td_squares.state(),
                 "functions": {key: vf.state() for key, vf in self.functions.items()}}
 
     def restore(self, state: dict) -> None:
         """Continue exactly from :meth:`state` (same settings and program)."""
-        version, internal, gauss = state["random"]
-        self.random.setstate((int(version), tuple(int(i) for i in internal), None if gauss is None else float(gauss)))
+        self.random.setstate(checked_random_state(state["random"]))
         self.cycle, self._scale, self._accumulator = int(state["cycle"]), float(state["scale"]), float(state["accumulator"])
         self.rewards.restore(state.get("average_reward", (0.0, 0.0)))
         self.td_squares.restore(state.get("mean_square_td", (0.0, 0.0)))
