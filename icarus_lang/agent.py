@@ -25,11 +25,12 @@ from .choice import FirstChooser
 from .errors import ConfigError
 from .interpreter import Decision, Interpreter
 from .learning import Divergence, Learner, SharshaSettings
+from .learning.saved_state import listed, maybe_number, number, text, whole
 from .learning.values import ValueFunction
 from .models import Model, file_sha256, load_model, plan_path, save_model
 from .parser import parse_file
 from .rewards import RewardTable, load_reward, reward_table
-from .world import World
+from .world import World, keeps_state
 
 EXPLORATION_SEED = 7919  # the learner's random stream is seeded apart from the world's
 PROGRESS_EVERY = 500  # cycles between two calls of a progress function
@@ -97,6 +98,25 @@ class Tally:
                 self.returns.append(self._return)
             self._return = 0.0
 
+    def state(self) -> dict:
+        """What it has recorded, as JSON values (a checkpoint's, ``agent_checkpoint.py``)."""
+        return {"cycles": self.cycles, "episodes": self.episodes, "sums": dict(self.sums), "actions": dict(self.actions),
+                "reward_sum": self.reward_sum, "rewarded": self.rewarded, "returns": list(self.returns),
+                "return": self._return}
+
+    def restore(self, state: dict) -> None:
+        """Go on from :meth:`state` (of a tally of the same features); ValueError if it does not fit, before any
+        change."""
+        sums = {name: number(value) for name, value in state["sums"].items()}
+        if sums.keys() != self.sums.keys():
+            raise ValueError(f"a tally of the features {sorted(sums)}, not {sorted(self.sums)}")
+        actions = {text(name): whole(count) for name, count in state["actions"].items()}
+        returns = [number(r) for r in listed(state["returns"])]
+        cycles, episodes, rewarded = whole(state["cycles"]), whole(state["episodes"]), whole(state["rewarded"])
+        reward_sum, pending = number(state["reward_sum"]), maybe_number(state["return"])
+        self.cycles, self.episodes, self.sums, self.actions = cycles, episodes, sums, actions
+        self.reward_sum, self.rewarded, self.returns, self._return = reward_sum, rewarded, returns, pending
+
     def summary(self) -> dict[str, float | int | None]:
         n = max(self.cycles, 1)
         summary: dict[str, float | int | None] = {"cycles": self.cycles, "episodes": self.episodes}
@@ -158,13 +178,9 @@ class Agent:
         if settings.state_features:  # the reward's conditions, as this agent last measured them
             names = tuple(name for name in self.reward_table.weights if name in self.world.conditions)
             state = {"state": names, "read_state": lambda: [self.features[name] for name in names]}
-        # A world that defines episode_over (its class, or assigned to the world) can end an episode:
-        # its rewards are not centred.
-        continuing = getattr(self.world.episode_over, "__func__", None) is World.episode_over
-        if not continuing:  # so that the model saved records the centring applied: none
-            settings = replace(settings, reward_centering=0.0)
+        settings = applied_settings(settings, self.world)
         return Learner(settings, seed=self.seed + EXPLORATION_SEED, functions=functions if functions is not None else {},
-                       cycle=cycle, continuing=continuing, **state)
+                       cycle=cycle, continuing=is_continuing(self.world), **state)
 
     # -- the loop -------------------------------------------------------------------------
 
@@ -222,6 +238,41 @@ class Agent:
     def run(self, cycles: int, progress: Callable[[int, int], None] | None = None) -> Summary:
         """The same loop as :meth:`train`, named for evaluating a :meth:`greedy` copy."""
         return self.train(cycles, progress)
+
+    # -- checkpoints ----------------------------------------------------------------------
+
+    def state(self) -> dict:
+        """Everything this agent's future depends on between two cycles, as JSON values: the interpreter's,
+        the learner's, the diagnostics' and the world's own (``World.state()``, which a world may define:
+        docs/worlds.md, "Checkpoints"). A new agent of the same program, world, reward, settings and seed,
+        given it by :meth:`restore`, goes on as this one would, bit for bit."""
+        if not keeps_state(self.world):
+            raise ValueError(f"{type(self.world).__name__} defines no state() and restore(): its state cannot be kept")
+        return {"cycle": self.cycle, "reward": self.reward, "reward_sum": self.reward_sum, "episodes": self.episodes,
+                "episode_return": self.episode_return, "returns": list(self.returns),
+                "features": dict(self.features), "world": self.world.state(), "interpreter": self.interpreter.state(),
+                "learner": None if self.learner is None else self.learner.state(),
+                "diagnostics": None if self.diagnostics is None else self.diagnostics.state()}
+
+    def restore(self, state: dict, diagnostics: bool = True) -> None:
+        """Go on from :meth:`state`; ``diagnostics``: the recorded diagnostics' too (those being recorded
+        already, with the settings and window of the saved ones). ValueError (KeyError, TypeError) if it does
+        not fit."""
+        if (state["learner"] is None) != (self.learner is None):
+            raise ValueError("a checkpoint of an agent that " + ("learns" if self.learner is None else "learns nothing"))
+        features = {name: number(value) for name, value in state["features"].items()}
+        if features.keys() != self.features.keys():
+            raise ValueError(f"the features {sorted(features)}, not the world's {sorted(self.features)}")
+        numbers = (whole(state["cycle"]), maybe_number(state["reward"]), number(state["reward_sum"]),
+                   whole(state["episodes"]), number(state["episode_return"]), [number(r) for r in listed(state["returns"])])
+        if self.learner is not None:
+            self.learner.restore(state["learner"])
+        if diagnostics and self.diagnostics is not None:  # checked against the learner's functions: after it
+            self.diagnostics.restore(state["diagnostics"])
+        self.interpreter.restore(state["interpreter"])
+        self.world.restore(state["world"])
+        self.cycle, self.reward, self.reward_sum, self.episodes, self.episode_return, self.returns = numbers
+        self.features = features
 
     def record_diagnostics(self, settings=None, window_from: int = 0):
         """From now on record what the learner met and chose, and its learning curve
@@ -309,6 +360,18 @@ class Agent:
                               f"{model.plan_sha256[:12]}...) than {agent.plan_file} (sha256 {agent.plan_sha256[:12]}...); "
                               "its values belong to that plan")
         return agent
+
+
+def is_continuing(world: World) -> bool:
+    """Whether ``world`` runs on without episodes: one that defines episode_over (its class, or assigned to the
+    world) can end an episode."""
+    return getattr(world.episode_over, "__func__", None) is World.episode_over
+
+
+def applied_settings(settings: SharshaSettings, world: World) -> SharshaSettings:
+    """The learner settings an agent in ``world`` learns by, as its model records them: rewards are not centred
+    where episodes end."""
+    return settings if is_continuing(world) else replace(settings, reward_centering=0.0)
 
 
 def _program(program, world: World, top: str | None) -> tuple[str, str, CheckedProgram]:

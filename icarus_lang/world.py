@@ -251,6 +251,12 @@ class World:
         """Start a new episode (after :meth:`episode_over`). By default nothing."""
 
 
+def keeps_state(world: World) -> bool:
+    """Whether ``world`` defines ``state()`` and ``restore(state)``, so that a training run in it can be continued
+    exactly from a checkpoint (docs/worlds.md, "Checkpoints")."""
+    return callable(getattr(world, "state", None)) and callable(getattr(world, "restore", None))
+
+
 def _icarus_name(function: Callable) -> str:
     return function.__name__.replace("_", "-")
 

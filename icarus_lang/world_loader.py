@@ -90,9 +90,9 @@ def load_world(spec: str, seed: int | None = None) -> World:
         if error.name == where.split(".")[0] or error.name == where:
             raise ConfigError("--world", "", f"no module named {where} (from the current folder or the installed "
                                              "packages); give a file as path/to/file.py:factory") from None
-        raise ConfigError("--world", "", f"importing {where} failed: {_failure(error)}") from None
+        raise ConfigError("--world", "", f"importing {where} failed: {user_failure(error)}") from None
     except Exception as error:  # the user's code: its own error, where it happened, without our frames
-        raise ConfigError("--world", "", f"importing {where} failed: {_failure(error)}") from None
+        raise ConfigError("--world", "", f"importing {where} failed: {user_failure(error)}") from None
     factory = getattr(module, name, None)
     if factory is None:
         known = sorted(k for k, v in vars(module).items() if callable(v) and not k.startswith("_"))
@@ -112,14 +112,14 @@ def load_world(spec: str, seed: int | None = None) -> World:
     except IcarusError:
         raise
     except Exception as error:
-        raise ConfigError("--world", "", f"{where}:{name}() failed: {_failure(error)}") from None
+        raise ConfigError("--world", "", f"{where}:{name}() failed: {user_failure(error)}") from None
     if not isinstance(world, World):
         raise ConfigError("--world", "", f"{where}:{name}() returned {type(world).__name__}, not an icarus_lang.World "
                                          "(make one with icarus_lang.World() or a subclass of it)")
     return world
 
 
-def _failure(error: BaseException) -> str:
+def user_failure(error: BaseException) -> str:
     """An exception of the user's code as one line: its type, message and the line of theirs it came from."""
     text = f"{type(error).__name__}: {error}"
     if isinstance(error, SyntaxError):

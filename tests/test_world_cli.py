@@ -91,7 +91,9 @@ def test_train_in_a_users_world_saves_a_model_diagnostics_and_reports_behaviour(
     assert 0.6 < data["metrics"]["action:pump"] and data["metrics"]["episodes"] == 34  # ending at cycles 4,020, 4,080, ... 6,000
     for suffix in (".choices.csv", ".curve.csv", ".flips.csv", ".diagnostics.png"):
         assert (folder / "models" / f"thrifty-seed0{suffix}").is_file()
-    assert not (folder / "models" / "thrifty-seed0.state.json").exists()  # no checkpoint of a user world's state
+    # The room keeps its state (state() and restore()): the run's checkpoint is beside the model
+    saved = json.loads((folder / "models" / "thrifty-seed0.state.json").read_text())
+    assert saved["format"] == "icarus-agent-checkpoint" and saved["cycles"] == 6000
 
 
 def test_run_with_the_model_prefers_the_pump_that_the_untrained_skill_never_takes(trained, tmp_path):
@@ -136,13 +138,13 @@ def test_a_users_world_model_without_value_functions_says_it_chooses_as_the_firs
     assert full.returncode == 0 and "holds no value functions" not in full.stderr, full.stderr
 
 
-def test_resume_trains_a_models_values_on_in_a_new_run(trained, tmp_path):
+def test_resume_trains_a_models_values_on(trained, tmp_path):
     _, model, _ = trained
     out = tmp_path / "more.json"
     result = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "6500", "--resume",
                     str(model), "--out", str(out), "--config", LEARNER, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert "no checkpoint of its state" in result.stderr and json.loads(out.read_text())["cycles"] == 6500
+    assert "new run" not in result.stderr and json.loads(out.read_text())["cycles"] == 6500  # it goes on exactly
     # Its diagnostics go on from the model's: training counts add up over both runs, the curve goes on
     from icarus_lang.learning.diagnostics_report import rows_by_point
     from icarus_lang.models import load_diagnostics

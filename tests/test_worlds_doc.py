@@ -34,3 +34,10 @@ def test_the_agent_example_prints_what_the_page_shows(tmp_path):
 def test_the_command_lines_name_files_that_exist():
     for path in re.findall(r"(examples/room/[\w.]+)", DOC):
         assert (ROOT / path).is_file(), path
+
+
+def test_the_rooms_state_methods_are_the_examples():
+    """The page's state() and restore() are those of examples/room/room.py, line for line."""
+    shown = block_after("<!-- room-state -->", "python")
+    source = (ROOT / "examples" / "room" / "room.py").read_text(encoding="utf-8")
+    assert "\n".join("    " + line if line else "" for line in shown.splitlines()) in source

@@ -36,3 +36,14 @@ class Room(icarus_lang.World):
 
     def reset(self):
         self.temperature, self.used, self.minute = self.random.uniform(10, 16), 0.0, 0
+
+    # With these two, `icarus train --world` checkpoints the run and `--resume` continues it exactly.
+    def state(self):  # everything the room's future depends on, as JSON values
+        version, internal, gauss = self.random.getstate()
+        return {"random": [version, list(internal), gauss], "temperature": self.temperature, "used": self.used,
+                "minute": self.minute}
+
+    def restore(self, state):
+        version, internal, gauss = state["random"]
+        self.random.setstate((version, tuple(internal), gauss))
+        self.temperature, self.used, self.minute = state["temperature"], state["used"], state["minute"]

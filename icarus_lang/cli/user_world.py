@@ -4,13 +4,15 @@ The agent loop is the library's (``icarus_lang/agent.py``); models, progress, th
 coefficients table and the training diagnostics are the freeway's. What
 differs: the behaviour table is the world-independent :class:`~icarus_lang.agent.Tally`
 (each action's share, each reward feature's mean, reward per cycle and per
-episode) instead of the freeway's metrics, and there are no checkpoints of
-the world's state (a user world has no ``state()``), so ``--resume``
-continues a model's values in a new run of the world.
+episode) instead of the freeway's metrics, and the run is checkpointed for
+exact resume only if the world keeps its state (``state()`` and
+``restore()``: ``agent_checkpoint.py``); otherwise ``--resume`` continues a
+model's values in a new run of the world.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -159,10 +161,11 @@ def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: i
     console.print(behaviour(tally, f"{file.name} in {label}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
 
 
-def resume(file: Path, resume_file: str | None, settings, iterations: int, window: int, where: str):
+def resume(file: Path, resume_file: str | None, settings, iterations: int, window: int, where: str | None):
     """The model resumed (or None) and what training starts from: (values, cycles trained, learner settings).
 
-    A world without a checkpoint of its state continues only the values; ``where`` says where they train on.
+    A world without a checkpoint of its state continues only the values; ``where`` says where they train on
+    (None: the caller says it).
     """
     from icarus_lang.models import load_model
 
@@ -170,7 +173,8 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
     if resume_file:
         resumed = load_model(resume_file, file)
         functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
-        warn(f"{resume_file}'s values train on in {where} (a user world has no checkpoint of its state)")
+        if where is not None:
+            warn(f"{resume_file}'s values train on in {where} (a user world has no checkpoint of its state)")
         warn_if_empty(functions, resume_file)
         warn_rebinned(functions, learner, resume_file)
     if start >= iterations:
@@ -181,56 +185,122 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
 
 
 def start_training(agent, settings, where: str, iterations: int, start: int, window: int, out: Path,
-                   resume_file: str | None) -> tuple[int, int, Callable]:
+                   resume_file: str | None, trained: int | None = None) -> tuple[int, int, Callable]:
     """What ``icarus train`` does in any world once its agent is built: say what the settings and the program
-    need said, and record the diagnostics over the window, continuing a resumed model's. Returns (cycles to
-    train, window, what each save does to the report: ``training_loop.continuing_diagnostics``)."""
+    need said, and record the diagnostics over the window, continuing a resumed model's. Returns (the run's
+    cycles, window, what each save does to the report: ``training_loop.continuing_diagnostics``).
+
+    ``start``: the model's cycles the run began from; ``trained``: the cycles trained by now, when an exact
+    resume continues the run (the agent's own cycles from ``start``), else ``start``."""
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
 
     if "reward_centering" in settings.learner_keys and settings.learner.reward_centering and not agent.learner.continuing:
         warn(f"{settings.file}: reward_centering is not applied: {where} ends episodes, and there rewards are "
              "learned as they are (docs/worlds.md)")
     print_warnings(agent.program)
+    trained = start if trained is None else trained
     cycles = iterations - start
     window = min(window, cycles)
-    agent.record_diagnostics(DiagnosticsSettings(), cycles - window)
+    agent.record_diagnostics(DiagnosticsSettings(), cycles - window - agent.cycle)  # counted from now
     warn_replacing(out, resume_file)
-    return cycles, window, continuing_diagnostics(resume_file, start, iterations - window + 1, agent.report())
+    return cycles, window, continuing_diagnostics(resume_file, trained, iterations - window + 1, agent.report())
+
+
+def _resumed_window(saved: dict, cycles: int, window: int) -> tuple[int, bool]:
+    """The window of a run continued from its checkpoint to ``cycles`` of its own (``--window`` if given, else the
+    checkpoint's), and whether the behaviour the checkpoint recorded is in it. A window that starts neither where
+    the checkpoint's did nor after its cycle is cut to start there: the checkpoint kept only its window's sums."""
+    given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
+    window = min(window if given else saved["window"], cycles)
+    window_from, kept = cycles - window, saved["cycles"]
+    if window_from == saved["window_from"]:
+        return window, True
+    if window_from < kept:
+        warn(f"a window of {window:,} cycles would start at cycle {window_from + 1:,} of the run, but {saved['file']} "
+             f"kept the behaviour of its window only as sums: the behaviour reported covers the {cycles - kept:,} "
+             "cycles trained from now on")
+        window = cycles - kept
+    return window, False
+
+
+def _restorable(saved: dict, window_from: int) -> bool:
+    """Whether the checkpoint's diagnostics go on as the run's: counted from its first cycle (a run begun from a
+    model joins its diagnostics to those beside the model instead), with the same window."""
+    diagnostics = saved["agent"].get("diagnostics")
+    return (isinstance(diagnostics, dict) and diagnostics.get("start") == 0 and saved["start"] == 0
+            and diagnostics.get("window_from") == window_from)
 
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
           against: str | None = None) -> None:
-    from icarus_lang.agent import Agent
+    from icarus_lang import agent_checkpoint
+    from icarus_lang.agent import Agent, applied_settings
+    from icarus_lang.checkpoint import remove_leftovers
+    from icarus_lang.errors import ConfigError
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
+    from icarus_lang.world import keeps_state
     from icarus_lang.world_loader import load_world
 
     settings = load_settings(config, ("learner",))
     world = load_world(world_spec, seed)
     reward = load_reward(reward_file, world.reward_features)
     out = model_path(out_file, resume_file, reward_file, seed)
-    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
-                                                  f"a new run of {world_spec}, not as one uninterrupted run")
+    remove_leftovers(out)
+    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, window, None)
+    tally = new_tally(world)
+    keeps = keeps_state(world) and all(callable(getattr(tally, name, None)) for name in ("state", "restore"))
+    identity = agent_checkpoint.identity(file, reward.weights, applied_settings(learner, world), seed,
+                                         world_spec) if keeps else None
+    saved, why_not = agent_checkpoint.load(resume_file, identity) if keeps and resume_file else (None, None)
+    if resume_file and saved is None:
+        why = f"{why_not}: " if why_not else ""
+        keeps_none = "" if keeps else f" ({world_spec} keeps no state: docs/worlds.md, \"Checkpoints\")"
+        warn(f"{why}{resume_file}'s values train on in a new run of {world_spec}, not as one uninterrupted "
+             f"run{keeps_none}")
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
         warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
+    asked = window
+    if saved is not None:  # the run goes on from its checkpoint: from where it began, with what it recorded
+        start, functions = saved["start"], None
+        window, recorded = _resumed_window(saved, iterations - start, window)
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     policies = checked(against, [agent.program])
+    if saved is not None:
+        agent_checkpoint.restore(agent, tally, saved, diagnostics=False)
+        if not recorded:
+            tally = new_tally(world)  # its window starts after the checkpoint: nothing recorded yet is in it
+    trained = start + agent.cycle
     cycles, window, continuing = start_training(agent, settings, world_spec, iterations, start, window, out,
-                                                resume_file)
-    tally = new_tally(world)
+                                                resume_file, trained)
+    if saved is not None and _restorable(saved, cycles - window):
+        agent_checkpoint.restore_diagnostics(agent, saved)
+        continuing = continuing_diagnostics(None, trained, iterations - window + 1, agent.report())
     described = {"factory": world_spec, "seed": seed}
+    where = agent_checkpoint.Where(start, 0, asked, cycles - window)
 
     def title() -> str:
         return f"{reward.name} in {world_spec}, seed {seed}: {agent.learner.cycle:,} cycles"
 
     def save(picture: bool = False):
         model = agent.model(described, tally.summary())
+        failed = None
+        if keeps:  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
+            try:
+                agent_checkpoint.save(agent, tally, identity, dataclasses.replace(where, cycles=agent.cycle), out)
+            except ConfigError as error:  # the world's state() failed: the model is saved all the same
+                failed = error
         save_model(model, out)
         report = continuing(agent.report())
         save_diagnostics(report, out, diagnostics_picture(report, title()) if picture else None)
+        if failed is not None:
+            raise failed
         return model, report, title()
+
+    if keeps:  # a world whose state cannot be saved is said before the first cycle, not at the first checkpoint
+        agent_checkpoint.written(agent, tally, identity, dataclasses.replace(where, cycles=agent.cycle))
 
     def step() -> float | None:
         done = agent.step()
@@ -238,9 +308,9 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
             tally.record(done)
         return done.reward
 
-    model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=start, iterations=iterations,
+    model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=trained, iterations=iterations,
                                            label=reward.name, save=save, checkpoint=checkpoint, out=out,
-                                           resume_says="train its values on")
+                                           resume_says="continue the run" if keeps else "train its values on")
     console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
     print_diagnostics_report(report, min_met)

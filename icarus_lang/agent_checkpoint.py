@@ -1,0 +1,114 @@
+"""Checkpoints of a training run in a world of one's own (``icarus train --world``), for exact resume.
+
+A world that defines ``state()`` and ``restore(state)`` (docs/worlds.md,
+"Checkpoints") lets ``icarus train`` keep the whole run beside its model,
+as ``NAME.state.json`` (the freeway's are ``checkpoint.py``'s, another
+format): the agent (``Agent.state``: interpreter, learner, diagnostics and
+the world's own state) and the behaviour recorded over the window. A run
+resumed from it, with the same plan, reward, learner settings, seed and
+world, goes on as the run never stopped. Nothing is pickled: the world's
+state is JSON, written by ``repr`` of its floats and read back exactly.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from .checkpoint import differences, state_path
+from .config import as_json
+from .errors import ConfigError
+from .models import file_sha256, read_versioned_json, write_atomically
+from .world_loader import user_failure
+
+FORMAT, VERSION = "icarus-agent-checkpoint", 1
+
+
+def identity(plan_file: str | Path, weights: dict[str, float], learner, seed: int, world: str) -> dict:
+    """What makes two training runs in a world the same run: a checkpoint continues only the run it came from."""
+    return {"plan_sha256": file_sha256(plan_file), "reward": dict(weights), "seed": seed, "world": world,
+            "learner": as_json(learner)}
+
+
+@dataclass(frozen=True)
+class Where:
+    """Where a run stands in its cycles: what a checkpoint records beside the agent's state."""
+
+    start: int  #: the model's cycles the run began from (0: a run from scratch)
+    cycles: int  #: the run's own cycles so far, ``start`` not counted
+    window: int  #: the window asked for (``--window``): a resume without one takes it
+    window_from: int  #: the run's own cycle after which the window it records begins
+
+
+def capture(agent, tally, current: dict, where: Where) -> dict:
+    """The checkpoint of ``agent`` (its world keeps its state) between two cycles, with ``tally``, the behaviour
+    recorded over the window; ``current``: the run's :func:`identity`."""
+    try:
+        state = agent.state()
+    except Exception as error:  # the world's state() is the user's code
+        raise ConfigError("--world", "state", f"the world's state() failed: {user_failure(error)}") from None
+    return {"format": FORMAT, "version": VERSION, "identity": current, "start": where.start, "cycles": where.cycles,
+            "window": where.window, "window_from": where.window_from, "agent": state, "tally": tally.state()}
+
+
+def written(agent, tally, current: dict, where: Where) -> str:
+    """The checkpoint as the JSON text :func:`save` writes; a ConfigError if the world's state() fails or returns
+    what JSON cannot hold (``icarus train`` asks this before the first cycle, so that it says so at once)."""
+    data = capture(agent, tally, current, where)
+    try:
+        return json.dumps(data, allow_nan=False, separators=(",", ":"))
+    except (TypeError, ValueError) as error:
+        raise ConfigError("--world", "state", f"the world's state() returned what JSON cannot hold: {error}") from None
+
+
+def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> None:
+    """Write the checkpoint beside the model at ``model_path``, atomically: a kill mid-write leaves the previous one."""
+    write_atomically(state_path(model_path), written(agent, tally, current, where))
+
+
+def load(model_path: str | Path, current: dict) -> tuple[dict | None, str | None]:
+    """The checkpoint beside the model at ``model_path`` if it is of this run (identity ``current``), else None,
+    with why not (None if there is none at all). A ConfigError if it is not a checkpoint of this kind."""
+    path = state_path(model_path)
+    if not path.exists():
+        return None, f"no checkpoint {path} beside the model"
+    data = read_versioned_json(path, "training checkpoint", FORMAT, (VERSION,))
+    file = str(path)
+    for key, kind in (("identity", dict), ("agent", dict), ("tally", dict), ("start", int), ("cycles", int),
+                      ("window", int), ("window_from", int)):
+        if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
+            raise ConfigError(file, key, f"expected {'a table' if kind is dict else 'a whole number'}")
+    data["file"] = file
+    changed = differences(data, current)
+    if changed:
+        listed = "; ".join(changed[:4]) + ("; ..." if len(changed) > 4 else "")
+        return None, f"this run's settings differ from the checkpoint's ({listed})"
+    return data, None
+
+
+def restore(agent, tally, data: dict, diagnostics: bool) -> None:
+    """Put a freshly built ``agent`` and ``tally`` into the checkpoint ``data``'s state; ``diagnostics``: the
+    diagnostics' too. A ConfigError naming the checkpoint if it does not fit them."""
+    file = data["file"]
+    try:
+        agent.restore(data["agent"], diagnostics)
+        tally.restore(data["tally"])
+    except ConfigError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
+        raise ConfigError(file, "agent", f"malformed training checkpoint: {error}") from None
+    except Exception as error:  # the world's restore() is the user's code
+        raise ConfigError(file, "agent.world", f"the world's restore() failed: {user_failure(error)}") from None
+
+
+def restore_diagnostics(agent, data: dict) -> None:
+    """Go on with the checkpoint's diagnostics, which count from the run's first cycle, in those ``agent`` records
+    now (of the same settings and window); a ConfigError if they do not fit."""
+    saved = data["agent"]["diagnostics"]
+    try:
+        if saved["cycles"] != data["cycles"]:
+            raise ValueError(f"diagnostics of {saved['cycles']!r} cycles in a run of {data['cycles']!r}")
+        agent.diagnostics.restore(saved)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
+        raise ConfigError(data["file"], "agent.diagnostics", f"malformed training checkpoint: {error}") from None

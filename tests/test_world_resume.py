@@ -1,0 +1,158 @@
+"""Exact resume in a world of one's own: a world that defines ``state()`` and ``restore()`` (the room example)
+lets ``icarus train --world`` checkpoint the whole run, and ``--resume`` continue it as the run never stopped.
+
+Each resumed run is compared, file for file, with the same command run once without a stop.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+from test_cli import ROOT, icarus, icarus_command
+
+from icarus_lang.checkpoint import state_path
+from icarus_lang.models import load_diagnostics
+
+ROOM = ROOT / "examples" / "room"
+PLAN, WORLD = str(ROOM / "thermostat.icarus"), f"{ROOM / 'room.py'}:Room"
+TRAIN = ["train", PLAN, "--world", WORLD, "--reward", str(ROOM / "thrifty.toml"), "--config", str(ROOM / "learner.toml"),
+         "--seed", "4"]
+# The room without its state() and restore(): a world that keeps no state.
+STATELESS = (f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
+             "class Plain(Room):\n    state = restore = None\n")
+
+
+def behaviour(out: str) -> list[str]:
+    """The tables printed, without the lines that say where the model went or how fast it trained."""
+    return [line for line in out.splitlines() if line.startswith(("│", "┃")) or "behaviour over" in line]
+
+
+def test_ctrl_c_in_a_world_that_keeps_state_resumes_to_the_run_never_stopped(tmp_path):
+    command = [*TRAIN, "--iterations", "80000", "--window", "30000", "--checkpoint", "5000"]
+    whole = icarus(*command, "--out", str(tmp_path / "whole.json"), cwd=tmp_path)
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "stopped.json"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    process = subprocess.Popen([icarus_command(), *command, "--out", str(out)], cwd=tmp_path, env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not state_path(out).exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)  # until the training loop is under way
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err, err
+    assert "rerun with --resume" in err and "to continue the run" in err
+    reached = json.loads(out.read_text())["cycles"]
+    assert json.loads(state_path(out).read_text())["cycles"] == reached and 0 < reached < 80000
+    resumed = icarus(*command, "--resume", str(out), cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "new run" not in resumed.stderr and "warning: this run" not in resumed.stderr
+    # The model (values and the window's behaviour), the checkpoint, the diagnostics and the tables printed
+    assert json.loads(out.read_text()) == json.loads((tmp_path / "whole.json").read_text())
+    assert json.loads(state_path(out).read_text()) == json.loads(state_path(tmp_path / "whole.json").read_text())
+    assert load_diagnostics(out) == load_diagnostics(tmp_path / "whole.json")
+    assert behaviour(resumed.stdout) == behaviour(whole.stdout) and "behaviour over the last 30,000" in resumed.stdout
+
+
+def test_a_finished_run_trained_on_is_the_longer_run(tmp_path):
+    """Trained to 2,000 cycles and on to 3,000, the window of 500 wholly after the first run's end: the model and
+    the behaviour are those of one 3,000-cycle run; its diagnostics, joined, count every choice once."""
+    whole = icarus(*TRAIN, "--iterations", "3000", "--window", "500", "--out", str(tmp_path / "whole.json"),
+                   cwd=tmp_path)
+    first = icarus(*TRAIN, "--iterations", "2000", "--window", "500", "--out", str(tmp_path / "part.json"),
+                   cwd=tmp_path)
+    more = icarus(*TRAIN, "--iterations", "3000", "--resume", str(tmp_path / "part.json"), cwd=tmp_path)
+    assert whole.returncode == first.returncode == more.returncode == 0, whole.stderr + first.stderr + more.stderr
+    assert json.loads((tmp_path / "part.json").read_text()) == json.loads((tmp_path / "whole.json").read_text())
+    assert behaviour(more.stdout) == behaviour(whole.stdout)
+    assert load_diagnostics(tmp_path / "part.json").choices == load_diagnostics(tmp_path / "whole.json").choices
+
+
+def test_a_window_the_checkpoint_did_not_record_is_cut_to_what_it_can_cover(tmp_path):
+    part = tmp_path / "part.json"
+    assert icarus(*TRAIN, "--iterations", "2000", "--window", "1000", "--out", str(part), cwd=tmp_path).returncode == 0
+    more = icarus(*TRAIN, "--iterations", "2500", "--resume", str(part), cwd=tmp_path)
+    assert more.returncode == 0, more.stderr
+    assert "a window of 1,000 cycles would start at cycle 1,501" in " ".join(more.stderr.split())
+    assert "behaviour over the last 500 cycles" in more.stdout
+    assert json.loads(part.read_text())["cycles"] == 2500
+
+
+def test_a_world_that_keeps_no_state_trains_the_values_on_in_a_new_run(tmp_path):
+    (tmp_path / "plain.py").write_text(STATELESS)
+    command = [*TRAIN[:3], "plain.py:Plain", *TRAIN[4:], "--window", "500"]
+    model = tmp_path / "plain.json"
+    assert icarus(*command, "--iterations", "1000", "--out", str(model), cwd=tmp_path).returncode == 0
+    assert not state_path(model).exists()
+    more = icarus(*command, "--iterations", "1500", "--resume", str(model), cwd=tmp_path)
+    assert more.returncode == 0, more.stderr
+    said = " ".join(more.stderr.split())
+    assert "plain.json's values train on in a new run of plain.py:Plain, not as one uninterrupted run" in said
+    assert "keeps no state" in said and not state_path(model).exists()
+
+
+def test_a_checkpoint_of_other_settings_or_a_damaged_one_is_said(tmp_path):
+    model = tmp_path / "m.json"
+    assert icarus(*TRAIN, "--iterations", "1000", "--window", "500", "--out", str(model), cwd=tmp_path).returncode == 0
+    other = icarus(*TRAIN[:-1], "5", "--iterations", "1500", "--resume", str(model), "--out", str(tmp_path / "o.json"),
+                   cwd=tmp_path)
+    assert other.returncode == 0 and "seed: 5 (checkpoint: 4)" in other.stderr and "new run" in other.stderr
+    saved = json.loads(state_path(model).read_text())
+    for damage, says in ((lambda s: s["agent"]["world"].pop("minute"), "malformed training checkpoint: 'minute'"),
+                         (lambda s: s["agent"]["learner"].update(cycle="late"), "malformed training checkpoint"),
+                         (lambda s: s["tally"].update(cycles=-1), "malformed training checkpoint"),
+                         (lambda s: s.update(window_from="x"), "window_from: expected a whole number")):
+        state = json.loads(json.dumps(saved))
+        damage(state)
+        state_path(model).write_text(json.dumps(state))
+        result = icarus(*TRAIN, "--iterations", "1500", "--resume", str(model), "--out", str(tmp_path / "d.json"),
+                        cwd=tmp_path)
+        assert result.returncode == 1 and says in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_a_world_whose_state_json_cannot_hold_is_a_clear_error(tmp_path):
+    (tmp_path / "odd.py").write_text(f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
+                                     "class Odd(Room):\n    def state(self):\n        return {1, 2}\n")
+    result = icarus(*TRAIN[:3], "odd.py:Odd", *TRAIN[4:], "--iterations", "600", "--out", str(tmp_path / "m.json"),
+                    cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert "the world's state() returned what JSON cannot hold" in result.stderr, result.stderr
+    assert "training thrifty" not in result.stderr  # said before the first cycle
+
+
+def test_an_agents_state_restored_in_a_new_agent_goes_on_as_the_agent_would(monkeypatch):
+    """In Python: Agent.state() at cycle 1,234 of 3,000, through JSON, restored in a new agent of the same
+    program, world, reward and seed: the same model, rewards, episode returns and diagnostics at the end."""
+    from icarus_lang.agent import Agent, Tally
+
+    monkeypatch.syspath_prepend(str(ROOM))
+    from room import Room
+
+    def agent(world=None):
+        made = Agent(PLAN, world or Room(seed=2), reward=str(ROOM / "cosy.toml"), seed=2)
+        made.record_diagnostics(None, 1000)
+        return made
+
+    whole = agent()
+    whole.train(3000)
+    half = agent()
+    half.train(1234)
+    rest = agent()
+    rest.restore(json.loads(json.dumps(half.state())))
+    rest.train(3000 - 1234)
+    assert rest.model().to_json() == whole.model().to_json() and rest.report() == whole.report()
+    assert (rest.reward_sum, rest.returns, rest.cycle) == (whole.reward_sum, whole.returns, 3000)
+
+    class Plain(Room):
+        state = restore = None
+
+    with pytest.raises(ValueError, match="Plain defines no state"):
+        agent(Plain(seed=2)).state()
+    tally = Tally(Room().reward_features)
+    with pytest.raises(ValueError, match="a tally of the features"):
+        tally.restore({**tally.state(), "sums": {"warmth": 0.0}})
