@@ -26,7 +26,15 @@ from pathlib import Path
 from .agent import Agent, Step, Summary
 from .check import CheckedProgram, check
 from .choice import Candidate, ChoicePoint, Chooser, FirstChooser, OptionSite
-from .errors import ConfigError, Diagnostic, IcarusCheckError, IcarusError, IcarusRuntimeError, IcarusSyntaxError
+from .errors import (
+    ConfigError,
+    Diagnostic,
+    IcarusCheckError,
+    IcarusError,
+    IcarusRuntimeError,
+    IcarusSyntaxError,
+    WorldError,
+)
 from .interpreter import UNBOUND, Action, Decision, Frame, Interpreter
 from .learning import SharshaSettings
 from .parser import parse, parse_file
@@ -54,5 +62,5 @@ __all__ = [
     "Action", "Agent", "Candidate", "CheckedProgram", "ChoicePoint", "Chooser", "ConfigError", "Decision", "Diagnostic",
     "FirstChooser", "Frame", "IcarusCheckError", "IcarusError", "IcarusRuntimeError", "IcarusSyntaxError",
     "Interpreter", "OptionSite", "RewardTable", "SharshaSettings", "Step", "Summary", "UNBOUND", "Vocabulary",
-    "World", "check", "load", "loads", "parse", "parse_file",
+    "World", "WorldError", "check", "load", "loads", "parse", "parse_file",
 ]

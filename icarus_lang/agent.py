@@ -22,7 +22,7 @@ from pathlib import Path
 
 from .check import CheckedProgram, check
 from .choice import FirstChooser
-from .errors import ConfigError
+from .errors import ConfigError, IcarusError, WorldError
 from .interpreter import Decision, Interpreter
 from .learning import Divergence, Learner, SharshaSettings
 from .learning.saved_state import listed, maybe_number, number, text, whole
@@ -191,9 +191,14 @@ class Agent:
         if learner is not None:
             learner.observe(decision.stack, self.reward)
         world = self.world
-        world.execute(decision.action)
-        world.advance()
-        features = self.features = world.feature_values()
+        try:
+            world.execute(decision.action)
+            world.advance()
+            features = self.features = world.feature_values()
+        except IcarusError:
+            raise
+        except Exception as error:  # the world's own code
+            raise _world_failed(error, self.cycle + 1) from error
         reward = None
         if self.reward_table is not None:
             reward = self.reward_table.reward(features)
@@ -203,9 +208,14 @@ class Agent:
         self.cycle += 1
         if self.diagnostics is not None:
             self.diagnostics.end_cycle(reward)
-        over = world.episode_over()
-        if over:
-            self._end_episode(reward)
+        try:
+            over = world.episode_over()
+            if over:
+                self._end_episode(reward)
+        except IcarusError:
+            raise
+        except Exception as error:
+            raise _world_failed(error, self.cycle) from error
         return Step(self.cycle, decision, features, reward, over)
 
     def _end_episode(self, reward: float | None) -> None:
@@ -360,6 +370,12 @@ class Agent:
                               f"{model.plan_sha256[:12]}...) than {agent.plan_file} (sha256 {agent.plan_sha256[:12]}...); "
                               "its values belong to that plan")
         return agent
+
+
+def _world_failed(error: Exception, cycle: int) -> WorldError:
+    from .world_loader import user_failure
+
+    return WorldError(f"the world failed in cycle {cycle:,}: {user_failure(error)}")
 
 
 def is_continuing(world: World) -> bool:

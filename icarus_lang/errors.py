@@ -135,6 +135,11 @@ class IcarusRuntimeError(IcarusError):
         super().__init__(f"{where}in plan {plan}: {message}{trail}")
 
 
+class WorldError(IcarusError):
+    """The world's own code failed during a cycle (an action, ``advance``, a reward feature, ``episode_over``,
+    ``reset``): names the cycle, the exception and the line of the world's file it came from."""
+
+
 class ConfigError(IcarusError):
     """A bad reward, model, vocabulary or settings file: names the file and the key."""
 

@@ -194,3 +194,16 @@ def test_a_module_of_the_users_named_sumo_is_still_a_world_of_theirs(tmp_path):
     (tmp_path / "p.icarus").write_text("Top ()\n  :means [ noop() ]\n")
     result = icarus("check", "p.icarus", "--world", "sumo:factory", cwd=tmp_path)
     assert result.returncode == 0 and "ok p.icarus" in result.stdout, result.stderr
+
+
+def test_a_world_that_fails_mid_run_is_a_clear_error_and_keeps_the_last_checkpoint(tmp_path):
+    (tmp_path / "bad.py").write_text(f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
+                                     "class Bad(Room):\n    def advance(self):\n        if self.minute == 30:\n"
+                                     "            raise RuntimeError('boom')\n        super().advance()\n")
+    model = tmp_path / "b.json"
+    result = icarus("train", PLAN, "--world", "bad.py:Bad", "--reward", THRIFTY, "--iterations", "600",
+                    "--checkpoint", "20", "--out", str(model), cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
+    assert ("training stopped at cycle 30: the world failed in cycle 31: RuntimeError: boom (at bad.py:9); "
+            "the model saved at cycle 20 is kept") in " ".join(result.stderr.split())
+    assert json.loads(model.read_text())["cycles"] == 20

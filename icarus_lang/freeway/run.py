@@ -74,16 +74,17 @@ class Drive(Agent):
 
     # -- checkpoints ------------------------------------------------------------------
 
-    def state(self) -> dict:
-        """The counters and the recorded history, as JSON values (``icarus_lang/checkpoint.py``)."""
+    def loop_state(self) -> dict:
+        """The loop's counters and the recorded history, as JSON values: the part of a freeway checkpoint
+        (``icarus_lang/checkpoint.py``) that is the drive's own; ``Training.state`` holds the rest."""
         records = list(self.history or ())
         history = {"actions": [r[0] for r in records], "lanes": [r[2] for r in records],
                    "following": [r[3] for r in records],
                    "features": {name: [r[1][name] for r in records] for name in RECORDED_FEATURES}}
         return {"cycle": self.cycle, "reward": self.reward, "reward_sum": self.reward_sum, "history": history}
 
-    def restore(self, state: dict) -> None:
-        """Continue from :meth:`state`: the metrics are those of the cycles from ``record_from`` on,
+    def restore_loop(self, state: dict) -> None:
+        """Continue from :meth:`loop_state`: the metrics are those of the cycles from ``record_from`` on,
         replayed from the history in the order they were recorded."""
         self.cycle, self.reward_sum = int(state["cycle"]), float(state["reward_sum"])
         self.reward = None if state["reward"] is None else float(state["reward"])

@@ -97,7 +97,7 @@ class Training:
         (``icarus_lang/checkpoint.py``) besides the identity of the run."""
         state = {"cycles": self.cycle, "planned": self.cycles, "window": self.requested_window,
                  "world": self.world.state(), "interpreter": self.drive.interpreter.state(),
-                 "learner": self.learner.state(), "drive": self.drive.state()}
+                 "learner": self.learner.state(), "drive": self.drive.loop_state()}
         if self.diagnostics is not None:
             state["diagnostics"] = {"settings": dataclasses.asdict(self.diagnostics.settings),
                                     **self.diagnostics.state()}
@@ -106,10 +106,10 @@ class Training:
     def restore(self, state: dict) -> None:
         """Put this freshly built run into the state of a checkpoint of a run of the same identity."""
         file = state.get("file", "checkpoint")
-        for part, holder in (("world", self.world), ("interpreter", self.drive.interpreter),
-                             ("learner", self.learner), ("drive", self.drive)):
+        for part, restore in (("world", self.world.restore), ("interpreter", self.drive.interpreter.restore),
+                              ("learner", self.learner.restore), ("drive", self.drive.restore_loop)):
             try:
-                holder.restore(state[part])
+                restore(state[part])
             except _MALFORMED as error:
                 raise ConfigError(file, part, f"malformed training checkpoint: {error}") from None
 
