@@ -240,3 +240,70 @@ def test_a_mutated_checkpoints_diagnostics_are_a_config_error_or_go_on(saved_che
         run.step()
     save_diagnostics(run.report(), scratch / "m.json")
     load_diagnostics(scratch / "m.json")
+
+
+@pytest.fixture(scope="module")
+def saved_world_checkpoint(tmp_path_factory):
+    """A room run's checkpoint (a world of one's own that keeps its state), 700 cycles in."""
+    import json
+    import sys
+
+    from test_cli import ROOT
+
+    from icarus_lang import agent_checkpoint
+    from icarus_lang.agent import Agent, Tally
+
+    room = ROOT / "examples" / "room"
+    sys.path.insert(0, str(room))
+    from room import Room
+
+    plan, reward = room / "thermostat.icarus", room / "cosy.toml"
+
+    def fresh():
+        agent = Agent(plan, Room(seed=3), reward=reward, seed=3)
+        agent.record_diagnostics(None, 500)
+        return agent, Tally(agent.world.reward_features)
+
+    agent, tally = fresh()
+    for _ in range(700):
+        tally.record(agent.step())
+    identity = agent_checkpoint.identity(plan, agent.reward_table.weights, agent.learner.settings, 3, "room")
+    where = agent_checkpoint.Where(0, agent.cycle, 2000, 500)
+    return fresh, identity, json.loads(agent_checkpoint.written(agent, tally, identity, where))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_a_mutated_world_checkpoint_is_a_clear_error_or_goes_on(saved_world_checkpoint, scratch, data):
+    # Any value of a user world's checkpoint replaced by any JSON value: reading it says it is of another run,
+    # or it is a ConfigError, or the run goes on, through an evaluation of the diagnostics' flip sample, where
+    # the world's own code may fail (a WorldError) or the values diverge; nothing but IcarusErrors escape.
+    import copy
+    import json
+
+    from icarus_lang import agent_checkpoint
+    from icarus_lang.checkpoint import state_path
+    from icarus_lang.errors import IcarusError
+
+    fresh, identity, saved = saved_world_checkpoint
+    state = copy.deepcopy(saved)
+    path = data.draw(st.sampled_from([p for p in _paths(state) if p]))
+    *parent, last = path
+    node = state
+    for key in parent:
+        node = node[key]
+    node[last] = data.draw(JSON_VALUES)
+    model = scratch / "m.json"
+    state_path(model).write_text(json.dumps(state))
+    agent, tally = fresh()
+    try:
+        found, _ = agent_checkpoint.load(model, identity)
+        if found is None:
+            return
+        agent_checkpoint.restore(agent, tally, found, diagnostics=True)
+        for _ in range(400):
+            tally.record(agent.step())
+        agent.report()
+        tally.summary()
+    except IcarusError:
+        return
