@@ -142,6 +142,15 @@ def _paths(node, prefix=()):
         yield from _paths(child, (*prefix, key))
 
 
+def _mutate(data, root) -> None:
+    """Replace one value anywhere under ``root`` (a table or list, changed in place) by any JSON value."""
+    *parent, last = data.draw(st.sampled_from([p for p in _paths(root) if p]))
+    node = root
+    for key in parent:
+        node = node[key]
+    node[last] = data.draw(JSON_VALUES)
+
+
 @SETTINGS
 @given(data=st.data())
 def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch, data):
@@ -156,12 +165,7 @@ def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch,
     from icarus_lang.models import load_model, plan_path
 
     model = copy.deepcopy(saved_model)
-    path = data.draw(st.sampled_from([p for p in _paths(model) if p]))
-    *parent, last = path
-    node = model
-    for key in parent:
-        node = node[key]
-    node[last] = data.draw(JSON_VALUES)
+    _mutate(data, model)
     file = scratch / "mutated.json"
     file.write_text(json.dumps(model))
     try:
@@ -226,12 +230,7 @@ def test_a_mutated_checkpoints_diagnostics_are_a_config_error_or_go_on(saved_che
 
     training, state = saved_checkpoint
     state = copy.deepcopy(state)
-    path = data.draw(st.sampled_from([p for p in _paths(state["diagnostics"]) if p]))
-    *parent, last = path
-    node = state["diagnostics"]
-    for key in parent:
-        node = node[key]
-    node[last] = data.draw(JSON_VALUES)
+    _mutate(data, state["diagnostics"])
     try:
         run = training(state)
     except ConfigError:
@@ -287,12 +286,7 @@ def test_a_mutated_world_checkpoint_is_a_clear_error_or_goes_on(saved_world_chec
 
     fresh, identity, saved = saved_world_checkpoint
     state = copy.deepcopy(saved)
-    path = data.draw(st.sampled_from([p for p in _paths(state) if p]))
-    *parent, last = path
-    node = state
-    for key in parent:
-        node = node[key]
-    node[last] = data.draw(JSON_VALUES)
+    _mutate(data, state)
     model = scratch / "m.json"
     state_path(model).write_text(json.dumps(state))
     agent, tally = fresh()
