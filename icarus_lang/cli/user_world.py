@@ -207,11 +207,10 @@ def start_training(agent, settings, where: str, iterations: int, start: int, win
 
 
 def _resumed_window(saved: dict, cycles: int, window: int) -> tuple[int, bool]:
-    """The window of a run continued from its checkpoint to ``cycles`` of its own (``--window`` if given, else the
-    checkpoint's), and whether the behaviour the checkpoint recorded is in it. A window that starts neither where
-    the checkpoint's did nor after its cycle is cut to start there: the checkpoint kept only its window's sums."""
-    given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
-    window = min(window if given else saved["window"], cycles)
+    """The window of a run continued from its checkpoint to ``cycles`` of its own (``window``: asked for), and
+    whether the behaviour the checkpoint recorded is in it. A window that starts neither where the checkpoint's
+    did nor after its cycle is cut to start there: the checkpoint kept only its window's sums."""
+    window = min(window, cycles)
     window_from, kept = cycles - window, saved["cycles"]
     if window_from == saved["window_from"]:
         return window, True
@@ -262,10 +261,11 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
              f"run{keeps_none}")
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
         warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
-    asked = window
+    given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
+    asked = window if saved is None or given else saved["window"]  # without --window, the checkpoint's
     if saved is not None:  # the run goes on from its checkpoint: from where it began, with what it recorded
         start, functions = saved["start"], None
-        window, recorded = _resumed_window(saved, iterations - start, window)
+        window, recorded = _resumed_window(saved, iterations - start, asked)
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     policies = checked(against, [agent.program])
     if saved is not None:
