@@ -26,7 +26,11 @@ FORMAT, VERSION = "icarus-agent-checkpoint", 1
 
 
 def identity(plan_file: str | Path, weights: dict[str, float], learner, seed: int, world: str) -> dict:
-    """What makes two training runs in a world the same run: a checkpoint continues only the run it came from."""
+    """What makes two training runs in a world the same run: a checkpoint continues only the run it came from.
+    A ``--world`` of a file is named by its absolute path, so that the same file given another way is the same."""
+    where, _, factory = world.rpartition(":")
+    if where.endswith(".py"):
+        world = f"{Path(where).resolve()}:{factory}"
     return {"plan_sha256": file_sha256(plan_file), "reward": dict(weights), "seed": seed, "world": world,
             "learner": as_json(learner)}
 
@@ -50,6 +54,22 @@ def capture(agent, tally, current: dict, where: Where) -> dict:
         raise ConfigError("--world", "state", f"the world's state() failed: {user_failure(error)}") from None
     return {"format": FORMAT, "version": VERSION, "identity": current, "start": where.start, "cycles": where.cycles,
             "window": where.window, "window_from": where.window_from, "agent": state, "tally": tally.state()}
+
+
+def check_world_state(agent) -> None:
+    """What ``icarus train`` asks before the first cycle: that the world's state() works and comes back from JSON
+    as it was (a tuple comes back a list, a number key a string: restore() would be given something else)."""
+    try:
+        state = agent.world.state()
+        again = json.loads(json.dumps(state, allow_nan=False))
+    except (TypeError, ValueError) as error:
+        raise ConfigError("--world", "state", f"the world's state() returned what JSON cannot hold: {error}") from None
+    except Exception as error:  # the user's code
+        raise ConfigError("--world", "state", f"the world's state() failed: {user_failure(error)}") from None
+    if again != state or type(again) is not type(state):
+        raise ConfigError("--world", "state", "the world's state() returned values that JSON gives back otherwise "
+                                              "(tuples come back as lists, number keys as strings); return lists, "
+                                              "string keys and plain numbers")
 
 
 def written(agent, tally, current: dict, where: Where) -> str:
@@ -79,6 +99,18 @@ def load(model_path: str | Path, current: dict) -> tuple[dict | None, str | None
                       ("window", int), ("window_from", int)):
         if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
             raise ConfigError(file, key, f"expected {'a table' if kind is dict else 'a whole number'}")
+    for key, least in (("start", 0), ("cycles", 0), ("window", 1), ("window_from", 0)):
+        if data[key] < least:
+            raise ConfigError(file, key, f"expected a whole number of at least {least}, not {data[key]}")
+    # The counts of one run between two cycles agree: the agent's, the learner's (the model's cycles on) and the
+    # window's (no more cycles recorded than run since the window began).
+    agent, cycles = data["agent"], data["cycles"]
+    learner = agent.get("learner")
+    tally = data["tally"].get("cycles")
+    if (agent.get("cycle") != cycles or not isinstance(learner, dict) or learner.get("cycle") != data["start"] + cycles
+            or type(tally) is not int or not 0 <= tally <= max(0, cycles - data["window_from"])):
+        raise ConfigError(file, "cycles", f"malformed training checkpoint: the agent's, the learner's and the window's "
+                                          f"cycles do not agree with the run's {cycles}")
     data["file"] = file
     changed = differences(data, current)
     if changed:

@@ -49,7 +49,8 @@ def test_ctrl_c_in_a_world_that_keeps_state_resumes_to_the_run_never_stopped(tmp
     assert "rerun with --resume" in err and "to continue the run" in err
     reached = json.loads(out.read_text())["cycles"]
     assert json.loads(state_path(out).read_text())["cycles"] == reached and 0 < reached < 80000
-    resumed = icarus(*command, "--resume", str(out), cwd=tmp_path)
+    # Without --window: the checkpoint's, which the run's last checkpoint records again
+    resumed = icarus(*[a for a in command if a not in ("--window", "30000")], "--resume", str(out), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     assert "new run" not in resumed.stderr and "warning: this run" not in resumed.stderr
     # The model (values and the window's behaviour), the checkpoint, the diagnostics and the tables printed
@@ -156,3 +157,59 @@ def test_an_agents_state_restored_in_a_new_agent_goes_on_as_the_agent_would(monk
     tally = Tally(Room().reward_features)
     with pytest.raises(ValueError, match="a tally of the features"):
         tally.restore({**tally.state(), "sums": {"warmth": 0.0}})
+
+
+def test_a_checkpoint_ahead_of_its_model_or_out_of_step_with_itself_is_refused(tmp_path):
+    """Killed between the checkpoint's write and the model's, the checkpoint is the newer: it decides how far the
+    run has come. Counts that disagree with each other are a damaged checkpoint."""
+    ahead, behind = tmp_path / "a.json", tmp_path / "b.json"
+    assert icarus(*TRAIN, "--iterations", "2000", "--out", str(ahead), cwd=tmp_path).returncode == 0
+    assert icarus(*TRAIN, "--iterations", "1000", "--out", str(behind), cwd=tmp_path).returncode == 0
+    ahead.write_text(behind.read_text())  # the model of cycle 1,000 beside the checkpoint of 2,000
+    result = icarus(*TRAIN, "--iterations", "1500", "--resume", str(ahead), cwd=tmp_path)
+    assert result.returncode == 1 and "a.state.json has trained 2,000 cycles already" in result.stderr, result.stderr
+    saved = json.loads(state_path(ahead).read_text())
+    for key, value in (("cycles", 1000), ("start", -3), ("window", 0)):
+        state_path(ahead).write_text(json.dumps({**saved, key: value}))
+        result = icarus(*TRAIN, "--iterations", "3000", "--resume", str(ahead), cwd=tmp_path)
+        assert result.returncode == 1 and "Traceback" not in result.stderr and f"a.state.json: {key}:" in result.stderr
+    assert json.loads(ahead.read_text())["cycles"] == 1000  # nothing written
+
+
+def test_a_world_state_that_fails_late_stops_the_checkpoints_and_the_run_goes_on(tmp_path):
+    (tmp_path / "late.py").write_text(
+        f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
+        "class Late(Room):\n    calls = 0\n\n    def state(self):\n        Late.calls += 1\n"
+        "        if Late.calls > 2:\n            raise OSError('disk gone')\n        return super().state()\n")
+    model = tmp_path / "m.json"
+    result = icarus(*TRAIN[:3], "late.py:Late", *TRAIN[4:], "--iterations", "3000", "--checkpoint", "1000",
+                    "--out", str(model), cwd=tmp_path)
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+    said = " ".join(result.stderr.split())
+    assert "the world's state() failed: OSError: disk gone (at late.py:12) at cycle 2,000: the run goes on" in said
+    assert json.loads(model.read_text())["cycles"] == 3000 and not state_path(model).exists()
+
+
+def test_what_the_checkpoints_need_of_a_world_is_said_before_training(tmp_path):
+    base = f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\nfrom icarus_lang.agent import Tally\n\n\n"
+    (tmp_path / "tuples.py").write_text(base + "class Tuples(Room):\n    def state(self):\n"
+                                               "        return {'minute': (self.minute,)}\n")
+    (tmp_path / "tallied.py").write_text(base + "class Counts:\n    def __init__(self):\n        self.t = Tally({})\n"
+                                                "    def __getattr__(self, name):\n        if name in ('state', 'restore'):\n"
+                                                "            raise AttributeError(name)\n        return getattr(self.t, name)\n\n\n"
+                                                "class Tallied(Room):\n    def tally(self):\n        return Counts()\n")
+    tuples = icarus(*TRAIN[:3], "tuples.py:Tuples", *TRAIN[4:], "--iterations", "500", cwd=tmp_path)
+    assert tuples.returncode == 1 and "JSON gives back otherwise (tuples come back as lists" in tuples.stderr
+    tallied = icarus(*TRAIN[:3], "tallied.py:Tallied", *TRAIN[4:], "--iterations", "500", "--out",
+                     str(tmp_path / "t.json"), cwd=tmp_path)
+    assert tallied.returncode == 0, tallied.stderr
+    assert "its tally() gives a Counts without state() and restore()" in " ".join(tallied.stderr.split())
+    assert not state_path(tmp_path / "t.json").exists()
+
+
+def test_the_same_world_file_named_another_way_is_the_same_run(tmp_path):
+    model = tmp_path / "m.json"
+    assert icarus(*TRAIN, "--iterations", "1000", "--out", str(model), cwd=tmp_path).returncode == 0
+    relative = os.path.relpath(ROOM / "room.py", tmp_path) + ":Room"
+    more = icarus(*TRAIN[:3], relative, *TRAIN[4:], "--iterations", "1500", "--resume", str(model), cwd=tmp_path)
+    assert more.returncode == 0 and "new run" not in more.stderr, more.stderr

@@ -185,13 +185,15 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
 
 
 def start_training(agent, settings, where: str, iterations: int, start: int, window: int, out: Path,
-                   resume_file: str | None, trained: int | None = None) -> tuple[int, int, Callable]:
+                   resume_file: str | None, trained: int | None = None,
+                   joined: str | None = "resume") -> tuple[int, int, Callable]:
     """What ``icarus train`` does in any world once its agent is built: say what the settings and the program
     need said, and record the diagnostics over the window, continuing a resumed model's. Returns (the run's
     cycles, window, what each save does to the report: ``training_loop.continuing_diagnostics``).
 
     ``start``: the model's cycles the run began from; ``trained``: the cycles trained by now, when an exact
-    resume continues the run (the agent's own cycles from ``start``), else ``start``."""
+    resume continues the run (the agent's own cycles from ``start``), else ``start``; ``joined``: the model whose
+    diagnostics these join (by default the one resumed; None: none, the checkpoint's go on instead)."""
     from icarus_lang.learning.diagnostics import DiagnosticsSettings
 
     if "reward_centering" in settings.learner_keys and settings.learner.reward_centering and not agent.learner.continuing:
@@ -203,7 +205,8 @@ def start_training(agent, settings, where: str, iterations: int, start: int, win
     window = min(window, cycles)
     agent.record_diagnostics(DiagnosticsSettings(), cycles - window - agent.cycle)  # counted from now
     warn_replacing(out, resume_file)
-    return cycles, window, continuing_diagnostics(resume_file, trained, iterations - window + 1, agent.report())
+    joined = resume_file if joined == "resume" else joined
+    return cycles, window, continuing_diagnostics(joined, trained, iterations - window + 1, agent.report())
 
 
 def _resumed_window(saved: dict, cycles: int, window: int) -> tuple[int, bool]:
@@ -235,7 +238,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
           against: str | None = None) -> None:
     from icarus_lang import agent_checkpoint
     from icarus_lang.agent import Agent, applied_settings
-    from icarus_lang.checkpoint import remove_leftovers
+    from icarus_lang.checkpoint import remove_leftovers, state_path
     from icarus_lang.errors import ConfigError
     from icarus_lang.models import save_diagnostics, save_model
     from icarus_lang.rewards import load_reward
@@ -250,13 +253,18 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     remove_leftovers(out)
     resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, window, None)
     tally = new_tally(world)
-    keeps = keeps_state(world) and all(callable(getattr(tally, name, None)) for name in ("state", "restore"))
+    tally_keeps = all(callable(getattr(tally, name, None)) for name in ("state", "restore"))
+    keeps = keeps_state(world) and tally_keeps
+    if keeps_state(world) and not tally_keeps:
+        warn(f"{world_spec} keeps its state, but its tally() gives a {type(tally).__name__} without state() and "
+             "restore(): the run is not checkpointed for exact resume (docs/worlds.md, \"Checkpoints\")")
     identity = agent_checkpoint.identity(file, reward.weights, applied_settings(learner, world), seed,
                                          world_spec) if keeps else None
     saved, why_not = agent_checkpoint.load(resume_file, identity) if keeps and resume_file else (None, None)
     if resume_file and saved is None:
         why = f"{why_not}: " if why_not else ""
-        keeps_none = "" if keeps else f" ({world_spec} keeps no state: docs/worlds.md, \"Checkpoints\")"
+        keeps_none = "" if keeps else f" ({world_spec if not keeps_state(world) else 'its tally'} keeps no state: " \
+                                      "docs/worlds.md, \"Checkpoints\")"
         warn(f"{why}{resume_file}'s values train on in a new run of {world_spec}, not as one uninterrupted "
              f"run{keeps_none}")
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
@@ -264,6 +272,9 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
     asked = window if saved is None or given else saved["window"]  # without --window, the checkpoint's
     if saved is not None:  # the run goes on from its checkpoint: from where it began, with what it recorded
+        if saved["start"] + saved["cycles"] >= iterations:
+            abort(f"--iterations {iterations:,}: {saved['file']} has trained {saved['start'] + saved['cycles']:,} "
+                  "cycles already; --iterations is the number of cycles to train to, theirs included")
         start, functions = saved["start"], None
         window, recorded = _resumed_window(saved, iterations - start, asked)
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
@@ -273,34 +284,38 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
         if not recorded:
             tally = new_tally(world)  # its window starts after the checkpoint: nothing recorded yet is in it
     trained = start + agent.cycle
+    # The checkpoint's diagnostics go on as the run's, or those resumed are joined to those beside the model.
+    restorable = saved is not None and _restorable(saved, iterations - start - min(window, iterations - start))
     cycles, window, continuing = start_training(agent, settings, world_spec, iterations, start, window, out,
-                                                resume_file, trained)
-    if saved is not None and _restorable(saved, cycles - window):
+                                                resume_file, trained, None if restorable else "resume")
+    if restorable:
         agent_checkpoint.restore_diagnostics(agent, saved)
-        continuing = continuing_diagnostics(None, trained, iterations - window + 1, agent.report())
     described = {"factory": world_spec, "seed": seed}
     where = agent_checkpoint.Where(start, 0, asked, cycles - window)
+    resumed_here = resume_file is not None and out.resolve() == Path(resume_file).resolve()  # a model already at out
 
     def title() -> str:
         return f"{reward.name} in {world_spec}, seed {seed}: {agent.learner.cycle:,} cycles"
 
+    checkpointed = [keeps]
+
     def save(picture: bool = False):
         model = agent.model(described, tally.summary())
-        failed = None
-        if keeps:  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
+        if checkpointed[0]:  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
             try:
                 agent_checkpoint.save(agent, tally, identity, dataclasses.replace(where, cycles=agent.cycle), out)
-            except ConfigError as error:  # the world's state() failed: the model is saved all the same
-                failed = error
+            except ConfigError as error:  # the world's state() failed late: go on without checkpoints
+                checkpointed[0] = False
+                state_path(out).unlink(missing_ok=True)  # an older one would not match the model
+                warn(f"{error} at cycle {start + agent.cycle:,}: the run goes on without checkpoints, and --resume "
+                     "will train its values on in a new run")
         save_model(model, out)
         report = continuing(agent.report())
         save_diagnostics(report, out, diagnostics_picture(report, title()) if picture else None)
-        if failed is not None:
-            raise failed
         return model, report, title()
 
     if keeps:  # a world whose state cannot be saved is said before the first cycle, not at the first checkpoint
-        agent_checkpoint.written(agent, tally, identity, dataclasses.replace(where, cycles=agent.cycle))
+        agent_checkpoint.check_world_state(agent)
 
     def step() -> float | None:
         done = agent.step()
@@ -310,6 +325,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
 
     model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=trained, iterations=iterations,
                                            label=reward.name, save=save, checkpoint=checkpoint, out=out,
+                                           resumed_here=trained if resumed_here else None,
                                            resume_says="continue the run" if keeps else "train its values on")
     console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
