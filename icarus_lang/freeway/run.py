@@ -74,6 +74,10 @@ class Drive(Agent):
 
     # -- checkpoints ------------------------------------------------------------------
 
+    def state(self) -> dict:
+        """Not this: a freeway run's whole state, its metrics' history included, is its Training's."""
+        raise TypeError("a freeway run's state is Training.state() (icarus_lang/freeway/train.py), not its Drive's")
+
     def loop_state(self) -> dict:
         """The loop's counters and the recorded history, as JSON values: the part of a freeway checkpoint
         (``icarus_lang/checkpoint.py``) that is the drive's own; ``Training.state`` holds the rest."""
