@@ -410,3 +410,14 @@ def test_resuming_with_a_window_the_first_run_did_not_count_says_what_the_diagno
     assert "will be replaced" not in result.stderr  # the model resumed is the one written
     again = icarus(*base, "--iterations", "500", "--window", "100", cwd=tmp_path)  # a new run over it
     assert again.returncode == 0 and f"{out} exists and will be replaced" in again.stderr
+
+
+def test_a_resumed_runs_exploration_warning_is_about_the_window_it_reports(tmp_path):
+    """Resumed without --window, a run reports its checkpoint's window (100 cycles): exploration ends at cycle
+    12,000, so the warning asks for 12,100 cycles, not 12,000 plus the default window's 20,000."""
+    model = tmp_path / "m.json"
+    base = ("train", str(DRIVE), "--reward", str(REWARD), "--seed", str(SEED))
+    assert icarus(*base, "--iterations", "300", "--window", "100", "--out", str(model), cwd=tmp_path).returncode == 0
+    more = icarus(*base, "--iterations", "400", "--resume", str(model), cwd=tmp_path)
+    assert more.returncode == 0 and "behaviour over the last 100 cycles" in more.stdout, more.stderr
+    assert "use at least 12,100 cycles for this window" in " ".join(more.stderr.split()), more.stderr

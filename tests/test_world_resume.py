@@ -213,3 +213,13 @@ def test_the_same_world_file_named_another_way_is_the_same_run(tmp_path):
     relative = os.path.relpath(ROOM / "room.py", tmp_path) + ":Room"
     more = icarus(*TRAIN[:3], relative, *TRAIN[4:], "--iterations", "1500", "--resume", str(model), cwd=tmp_path)
     assert more.returncode == 0 and "new run" not in more.stderr, more.stderr
+
+
+def test_a_resumed_runs_exploration_warning_is_about_the_window_it_reports(tmp_path):
+    """Exploration ends at cycle 4,000 (the room's learner.toml); resumed without --window, the run reports the
+    checkpoint's window of 500 cycles, and the warning asks for 4,500 cycles, not 4,000 plus the default's."""
+    model = tmp_path / "m.json"
+    assert icarus(*TRAIN, "--iterations", "2000", "--window", "500", "--out", str(model), cwd=tmp_path).returncode == 0
+    more = icarus(*TRAIN, "--iterations", "2500", "--resume", str(model), cwd=tmp_path)
+    assert more.returncode == 0 and "behaviour over the last 500 cycles" in more.stdout, more.stderr
+    assert "use at least 4,500 cycles for this window" in " ".join(more.stderr.split()), more.stderr

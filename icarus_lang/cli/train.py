@@ -120,10 +120,10 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
-    warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
     if state is not None:
         given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
         window = checkpoints.resumed_window(state, iterations, window if given else None)
+    warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     policies = checked(against, [training.drive.interpreter.program])

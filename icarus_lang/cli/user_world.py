@@ -161,11 +161,12 @@ def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: i
     console.print(behaviour(tally, f"{file.name} in {label}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
 
 
-def resume(file: Path, resume_file: str | None, settings, iterations: int, window: int, where: str | None):
+def resume(file: Path, resume_file: str | None, settings, iterations: int, window: int | None, where: str | None):
     """The model resumed (or None) and what training starts from: (values, cycles trained, learner settings).
 
     A world without a checkpoint of its state continues only the values; ``where`` says where they train on
-    (None: the caller says it).
+    (None: the caller says it). ``window``: the window the exploration warning is about (None: the caller warns,
+    once it knows the window).
     """
     from icarus_lang.models import load_model
 
@@ -180,7 +181,8 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
-    warn_exploration(learner, iterations, window)
+    if window is not None:
+        warn_exploration(learner, iterations, window)
     return resumed, (functions, start, learner)
 
 
@@ -251,7 +253,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     reward = load_reward(reward_file, world.reward_features)
     out = model_path(out_file, resume_file, reward_file, seed)
     remove_leftovers(out)
-    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, window, None)
+    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, None, None)
     tally = new_tally(world)
     tally_keeps = all(callable(getattr(tally, name, None)) for name in ("state", "restore"))
     keeps = keeps_state(world) and tally_keeps
@@ -277,6 +279,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
                   "cycles already; --iterations is the number of cycles to train to, theirs included")
         start, functions = saved["start"], None
         window, recorded = _resumed_window(saved, iterations - start, asked)
+    warn_exploration(learner, iterations, window)  # of the window this run reports
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     policies = checked(against, [agent.program])
     if saved is not None:
