@@ -52,22 +52,28 @@ def capture(agent, tally, current: dict, where: Where) -> dict:
         state = agent.state()
     except Exception as error:  # the world's state() is the user's code
         raise ConfigError("--world", "state", f"the world's state() failed: {user_failure(error)}") from None
-    return {"format": FORMAT, "version": VERSION, "identity": current, "start": where.start, "cycles": where.cycles,
-            "window": where.window, "window_from": where.window_from, "agent": state, "tally": tally.state()}
-
-
-def check_world_state(agent) -> None:
-    """What ``icarus train`` asks before the first cycle: that the world's state() works and comes back from JSON
-    as it was (a tuple comes back a list, a number key a string: restore() would be given something else)."""
     try:
-        state = agent.world.state()
-        again = json.loads(json.dumps(state, allow_nan=False))
-    except (TypeError, ValueError) as error:
-        raise ConfigError("--world", "state", f"the world's state() returned what JSON cannot hold: {error}") from None
-    except Exception as error:  # the user's code
-        raise ConfigError("--world", "state", f"the world's state() failed: {user_failure(error)}") from None
-    if again != state or type(again) is not type(state):
-        raise ConfigError("--world", "state", "the world's state() returned values that JSON gives back otherwise "
+        recorded = tally.state()
+    except Exception as error:  # a world's own tally() is the user's code too
+        raise ConfigError("--world", "tally", f"the tally's state() failed: {user_failure(error)}") from None
+    return {"format": FORMAT, "version": VERSION, "identity": current, "start": where.start, "cycles": where.cycles,
+            "window": where.window, "window_from": where.window_from, "agent": state, "tally": recorded}
+
+
+def check_state(agent, tally) -> None:
+    """What ``icarus train`` asks before the first cycle: that the world's state() and the tally's work and come
+    back from JSON as they were (a tuple comes back a list, a number key a string: restore() would be given
+    something else)."""
+    for name, holder, key in (("world", agent.world, "state"), ("tally", tally, "tally")):
+        try:
+            state = holder.state()
+            again = json.loads(json.dumps(state, allow_nan=False))
+        except (TypeError, ValueError) as error:
+            raise ConfigError("--world", key, f"the {name}'s state() returned what JSON cannot hold: {error}") from None
+        except Exception as error:  # the user's code
+            raise ConfigError("--world", key, f"the {name}'s state() failed: {user_failure(error)}") from None
+        if again != state or type(again) is not type(state):
+            raise ConfigError("--world", key, f"the {name}'s state() returned values that JSON gives back otherwise "
                                               "(tuples come back as lists, number keys as strings); return lists, "
                                               "string keys and plain numbers")
 
@@ -79,7 +85,8 @@ def written(agent, tally, current: dict, where: Where) -> str:
     try:
         return json.dumps(data, allow_nan=False, separators=(",", ":"))
     except (TypeError, ValueError) as error:
-        raise ConfigError("--world", "state", f"the world's state() returned what JSON cannot hold: {error}") from None
+        raise ConfigError("--world", "state", f"the state() of the world or its tally returned what JSON cannot hold: "
+                                              f"{error}") from None
 
 
 def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> None:
@@ -87,9 +94,10 @@ def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> N
     write_atomically(state_path(model_path), written(agent, tally, current, where))
 
 
-def load(model_path: str | Path, current: dict) -> tuple[dict | None, str | None]:
-    """The checkpoint beside the model at ``model_path`` if it is of this run (identity ``current``), else None,
-    with why not (None if there is none at all). A ConfigError if it is not a checkpoint of this kind."""
+def load(model_path: str | Path, current: dict, model_cycles: int = 0) -> tuple[dict | None, str | None]:
+    """The checkpoint beside the model at ``model_path`` if it is of this run (identity ``current``) and not older
+    than the model (of ``model_cycles``), else None, with why not. A ConfigError if it is not a checkpoint of this
+    kind."""
     path = state_path(model_path)
     if not path.exists():
         return None, f"no checkpoint {path} beside the model"
@@ -102,6 +110,8 @@ def load(model_path: str | Path, current: dict) -> tuple[dict | None, str | None
     for key, least in (("start", 0), ("cycles", 0), ("window", 1), ("window_from", 0)):
         if data[key] < least:
             raise ConfigError(file, key, f"expected a whole number of at least {least}, not {data[key]}")
+    if data["window_from"] > data["window"] + data["cycles"] + 10**12:  # beyond any run
+        raise ConfigError(file, "window_from", f"a window from cycle {data['window_from']:,} of a run of this size")
     # The counts of one run between two cycles agree: the agent's, the learner's (the model's cycles on) and the
     # window's (no more cycles recorded than run since the window began).
     agent, cycles = data["agent"], data["cycles"]
@@ -116,6 +126,9 @@ def load(model_path: str | Path, current: dict) -> tuple[dict | None, str | None
     if changed:
         listed = "; ".join(changed[:4]) + ("; ..." if len(changed) > 4 else "")
         return None, f"this run's settings differ from the checkpoint's ({listed})"
+    if data["start"] + data["cycles"] < model_cycles:  # left by a run before the one that saved the model
+        return None, (f"the checkpoint {path} is of cycle {data['start'] + data['cycles']:,}, older than the model's "
+                      f"{model_cycles:,}")
     return data, None
 
 

@@ -421,3 +421,15 @@ def test_a_resumed_runs_exploration_warning_is_about_the_window_it_reports(tmp_p
     more = icarus(*base, "--iterations", "400", "--resume", str(model), cwd=tmp_path)
     assert more.returncode == 0 and "behaviour over the last 100 cycles" in more.stdout, more.stderr
     assert "use at least 12,100 cycles for this window" in " ".join(more.stderr.split()), more.stderr
+
+
+def test_a_model_resumed_in_a_new_run_warns_about_exploration_in_its_own_window(tmp_path):
+    """Trained 300 cycles, then on to 400 in a new run (another seed): its window is its own 100 cycles, from
+    cycle 300, so the warning asks for 11,800 cycles (exploration ends at 12,000), not 12,400."""
+    model = tmp_path / "m.json"
+    base = ("train", str(DRIVE), "--reward", str(REWARD))
+    assert icarus(*base, "--seed", "1", "--iterations", "300", "--out", str(model), cwd=tmp_path).returncode == 0
+    more = icarus(*base, "--seed", "2", "--iterations", "400", "--resume", str(model), "--out",
+                  str(tmp_path / "n.json"), cwd=tmp_path)
+    assert more.returncode == 0 and "new run" in more.stderr, more.stderr
+    assert "use at least 11,800 cycles for this window" in " ".join(more.stderr.split()), more.stderr

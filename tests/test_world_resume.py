@@ -223,3 +223,55 @@ def test_a_resumed_runs_exploration_warning_is_about_the_window_it_reports(tmp_p
     more = icarus(*TRAIN, "--iterations", "2500", "--resume", str(model), cwd=tmp_path)
     assert more.returncode == 0 and "behaviour over the last 500 cycles" in more.stdout, more.stderr
     assert "use at least 4,500 cycles for this window" in " ".join(more.stderr.split()), more.stderr
+
+
+def test_a_checkpoint_older_than_its_model_is_not_resumed(tmp_path):
+    """A run that writes no checkpoint (its world keeps no state) removes the one beside the model it replaces;
+    a checkpoint older than the model beside it (left by an earlier run) is not continued either."""
+    (tmp_path / "plain.py").write_text(STATELESS)
+    model = tmp_path / "m.json"
+    assert icarus(*TRAIN, "--iterations", "1000", "--out", str(model), cwd=tmp_path).returncode == 0
+    older = state_path(model).read_text()
+    plain = icarus(*TRAIN[:3], "plain.py:Plain", *TRAIN[4:], "--iterations", "1500", "--resume", str(model),
+                   cwd=tmp_path)
+    assert plain.returncode == 0 and not state_path(model).exists(), plain.stderr
+    state_path(model).write_text(older)  # the checkpoint of cycle 1,000 beside the model of 1,500
+    again = icarus(*TRAIN, "--iterations", "2000", "--resume", str(model), cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert "is of cycle 1,000, older than the model's 1,500" in " ".join(again.stderr.split())
+    assert json.loads(model.read_text())["cycles"] == 2000
+
+
+def test_a_checkpoint_at_an_episodes_end_keeps_its_last_update_for_the_diagnostics(monkeypatch):
+    """The room's evenings are 60 cycles: at cycle 3,000 one has just ended, and its terminal update's TD error
+    is counted by the diagnostics in the next cycle. Saved there and restored, the learning curve is the run's."""
+    from icarus_lang.agent import Agent
+
+    monkeypatch.syspath_prepend(str(ROOM))
+    from room import Room
+
+    def agent():
+        made = Agent(PLAN, Room(seed=5), reward=str(ROOM / "thrifty.toml"), seed=5)
+        made.record_diagnostics(None, 2000)
+        return made
+
+    whole = agent()
+    whole.train(5000)
+    half = agent()
+    half.train(3000)
+    assert half.learner.td_error is not None  # the terminal update's, not yet counted
+    rest = agent()
+    rest.restore(json.loads(json.dumps(half.state())))
+    rest.train(2000)
+    assert rest.report() == whole.report()
+
+
+def test_a_tally_whose_state_fails_is_said_before_training(tmp_path):
+    (tmp_path / "bad_tally.py").write_text(
+        f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\nfrom icarus_lang.agent import Tally\n\n\n"
+        "class Broken(Tally):\n    def state(self):\n        raise RuntimeError('no')\n\n\n"
+        "class Tallied(Room):\n    def tally(self):\n        return Broken(self.reward_features)\n")
+    result = icarus(*TRAIN[:3], "bad_tally.py:Tallied", *TRAIN[4:], "--iterations", "500", cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
+    assert "the tally's state() failed: RuntimeError: no (at bad_tally.py:9)" in result.stderr
+    assert "training thrifty" not in result.stderr

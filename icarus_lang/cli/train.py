@@ -123,7 +123,8 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     if state is not None:
         given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
         window = checkpoints.resumed_window(state, iterations, window if given else None)
-    warn_exploration(learner, iterations, window)  # --iterations counts the cycles already trained
+    begun = 0 if state is not None else start  # where this run's cycles, and its window, count from
+    warn_exploration(learner, iterations - begun, window, begun)
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     policies = checked(against, [training.drive.interpreter.program])
@@ -135,7 +136,7 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     continuing = continuing_diagnostics(None if training.diagnostics_restored else resume_file, start,
                                         iterations - training.window + 1, training.report())
     print_warnings(training.drive.interpreter.program)
-    resumed_here = start if resume_file and out == Path(resume_file) else None  # a model already at out
+    resumed_here = start if resume_file and out.resolve() == Path(resume_file).resolve() else None  # one at out
 
     def title() -> str:
         return f"{reward.name}, seed {seed}, {freeway.density:g} cars/mile/lane: {training.learner.cycle:,} cycles"

@@ -262,7 +262,8 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
              "restore(): the run is not checkpointed for exact resume (docs/worlds.md, \"Checkpoints\")")
     identity = agent_checkpoint.identity(file, reward.weights, applied_settings(learner, world), seed,
                                          world_spec) if keeps else None
-    saved, why_not = agent_checkpoint.load(resume_file, identity) if keeps and resume_file else (None, None)
+    saved, why_not = agent_checkpoint.load(resume_file, identity, resumed.cycles) if keeps and resume_file \
+        else (None, None)
     if resume_file and saved is None:
         why = f"{why_not}: " if why_not else ""
         keeps_none = "" if keeps else f" ({world_spec if not keeps_state(world) else 'its tally'} keeps no state: " \
@@ -279,7 +280,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
                   "cycles already; --iterations is the number of cycles to train to, theirs included")
         start, functions = saved["start"], None
         window, recorded = _resumed_window(saved, iterations - start, asked)
-    warn_exploration(learner, iterations, window)  # of the window this run reports
+    warn_exploration(learner, iterations - start, window, start)  # of the window this run reports
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     policies = checked(against, [agent.program])
     if saved is not None:
@@ -304,7 +305,9 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
 
     def save(picture: bool = False):
         model = agent.model(described, tally.summary())
-        if checkpointed[0]:  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
+        if not checkpointed[0]:  # a checkpoint there is another run's, older than this model: not to be resumed
+            state_path(out).unlink(missing_ok=True)
+        else:  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
             try:
                 agent_checkpoint.save(agent, tally, identity, dataclasses.replace(where, cycles=agent.cycle), out)
             except ConfigError as error:  # the world's state() failed late: go on without checkpoints
@@ -318,7 +321,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
         return model, report, title()
 
     if keeps:  # a world whose state cannot be saved is said before the first cycle, not at the first checkpoint
-        agent_checkpoint.check_world_state(agent)
+        agent_checkpoint.check_state(agent, tally)
 
     def step() -> float | None:
         done = agent.step()
@@ -328,7 +331,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
 
     model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=trained, iterations=iterations,
                                            label=reward.name, save=save, checkpoint=checkpoint, out=out,
-                                           resumed_here=trained if resumed_here else None,
+                                           resumed_here=resumed.cycles if resumed_here else None,
                                            resume_says="continue the run" if keeps else "train its values on")
     console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))

@@ -39,7 +39,7 @@ from ..errors import IcarusError
 from ..runtime import Action, Frame
 from ..sequential import total
 from .running import RunningMoments
-from .saved_state import checked_random_state, random_state
+from .saved_state import checked_random_state, maybe_number, random_state
 from .settings import SharshaSettings
 from .values import Encoder, Encoding, ValueFunction, bin_edges
 
@@ -388,6 +388,7 @@ class Learner:
         return {"random": random_state(self.random), "cycle": self.cycle, "scale": self._scale,
                 "accumulator": self._accumulator, "previous": previous,
                 "average_reward": self.rewards.state(), "mean_square_td": self.td_squares.state(),
+                "td_error": self.td_error,  # an episode's terminal update, not yet counted by the diagnostics
                 "functions": {key: vf.state() for key, vf in self.functions.items()}}
 
     def restore(self, state: dict) -> None:
@@ -396,6 +397,7 @@ class Learner:
         self.cycle, self._scale, self._accumulator = int(state["cycle"]), float(state["scale"]), float(state["accumulator"])
         self.rewards.restore(state.get("average_reward", (0.0, 0.0)))
         self.td_squares.restore(state.get("mean_square_td", (0.0, 0.0)))
+        self.td_error = maybe_number(state.get("td_error"))
         functions = {}
         for key, saved in state["functions"].items():
             vf = functions[key] = ValueFunction(key, [str(name) for name in saved["names"]],
