@@ -32,6 +32,17 @@ def behaviour(out: str) -> list[str]:
     return [line for line in out.splitlines() if line.startswith(("│", "┃")) or "behaviour over" in line]
 
 
+def stopped_and_resumed(agent, cycles: int, at: int):
+    """Three agents from ``agent()``: one trained ``cycles`` cycles, one stopped at ``at``, and a new one given the
+    stopped one's state through JSON and trained on to ``cycles``."""
+    whole, half, rest = agent(), agent(), agent()
+    whole.train(cycles)
+    half.train(at)
+    rest.restore(json.loads(json.dumps(half.state())))
+    rest.train(cycles - at)
+    return whole, half, rest
+
+
 def test_ctrl_c_in_a_world_that_keeps_state_resumes_to_the_run_never_stopped(tmp_path):
     command = [*TRAIN, "--iterations", "80000", "--window", "30000", "--checkpoint", "5000"]
     whole = icarus(*command, "--out", str(tmp_path / "whole.json"), cwd=tmp_path)
@@ -139,13 +150,7 @@ def test_an_agents_state_restored_in_a_new_agent_goes_on_as_the_agent_would(monk
         made.record_diagnostics(None, 1000)
         return made
 
-    whole = agent()
-    whole.train(3000)
-    half = agent()
-    half.train(1234)
-    rest = agent()
-    rest.restore(json.loads(json.dumps(half.state())))
-    rest.train(3000 - 1234)
+    whole, half, rest = stopped_and_resumed(agent, 3000, 1234)
     assert rest.model().to_json() == whole.model().to_json() and rest.report() == whole.report()
     assert (rest.reward_sum, rest.returns, rest.cycle) == (whole.reward_sum, whole.returns, 3000)
 
@@ -255,14 +260,8 @@ def test_a_checkpoint_at_an_episodes_end_keeps_its_last_update_for_the_diagnosti
         made.record_diagnostics(None, 2000)
         return made
 
-    whole = agent()
-    whole.train(5000)
-    half = agent()
-    half.train(3000)
-    assert half.learner.td_error is not None  # the terminal update's, not yet counted
-    rest = agent()
-    rest.restore(json.loads(json.dumps(half.state())))
-    rest.train(2000)
+    whole, half, rest = stopped_and_resumed(agent, 5000, 3000)
+    assert half.learner.td_error is not None  # the terminal update's, not yet counted when it was saved
     assert rest.report() == whole.report()
 
 
