@@ -19,6 +19,8 @@ from pathlib import Path
 from .checkpoint import differences, state_path
 from .config import as_json
 from .errors import ConfigError
+from .learning.diagnostics import continues_run
+from .learning.saved_state import MALFORMED
 from .models import file_sha256, read_versioned_json, write_atomically
 from .world_loader import user_failure
 
@@ -78,20 +80,16 @@ def check_state(agent, tally) -> None:
                                               "string keys and plain numbers")
 
 
-def written(agent, tally, current: dict, where: Where) -> str:
-    """The checkpoint as the JSON text :func:`save` writes; a ConfigError if the world's state() fails or returns
-    what JSON cannot hold (``icarus train`` asks this before the first cycle, so that it says so at once)."""
+def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> None:
+    """Write the checkpoint beside the model at ``model_path``, atomically: a kill mid-write leaves the previous one.
+    A ConfigError if the state() of the world or its tally fails or returns what JSON cannot hold."""
     data = capture(agent, tally, current, where)
     try:
-        return json.dumps(data, allow_nan=False, separators=(",", ":"))
+        text = json.dumps(data, allow_nan=False, separators=(",", ":"))
     except (TypeError, ValueError) as error:
         raise ConfigError("--world", "state", f"the state() of the world or its tally returned what JSON cannot hold: "
                                               f"{error}") from None
-
-
-def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> None:
-    """Write the checkpoint beside the model at ``model_path``, atomically: a kill mid-write leaves the previous one."""
-    write_atomically(state_path(model_path), written(agent, tally, current, where))
+    write_atomically(state_path(model_path), text)
 
 
 def load(model_path: str | Path, current: dict, model_cycles: int = 0) -> tuple[dict | None, str | None]:
@@ -141,19 +139,26 @@ def restore(agent, tally, data: dict, diagnostics: bool) -> None:
         tally.restore(data["tally"])
     except ConfigError:
         raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
+    except MALFORMED as error:
         raise ConfigError(file, "agent", f"malformed training checkpoint: {error}") from None
     except Exception as error:  # the world's restore() is the user's code
         raise ConfigError(file, "agent.world", f"the world's restore() failed: {user_failure(error)}") from None
 
 
-def restore_diagnostics(agent, data: dict) -> None:
-    """Go on with the checkpoint's diagnostics, which count from the run's first cycle, in those ``agent`` records
-    now (of the same settings and window); a ConfigError if they do not fit."""
-    saved = data["agent"]["diagnostics"]
+def diagnostics_continue(data: dict, window_from: int) -> bool:
+    """Whether the checkpoint's diagnostics go on as the resumed run's (``diagnostics.continues_run``: a run from
+    scratch, its window from ``window_from``); otherwise the run's join those beside the model. A ConfigError if
+    they are malformed."""
     try:
-        if saved["cycles"] != data["cycles"]:
-            raise ValueError(f"diagnostics of {saved['cycles']!r} cycles in a run of {data['cycles']!r}")
-        agent.diagnostics.restore(saved)
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as error:
+        return continues_run(data["agent"].get("diagnostics"), window_from)
+    except MALFORMED as error:
+        raise ConfigError(data["file"], "agent.diagnostics", f"malformed training checkpoint: {error}") from None
+
+
+def restore_diagnostics(agent, data: dict) -> None:
+    """Go on with the checkpoint's diagnostics in those ``agent`` records now (of the same settings and window:
+    :func:`diagnostics_continue`); a ConfigError if they do not fit."""
+    try:
+        agent.diagnostics.restore(data["agent"]["diagnostics"], data["cycles"])
+    except MALFORMED as error:
         raise ConfigError(data["file"], "agent.diagnostics", f"malformed training checkpoint: {error}") from None

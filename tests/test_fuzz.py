@@ -268,7 +268,7 @@ def saved_world_checkpoint(tmp_path_factory):
         tally.record(agent.step())
     identity = agent_checkpoint.identity(plan, agent.reward_table.weights, agent.learner.settings, 3, "room")
     where = agent_checkpoint.Where(0, agent.cycle, 2000, 500)
-    return fresh, identity, json.loads(agent_checkpoint.written(agent, tally, identity, where))
+    return fresh, identity, json.loads(json.dumps(agent_checkpoint.capture(agent, tally, identity, where)))
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -227,14 +227,6 @@ def _resumed_window(saved: dict, cycles: int, window: int) -> tuple[int, bool]:
     return window, False
 
 
-def _restorable(saved: dict, window_from: int) -> bool:
-    """Whether the checkpoint's diagnostics go on as the run's: counted from its first cycle (a run begun from a
-    model joins its diagnostics to those beside the model instead), with the same window."""
-    diagnostics = saved["agent"].get("diagnostics")
-    return (isinstance(diagnostics, dict) and diagnostics.get("start") == 0 and saved["start"] == 0
-            and diagnostics.get("window_from") == window_from)
-
-
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
           against: str | None = None) -> None:
@@ -289,7 +281,8 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
             tally = new_tally(world)  # its window starts after the checkpoint: nothing recorded yet is in it
     trained = start + agent.cycle
     # The checkpoint's diagnostics go on as the run's, or those resumed are joined to those beside the model.
-    restorable = saved is not None and _restorable(saved, iterations - start - min(window, iterations - start))
+    restorable = saved is not None and agent_checkpoint.diagnostics_continue(
+        saved, iterations - start - min(window, iterations - start))
     cycles, window, continuing = start_training(agent, settings, world_spec, iterations, start, window, out,
                                                 resume_file, trained, None if restorable else "resume")
     if restorable:

@@ -14,7 +14,8 @@ from pathlib import Path
 from .. import load
 from ..errors import ConfigError
 from ..learning import Learner, SharshaSettings
-from ..learning.diagnostics import DiagnosticsSettings, Report
+from ..learning.diagnostics import DiagnosticsSettings, Report, continues_run
+from ..learning.saved_state import MALFORMED
 from ..models import Model, file_sha256
 from ..rewards import RewardTable
 from .features import CONDITIONS
@@ -37,9 +38,6 @@ def evaluation_learner(model: Model, world: FreewayWorld, seed: int = 0) -> Lear
     return Learner(frozen, seed=seed, functions=model.functions, cycle=model.cycles,
                    **reward_state(world, model.reward["weights"], frozen))
 
-
-# What a checkpoint's values of the wrong shape raise as they are taken: a ConfigError for the user.
-_MALFORMED = (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError)
 
 
 class Training:
@@ -110,7 +108,7 @@ class Training:
                               ("learner", self.learner.restore), ("drive", self.drive.restore_loop)):
             try:
                 restore(state[part])
-            except _MALFORMED as error:
+            except MALFORMED as error:
                 raise ConfigError(file, part, f"malformed training checkpoint: {error}") from None
 
     def _restore_diagnostics(self, state: dict) -> None:
@@ -124,15 +122,10 @@ class Training:
         try:
             if saved["settings"] != dataclasses.asdict(fresh.settings):
                 return
-            # Only diagnostics counted from the run's first cycle stand alone: those of a run that itself
-            # began from a model are joined to the model's (the caller's part). The window must begin where
-            # this run's does.
-            if saved["start"] != 0 or saved["window_from"] != self.cycles - self.window:
+            if not continues_run(saved, self.cycles - self.window):  # else the caller joins them
                 return
-            if saved["cycles"] != state["cycles"]:
-                raise ValueError(f"diagnostics of {saved['cycles']!r} cycles in a run of {state['cycles']!r}")
-            fresh.restore(saved)
-        except _MALFORMED as error:
+            fresh.restore(saved, state["cycles"])
+        except MALFORMED as error:
             raise ConfigError(state.get("file", "checkpoint"), "diagnostics",
                               f"malformed training checkpoint: {error}") from None
         self.diagnostics_restored = True

@@ -72,6 +72,13 @@ class _Reservoir:
         self.due = self.seen + 1 + int(math.log(self._uniform()) / math.log1p(-w))
 
 
+def continues_run(saved: dict | None, window_from: int) -> bool:
+    """Whether diagnostics a checkpoint holds (:meth:`Diagnostics.state`; None: none) go on as the resumed run's:
+    counted from the run's first cycle (those of a run begun from a model are joined to the model's instead),
+    with its final window from ``window_from``. KeyError or TypeError if they are malformed."""
+    return saved is not None and saved["start"] == 0 and saved["window_from"] == window_from
+
+
 def _next_event(cycles: int, window_from: int, every: int) -> int:
     """The cycle count after ``cycles`` at which the window starts or a bin of ``every`` cycles ends."""
     due = (cycles // every + 1) * every
@@ -304,9 +311,12 @@ class Diagnostics:
                 "flips": [list(dataclasses.astuple(row)) for row in self._flips],
                 "rewards": list(self._rewards), "errors": list(self._errors), "bin_base": list(self._bin_base)}
 
-    def restore(self, state: dict) -> None:
-        """Take the state :meth:`state` saved, of diagnostics of the same choice points, settings and learner;
-        ValueError (or KeyError, TypeError, IndexError) if it does not fit them, before anything is changed."""
+    def restore(self, state: dict, run_cycles: int | None = None) -> None:
+        """Take the state :meth:`state` saved, of diagnostics of the same choice points, settings and learner
+        (and, if given, of a run ``run_cycles`` in); ValueError (or KeyError, TypeError, IndexError) if it does not
+        fit them, before anything is changed."""
+        if run_cycles is not None and state["cycles"] != run_cycles:
+            raise ValueError(f"diagnostics of {state['cycles']!r} cycles in a run of {run_cycles!r}")
         points = list(self._points.items())
         saved = state["points"]
         if [(p.plan, [s.key for s in st.sites]) for p, st in points] != [(d["plan"], d["options"]) for d in saved]:

@@ -9,6 +9,9 @@ from __future__ import annotations
 import math
 import random
 
+# What values of the wrong shape in a checkpoint raise as they are taken: the callers make them a ConfigError.
+MALFORMED = (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError)
+
 
 def whole(value, least: int = 0) -> int:
     """A whole number of at least ``least`` (JSON: an int, not a bool)."""
