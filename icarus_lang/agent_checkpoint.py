@@ -75,9 +75,12 @@ def check_state(agent, tally) -> None:
         except Exception as error:  # the user's code
             raise ConfigError("--world", key, f"the {name}'s state() failed: {user_failure(error)}") from None
         if again != state or type(again) is not type(state):
-            raise ConfigError("--world", key, f"the {name}'s state() returned values that JSON gives back otherwise "
-                                              "(tuples come back as lists, number keys as strings); return lists, "
-                                              "string keys and plain numbers")
+            raise ConfigError("--world", key, f"the {name}'s state() {LOSSY}")
+
+
+# Python's == tells a list from a tuple and 1 from "1" as keys: what a state() gives and what restore() would get.
+LOSSY = ("returned values that JSON gives back otherwise (tuples come back as lists, number keys as strings); "
+         "return lists, string keys and plain numbers")
 
 
 def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> None:
@@ -89,6 +92,8 @@ def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> N
     except (TypeError, ValueError) as error:
         raise ConfigError("--world", "state", f"the state() of the world or its tally returned what JSON cannot hold: "
                                               f"{error}") from None
+    if json.loads(text) != data:  # checked before the first cycle too, but a state() may change what it returns
+        raise ConfigError("--world", "state", f"the state() of the world or its tally {LOSSY}")
     write_atomically(state_path(model_path), text)
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from .config import as_json, build_checked
 from .errors import ConfigError
+from .learning.saved_state import MALFORMED
 from .learning.settings import SharshaSettings
 from .learning.values import ValueFunction
 
@@ -183,7 +184,7 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
         model = Model(plan["file"], plan["sha256"], learner, functions, data.get("reward", {}),
                       data.get("world", {}), data.get("seed", 0), data.get("cycles", 0),
                       data.get("metrics", {}))
-    except (KeyError, TypeError, ValueError, OverflowError, AttributeError) as error:
+    except MALFORMED as error:
         raise ConfigError(file, "", f"malformed model: {error}") from None
     if data["version"] == 1 and plan_file is not None:
         model.functions = _structural_keys(model, plan_file, file)

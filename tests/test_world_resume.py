@@ -195,6 +195,22 @@ def test_a_world_state_that_fails_late_stops_the_checkpoints_and_the_run_goes_on
     assert json.loads(model.read_text())["cycles"] == 3000 and not state_path(model).exists()
 
 
+def test_a_world_state_that_turns_lossy_late_stops_the_checkpoints_too(tmp_path):
+    """Checked before the first cycle, a state() may still return a tuple later: restore() would get a list."""
+    (tmp_path / "drift.py").write_text(
+        f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
+        "class Drift(Room):\n    calls = 0\n\n    def state(self):\n        Drift.calls += 1\n"
+        "        state = super().state()\n        return {**state, 'late': (1, 2)} if Drift.calls > 2 else state\n")
+    model = tmp_path / "m.json"
+    result = icarus(*TRAIN[:3], "drift.py:Drift", *TRAIN[4:], "--iterations", "3000", "--checkpoint", "1000",
+                    "--out", str(model), cwd=tmp_path)
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+    said = " ".join(result.stderr.split())
+    assert "JSON gives back otherwise (tuples come back as lists, number keys as strings)" in said, said
+    assert "at cycle 2,000: the run goes on without checkpoints" in said
+    assert json.loads(model.read_text())["cycles"] == 3000 and not state_path(model).exists()
+
+
 def test_what_the_checkpoints_need_of_a_world_is_said_before_training(tmp_path):
     base = f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\nfrom icarus_lang.agent import Tally\n\n\n"
     (tmp_path / "tuples.py").write_text(base + "class Tuples(Room):\n    def state(self):\n"
