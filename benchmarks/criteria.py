@@ -1,7 +1,9 @@
 """Issue 10's criteria for experiment folders, read from their claims.json as the README's table of
 every fresh set reads them: the paper's cells in which the trained policy beats every fixed policy,
 the drivers (per density) that do so in at least 9 seeds of 10, single-run identification, the
-claims that hold (with separate intervals), road rage against the reckless teenager, collisions.
+claims that hold (with separate intervals), road rage against the reckless teenager, collisions; and
+the cells and drivers again with a tie counted as not losing (the issue counts it as not beating: the safe
+driver earns its table's best, 0, where the first applicable option does too).
 
 Run:  python benchmarks/criteria.py results/A [results/B ...] [--markdown]
 """
@@ -37,6 +39,10 @@ def criteria(report: dict) -> dict:
     return {
         "cells": sum(c["beats_all"] for c in paper), "cells_of": sum(c["seeds"] for c in paper),
         "drivers_nine": sum(c["beats_all"] >= 0.9 * c["seeds"] for c in paper), "drivers": len(paper),
+        # A tie counted as not losing (the safe driver's 0, its table's best): None in a report from before it.
+        "cells_tied": sum(c["matches_all"] for c in paper) if all("matches_all" in c for c in paper) else None,
+        "drivers_nine_tied": (sum(c["matches_all"] >= 0.9 * c["seeds"] for c in paper)
+                              if all("matches_all" in c for c in paper) else None),
         "identified": identified, "claims": len(held), "claims_of": len(claims),
         "separated": sum(bool(c.get("separated")) for c in held),
         "road_rage": road_rage,
@@ -51,12 +57,15 @@ def line(name: str, found: dict, markdown: bool = False) -> str:
         rage += " ({:.3g}-{:.3g})".format(*found["road_rage"][1:])
     cells = [name, f"{found['cells']} of {found['cells_of']}", f"{found['drivers_nine']} of {found['drivers']}", ident,
              f"{found['claims']} of {found['claims_of']} ({found['separated']})", rage,
-             "-" if found["collisions"] is None else str(found["collisions"])]
+             "-" if found["collisions"] is None else str(found["collisions"]),
+             "-" if found["cells_tied"] is None else f"{found['cells_tied']} of {found['cells_of']}",
+             "-" if found["drivers_nine_tied"] is None else f"{found['drivers_nine_tied']} of {found['drivers']}"]
     return "| " + " | ".join(cells) + " |" if markdown else "  ".join(cells)
 
 
 HEADER = ("folder", "paper cells beating both", "drivers at >= 9 of 10", "identified, low / high",
-          "claims (separate intervals)", "road rage / reckless cutoffs (bootstrap 95%)", "collisions")
+          "claims (separate intervals)", "road rage / reckless cutoffs (bootstrap 95%)", "collisions",
+          "cells, a tie counting", "drivers at >= 9 of 10, a tie counting")
 
 
 def main() -> None:

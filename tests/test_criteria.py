@@ -45,6 +45,15 @@ def test_the_criteria_count_the_paper_cells_the_claims_held_and_read_road_rage()
     assert found["road_rage"] == (1.05, 0.595, 1.75) and found["collisions"] == 3
 
 
+def test_a_tie_is_counted_as_not_losing_where_the_report_says_so():
+    tied = {**REPORT, "policy_quality": [{**cell("low", "safe", 3), "matches_all": 9},
+                                         {**cell("high", "safe", 8), "matches_all": 8}]}
+    found = criteria(tied)
+    assert (found["cells"], found["drivers_nine"]) == (11, 0)
+    assert (found["cells_tied"], found["drivers_nine_tied"]) == (17, 1)
+    assert criteria(REPORT)["cells_tied"] is None  # a report from before it: not read as 0
+
+
 def test_road_rage_is_read_as_the_claim_writes_it_infinite_large_or_without_an_interval():
     for evidence, read in (("ratio inf (bootstrap 95% inf-inf)", (float("inf"),) * 3),
                            ("ratio 1.2e+03 (bootstrap 95% 40.5-2e+03)", (1200.0, 40.5, 2000.0)),
@@ -75,6 +84,8 @@ def test_the_command_reads_a_small_experiments_folder(tmp_path):
     row = done.stdout.splitlines()[2]
     paper = [c for c in report["policy_quality"] if c["study"] == "paper"]
     assert f"| {sum(c['beats_all'] for c in paper)} of {2 * len(paper)} |" in row
+    assert row.endswith(f"| {sum(c['matches_all'] for c in paper)} of {2 * len(paper)} | "
+                        f"{sum(c['matches_all'] >= 0.9 * c['seeds'] for c in paper)} of {len(paper)} |"), row
     assert re.search(r"\| ([\d.]+|inf)× \(([\d.]+|inf)-([\d.]+|inf)\) \|", row), row
     [rage] = [c for c in report["claims"] if c["section"] == "3.5"]
     written = criteria({**report, "claims": [{**rage, "figures": None}]})["road_rage"]  # read from the wording

@@ -130,7 +130,21 @@ def test_quality_pairs_by_seed_and_reports_the_best_prefer_policy():
     assert row["fixed"]["random"]["mean"] == pytest.approx(sum(rand) / 6)
     assert set(row["fixed"]) == {"first", "random", "best prefer"} and row["best_prefer"] == "prefer-2"
     assert row["beats_all"] == sum(m > max(f, r, 2.0) for m, f, r in zip(mine, first, rand))
+    assert row["matches_all"] == sum(m >= max(f, r, 2.0) for m, f, r in zip(mine, first, rand))
     assert row["seeds"] == 6
+
+
+def test_a_tie_at_every_fixed_policys_reward_is_counted_apart_from_a_win():
+    """The safe driver's case: 0, its table's best, earned by the trained and the first applicable policy alike."""
+    from icarus_lang.experiments.policies import quality_markdown
+
+    trained, fixed = synthetic({"crowd-lover": [0.0, 0.0, 1.0, -1.0]},
+                               {"first": [0.0, -0.5, 0.0, 0.0], "random": [-2.0, -2.0, -2.0, -2.0]})
+    (row,) = quality(trained, fixed)
+    assert (row["beats_all"], row["matches_all"]) == (2, 3)
+    assert "| 2 of 4 seeds, 3 with ties |" in "\n".join(quality_markdown([row]))
+    trained, fixed = synthetic({"crowd-lover": [1.0]}, {"first": [0.0], "random": [0.0]})
+    assert "| 1 of 1 seeds |" in "\n".join(quality_markdown(quality(trained, fixed)))
 
 
 def test_the_gap_to_a_fixed_policy_is_split_by_reward_feature_and_the_shortfalls_are_listed():

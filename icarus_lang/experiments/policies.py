@@ -148,7 +148,9 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
         common = [s for s in seeds if all(s in v for v in shown.values())]
         row = {"study": study, "density": density, "driver": driver, "trained": _spread(list(mine.values())),
                "fixed": {}, "seeds": len(common), "best_prefer": best,
-               "beats_all": sum(all(mine[s] > v[s] for v in shown.values()) for s in common) if shown else None}
+               "beats_all": sum(all(mine[s] > v[s] for v in shown.values()) for s in common) if shown else None,
+               # Issue 10's strict reading counts a tie as not beating; this is the reading that counts it as not losing.
+               "matches_all": sum(all(mine[s] >= v[s] for v in shown.values()) for s in common) if shown else None}
         features = {r["job"]["seed"]: r["feature_means"] for r in runs if "feature_means" in r}
         for policy, values in shown.items():
             wins = sum(mine[s] > values[s] for s in values)
@@ -178,7 +180,8 @@ def quality_markdown(rows: list[dict]) -> list[str]:
     lines = ["## Policy quality: the trained policy against fixed policies on its own reward", "",
              "Mean reward per cycle over the window; each fixed policy runs on the same skill, traffic and "
              "seeds. Trained: mean (min / median / max) over seeds; wins: seeds (paired) in which the trained "
-             "policy earns more (ties: seeds with the same reward); P(better): the probability that a trained run earns more than a run of the "
+             "policy earns more (ties: seeds with the same reward; \"with ties\": the seeds in which it earns at "
+             "least as much as every fixed policy); P(better): the probability that a trained run earns more than a run of the "
              "fixed policy, ties counting half (rliable's probability of improvement).", ""]
     if not rows:
         return [*lines, "Not measured: no fixed-policy runs (or the runs predate the feature means).", ""]
@@ -188,10 +191,17 @@ def quality_markdown(rows: list[dict]) -> list[str]:
     for r in rows:
         cells = [cell(r, p) + f", P(better) {r['fixed'][p]['improvement']:.2f})" if p in r["fixed"] else "-"
                  for p in names]
-        beats = "-" if r["beats_all"] is None else f"{r['beats_all']} of {r['seeds']} seeds"
+        beats = "-" if r["beats_all"] is None else f"{r['beats_all']} of {r['seeds']} seeds{tied(r)}"
         lines.append(f"| {r['study']} | {r['density']} | {r['driver']} | {_spread_text(r['trained'])} | " + " | ".join(cells)
                      + f" | {beats} |")
     return [*lines, "", *shortfall_markdown(rows)]
+
+
+def tied(row: dict) -> str:
+    """``, N with ties``: the seeds in which the trained policy earns at least as much as every fixed one, where
+    ties make them more than those in which it earns more (nothing in a report of an older icarus)."""
+    matched = row.get("matches_all")
+    return f", {matched} with ties" if matched is not None and matched != row["beats_all"] else ""
 
 
 def shortfall_markdown(rows: list[dict], shown: int = 2) -> list[str]:

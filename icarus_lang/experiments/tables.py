@@ -7,7 +7,7 @@ import statistics
 from rich.table import Table
 from rich.text import Text
 
-from .policies import cell
+from .policies import cell, tied
 from .reliability import METRICS
 from .report import Report, paired_text
 
@@ -51,7 +51,7 @@ def fixed_policy_table(rows: list[dict], title: str, leading: dict[str, str]) ->
     for r in rows:
         t = r["trained"]
         cells = [cell(r, p) + ")" if p in r["fixed"] else "-" for p in names]
-        beats = "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}"
+        beats = "-" if r["beats_all"] is None else f"{r['beats_all']}/{r['seeds']}{tied(r)}"
         table.add_row(*(r[key] for key in leading.values()),
                       f"{t['mean']:.3g} ({t['min']:.3g}/{t['median']:.3g}/{t['max']:.3g})", *cells, beats)
     return table
