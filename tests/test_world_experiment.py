@@ -68,6 +68,9 @@ def test_every_run_is_the_agent_apis_and_the_tables_agents_differ(tmp_path):
     out = result.stdout
     assert "reward per cycle over the last 1,200 cycles" in out and "behaviour over the last 1,200 cycles" in out
     assert "policy quality" in out and "reward table identified from one run: 100% (6/6, chance 50%)" in out
+    assert "nearest centroid, leave one out, over action shares and feature means" in out
+    confusion = [line for line in out.splitlines() if line.startswith("│ cosy ")][-1]  # the last table's
+    assert len(confusion) < 40, confusion  # two counts, no column stretched
     assert "12 runs made" in out
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     thrifty = next(r for r in summary["quality"] if r["driver"] == "thrifty")

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from rich.console import Group
 from rich.table import Table
+from rich.text import Text
 
 from .any_world_report import WorldReport
 from .tables import fixed_policy_table
@@ -57,24 +59,25 @@ def quality_table(report: WorldReport) -> Table:
                               "trained against fixed policies on the same seeds", {"reward table": "driver"})
 
 
-def identification_table(report: WorldReport) -> Table | None:
+def identification_table(report: WorldReport) -> Group | None:
     ident = report.identification
     if ident is None:
         return None
     names = list(ident["confusion"])
-    table = Table(title=f"reward table identified from one run: {ident['accuracy']:.0%} ({ident['hits']}/"
-                        f"{ident['runs']}, chance {ident['chance']:.0%})", title_justify="left",
-                  caption="nearest centroid, leave one out, over action shares and feature means; rows: true, "
-                          "columns: guessed", caption_justify="left", min_width=100)
+    # The title and the caption as lines of their own: a table's wrap to its width, a few columns here.
+    title = Text(f"reward table identified from one run: {ident['accuracy']:.0%} ({ident['hits']}/{ident['runs']}, "
+                 f"chance {ident['chance']:.0%}); rows: true, columns: guessed", style="table.title")
+    caption = Text("nearest centroid, leave one out, over action shares and feature means", style="table.caption")
+    table = Table()
     table.add_column("reward table")
     for name in names:
         table.add_column(name, justify="right")
     for truth in names:
         table.add_row(truth, *(str(ident["confusion"][truth][g]) for g in names))
-    return table
+    return Group(title, table, caption)
 
 
-def world_tables(report: WorldReport, window: int) -> list[Table]:
+def world_tables(report: WorldReport, window: int) -> list[Table | Group]:
     tables = [reward_table(report, window), behaviour_table(report, window)]
     if report.quality:
         tables.append(quality_table(report))
