@@ -181,33 +181,24 @@ def test_a_checkpoint_ahead_of_its_model_or_out_of_step_with_itself_is_refused(t
     assert json.loads(ahead.read_text())["cycles"] == 1000  # nothing written
 
 
-def test_a_world_state_that_fails_late_stops_the_checkpoints_and_the_run_goes_on(tmp_path):
+@pytest.mark.parametrize("late, said", [
+    ("raise OSError('disk gone')",
+     "the world's state() failed: OSError: disk gone (at late.py:12) at cycle 2,000: the run goes on"),
+    # Checked before the first cycle, a state() may still return a tuple later: restore() would get a list.
+    ("return {**super().state(), 'late': (1, 2)}",
+     "JSON gives back otherwise (tuples come back as lists, number keys as strings); return lists, string keys and "
+     "plain numbers at cycle 2,000: the run goes on"),
+])
+def test_a_world_state_that_fails_late_stops_the_checkpoints_and_the_run_goes_on(tmp_path, late, said):
     (tmp_path / "late.py").write_text(
         f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
         "class Late(Room):\n    calls = 0\n\n    def state(self):\n        Late.calls += 1\n"
-        "        if Late.calls > 2:\n            raise OSError('disk gone')\n        return super().state()\n")
+        f"        if Late.calls > 2:\n            {late}\n        return super().state()\n")
     model = tmp_path / "m.json"
     result = icarus(*TRAIN[:3], "late.py:Late", *TRAIN[4:], "--iterations", "3000", "--checkpoint", "1000",
                     "--out", str(model), cwd=tmp_path)
     assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
-    said = " ".join(result.stderr.split())
-    assert "the world's state() failed: OSError: disk gone (at late.py:12) at cycle 2,000: the run goes on" in said
-    assert json.loads(model.read_text())["cycles"] == 3000 and not state_path(model).exists()
-
-
-def test_a_world_state_that_turns_lossy_late_stops_the_checkpoints_too(tmp_path):
-    """Checked before the first cycle, a state() may still return a tuple later: restore() would get a list."""
-    (tmp_path / "drift.py").write_text(
-        f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
-        "class Drift(Room):\n    calls = 0\n\n    def state(self):\n        Drift.calls += 1\n"
-        "        state = super().state()\n        return {**state, 'late': (1, 2)} if Drift.calls > 2 else state\n")
-    model = tmp_path / "m.json"
-    result = icarus(*TRAIN[:3], "drift.py:Drift", *TRAIN[4:], "--iterations", "3000", "--checkpoint", "1000",
-                    "--out", str(model), cwd=tmp_path)
-    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
-    said = " ".join(result.stderr.split())
-    assert "JSON gives back otherwise (tuples come back as lists, number keys as strings)" in said, said
-    assert "at cycle 2,000: the run goes on without checkpoints" in said
+    assert said in " ".join(result.stderr.split())
     assert json.loads(model.read_text())["cycles"] == 3000 and not state_path(model).exists()
 
 
