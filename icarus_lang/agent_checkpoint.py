@@ -78,7 +78,8 @@ def check_state(agent, tally) -> None:
             raise ConfigError("--world", key, f"the {name}'s state() {LOSSY}")
 
 
-# Python's == tells a list from a tuple and 1 from "1" as keys: what a state() gives and what restore() would get.
+# Said where a state() differs from what JSON gives back, which restore() would get (Python's == tells a list from a
+# tuple, and 1 from "1" as a key).
 LOSSY = ("returned values that JSON gives back otherwise (tuples come back as lists, number keys as strings); "
          "return lists, string keys and plain numbers")
 

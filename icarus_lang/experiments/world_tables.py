@@ -64,7 +64,7 @@ def identification_table(report: WorldReport) -> Group | None:
     if ident is None:
         return None
     names = list(ident["confusion"])
-    # The title and the caption as lines of their own: a table's wrap to its width, a few columns here.
+    # The title and the caption as lines of their own: a table's own would wrap to its few columns.
     title = Text(f"reward table identified from one run: {ident['accuracy']:.0%} ({ident['hits']}/{ident['runs']}, "
                  f"chance {ident['chance']:.0%}); rows: true, columns: guessed", style="table.title")
     caption = Text("nearest centroid, leave one out, over action shares and feature means", style="table.caption")
