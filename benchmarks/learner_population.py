@@ -3,16 +3,20 @@
 Keeping the better of two whole runs by its own reward helps (docs/learning.md, "The better of two
 runs"), at twice the training. This asks whether the same choice can be made inside one run of the
 protocol's length: K learners, each with its own value functions, drive the one world in turn, a block
-of cycles each, and each learns only from its own blocks (on-policy, as SHARSHA is); from ``--from`` on
-every reward is credited to the learner whose action earned it, except in the first ``--settle`` cycles
-of a block, which are spent in the state the last learner left; at ``--select-at`` the learner with the
-highest mean credited reward drives and learns alone to the run's end. The schedules count the run's
-cycles, so exploration still ends at 12,000. Close to population-based training (Jaderberg et al. 2017),
-with one world shared in time rather than one each.
+of cycles each, and each updates its values only from its own blocks (on-policy, as SHARSHA is; the
+running mean reward that centring subtracts is the run's, shared); from ``--from`` on every reward is
+credited to the learner whose action earned it, except in the first ``--settle`` cycles of a block,
+spent in the state the last learner left, and the last one, whose reward comes in the next block; at
+the first block's end from ``--select-at`` on, the learner with the highest mean credited reward drives
+and learns alone to the run's end. The schedules count the run's cycles, so exploration still ends at
+12,000. Close to population-based training (Jaderberg et al. 2017), with one world shared in time
+rather than one each.
 
 It is a probe, not a learner of the product: it runs ``icarus experiment`` with SHARSHA's learner
-replaced in the worker processes (forked), so the experiment's reports, fixed policies and checks apply
-unchanged; every option after the probe's own is the experiment's.
+replaced in the worker processes (forked, as on Linux), so the experiment's reports, fixed policies and
+checks apply unchanged; every option after the probe's own is the experiment's. The probe's settings
+are in every run's fingerprint, so a folder's runs are reused only by the same probe with the same
+settings. Only the active learner's state is checkpointed, so ``icarus train`` is not offered.
 
 Run:  python benchmarks/learner_population.py [--members 2] [--block 500] [--from 6000]
           [--select-at 12000] [--settle 100] experiment --seed 1100 --runs 10 --out results-population
@@ -28,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from icarus_lang import agent  # noqa: E402
+from icarus_lang.experiments import runner  # noqa: E402
 from icarus_lang.learning import Learner  # noqa: E402
 from icarus_lang.learning.values import Encoder  # noqa: E402
 
@@ -80,6 +85,11 @@ class Population(Learner):
         self.active = member
         self.functions, self.encoder = self.sets[member]
 
+    def restore(self, state: dict) -> None:
+        """The active learner's state (as ``Agent.trained_functions`` saves and restores it), its new encoder kept."""
+        super().restore(state)
+        self.sets[self.active] = (self.functions, self.encoder)
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
@@ -91,9 +101,15 @@ def main(argv: list[str] | None = None) -> int:
     known, rest = parser.parse_known_args(argv)
     if known.members < 1 or known.block < 1 or known.settle >= known.block:
         parser.error("--members and --block must be at least 1, and --settle less than --block")
-    for name in ("members", "block", "credit_from", "select_at", "settle"):
+    if not rest or rest[0] != "experiment":
+        parser.error("the probe runs icarus experiment: give 'experiment' and its options after the probe's")
+    names = ("members", "block", "credit_from", "select_at", "settle")
+    for name in names:
         setattr(Population, name, getattr(known, name))
     agent.Learner = Population  # what Agent._learner builds; the experiment's forked workers inherit it
+    plain = runner.code_inputs
+    probe = ",".join(f"{name}={getattr(known, name)}" for name in names)
+    runner.code_inputs = lambda: {**plain(), "learner_population": probe}  # not reused as SHARSHA's, nor it as ours
     from icarus_lang.cli.app import main as icarus
 
     sys.argv = ["icarus", *rest]

@@ -484,3 +484,9 @@ def test_a_density_has_one_name_so_that_its_runs_are_reported_together(tmp_path)
     assert ProtocolSettings().with_options(densities=("8", "12.0", "low", "25")).densities == ("low", "12", "high")
     protocol = protocol_from_table({"densities": [8.0, "30"], "road_rage_density": "25"}, "x.toml")
     assert protocol.densities == ("low", "30") and protocol.road_rage_density == "high"
+
+
+def test_the_runs_made_are_counted_in_words():
+    from icarus_lang.cli.progress import run_count
+
+    assert (run_count(0), run_count(1), run_count(1200)) == ("0 runs", "1 run", "1,200 runs")

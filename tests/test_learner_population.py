@@ -50,35 +50,47 @@ def test_members_take_turns_and_the_one_credited_most_drives_on_alone(monkeypatc
     learner = training.learner
     first, second = (functions for functions, _ in learner.sets)
     assert first and second and first is not second  # both drove the skill and learned, each its own
-    # Six blocks, three each; a block's first cycle and its settling ones are not credited (the very first
-    # cycle has no reward yet), so each credited block counts block - settle - 1 rewards.
+    # Six blocks, three each; a block's settling cycles are not credited, nor its last action, whose reward
+    # comes in the next block, so each block credits block - settle - 1 rewards.
     assert learner.counts == [3 * (block - settle - 1)] * 2
     kept = max((0, 1), key=learner.mean_credited)
     assert learner.selected and learner.active == kept and learner.functions is learner.sets[kept][0]
     assert learner.mean_credited(kept) >= learner.mean_credited(1 - kept)
     other = weights(learner.sets[1 - kept][0])
     assert all(vf.trace is None for vf in learner.sets[1 - kept][0].values())  # its traces ended at hand-over
+    training.model()  # saves and restores the learner's state, as a checkpoint does: the encoder it makes is kept
+    assert learner.sets[kept] == (learner.functions, learner.encoder)
+    assert learner.encoder.functions is learner.functions
     for _ in range(100):
         training.step()
     assert weights(learner.sets[1 - kept][0]) == other  # the member not kept learns no more
     assert learner.counts == [3 * (block - settle - 1)] * 2
 
 
-@pytest.mark.parametrize("argv", [["--members", "0"], ["--block", "100", "--settle", "100"]])
-def test_the_probe_refuses_settings_it_cannot_run(argv, capsys):
+@pytest.mark.parametrize("argv, said", [(["--members", "0", "experiment"], "--settle less than --block"),
+                                        (["--block", "100", "--settle", "100", "experiment"], "--settle less than --block"),
+                                        (["train", "plans/drive.icarus"], "the probe runs icarus experiment")])
+def test_the_probe_refuses_settings_it_cannot_run(argv, said, capsys):
     with pytest.raises(SystemExit) as stopped:
         probe.main(argv)
     assert stopped.value.code == 2
-    assert "--settle less than --block" in capsys.readouterr().err
+    assert said in capsys.readouterr().err
 
 
-def test_the_probe_runs_an_experiment_with_its_learner(tmp_path):
+def test_the_probe_runs_an_experiment_with_its_learner_and_never_reuses_sharshas_runs(tmp_path):
+    """Into one folder: SHARSHA's run, then the probe's, which must be made again and differ."""
     out = tmp_path / "population"
+    experiment = ["experiment", "--drivers", "airport", "--densities", "low", "--runs", "1", "--cycles", "400",
+                  "--window", "200", "--no-road-rage", "--no-fixed-policies", "--out", str(out)]
+    plain = subprocess.run([sys.executable, "-m", "icarus_lang", *experiment], capture_output=True, text=True,
+                           cwd=ROOT, timeout=600)
+    assert plain.returncode == 0, plain.stderr
+    (sharsha,) = csv.DictReader((out / "runs.csv").open())
     result = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "learner_population.py"), "--block", "100",
-                             "--settle", "10", "--from", "0", "--select-at", "200", "experiment", "--drivers",
-                             "airport", "--densities", "low", "--runs", "1", "--cycles", "400", "--window", "200",
-                             "--no-road-rage", "--no-fixed-policies", "--out", str(out)],
+                             "--settle", "10", "--from", "0", "--select-at", "200", *experiment],
                             capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert result.returncode == 0, result.stderr
+    assert "1 runs made" in result.stdout or "1 run made" in result.stdout, result.stdout
     (row,) = csv.DictReader((out / "runs.csv").open())
     assert (row["driver"], row["cycles"], row["window"]) == ("airport", "400", "200")
+    assert row["window_reward"] != sharsha["window_reward"]  # the workers ran the population, not SHARSHA

@@ -13,7 +13,7 @@ from icarus_lang.world_loader import shipped
 
 from .app import abort, console, main, say, warn, warn_exploration
 from .gym import gym_options
-from .progress import Stopwatch, counting_runs, progress
+from .progress import Stopwatch, counting_runs, progress, run_count
 from .user_world import is_freeway, world_option
 
 
@@ -149,10 +149,10 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
         console.print(tables.quality_table(report))
     for table in tables.reliability_tables(report):
         console.print(table)
-    say(f"{outcome.ran} runs made in {elapsed}, {outcome.reused} reused; results, "
+    say(f"{run_count(outcome.ran)} made in {elapsed}, {outcome.reused} reused; results, "
         f"figures ({len(report.figures)}) and claims in [bold]{escape(str(out))}/[/]")
     if outcome.failures:
-        abort(f"{len(outcome.failures)} runs failed (listed in {out / 'failures.json'}); "
+        abort(f"{run_count(len(outcome.failures))} failed (listed in {out / 'failures.json'}); "
               "rerun the same command to retry them")
 
 

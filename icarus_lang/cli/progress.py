@@ -39,6 +39,11 @@ class Stopwatch:
         return f"{time.perf_counter() - self.started:,.1f} s (CPU {self._cpu_now() - self._cpu:,.0f} s)"
 
 
+def run_count(count: int) -> str:
+    """``1 run``, ``12 runs``."""
+    return f"{count:,} run{'' if count == 1 else 's'}"
+
+
 def counting_runs(shown, task, started: float):
     """An experiment's ``on_done(job, result, failure)``: a failure printed, the bar advanced, the cycles/s shown."""
     from rich.markup import escape

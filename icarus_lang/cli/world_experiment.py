@@ -13,7 +13,7 @@ import click
 from rich.markup import escape
 
 from .app import abort, console, say, warn_exploration
-from .progress import Stopwatch, counting_runs, progress
+from .progress import Stopwatch, counting_runs, progress, run_count
 
 FREEWAY_ONLY = ("drivers", "densities", "road_rage", "address")
 
@@ -81,7 +81,7 @@ def world_experiment(plan: Path | None, world: str, env_id: str | None, binding_
     report = write_world_report(outcome.results, out)
     for table in world_tables(report, window):
         console.print(table)
-    say(f"{outcome.ran} runs made in {watch.text()}, {outcome.reused} reused; "
+    say(f"{run_count(outcome.ran)} made in {watch.text()}, {outcome.reused} reused; "
         f"runs.csv, summary.json and each run in [bold]{escape(str(out))}/[/]")
     if outcome.failures:
-        abort(f"{len(outcome.failures)} runs failed; rerun the same command to retry them")
+        abort(f"{run_count(len(outcome.failures))} failed; rerun the same command to retry them")
