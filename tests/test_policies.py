@@ -145,6 +145,14 @@ def test_a_tie_at_every_fixed_policys_reward_is_counted_apart_from_a_win():
     assert "| 2 of 4 seeds, 3 with ties |" in "\n".join(quality_markdown([row]))
     trained, fixed = synthetic({"crowd-lover": [1.0]}, {"first": [0.0], "random": [0.0]})
     assert "| 1 of 1 seeds |" in "\n".join(quality_markdown(quality(trained, fixed)))
+    # The table icarus experiment prints says the same.
+    from rich.console import Console
+
+    from icarus_lang.experiments.tables import fixed_policy_table
+
+    console = Console(width=200, record=True)
+    console.print(fixed_policy_table([row], "quality", {"driver": "driver"}))
+    assert "2/4, 3 with ties" in console.export_text()
 
 
 def test_the_gap_to_a_fixed_policy_is_split_by_reward_feature_and_the_shortfalls_are_listed():
