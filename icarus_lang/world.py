@@ -251,10 +251,10 @@ class World:
         """Start a new episode (after :meth:`episode_over`). By default nothing."""
 
 
-def keeps_state(world: World) -> bool:
-    """Whether ``world`` defines ``state()`` and ``restore(state)``, so that a training run in it can be continued
-    exactly from a checkpoint (docs/worlds.md, "Checkpoints")."""
-    return callable(getattr(world, "state", None)) and callable(getattr(world, "restore", None))
+def keeps_state(holder) -> bool:
+    """Whether ``holder`` (a world, or its tally) defines ``state()`` and ``restore(state)``, so that a training run
+    in the world can be continued exactly from a checkpoint (docs/worlds.md, "Checkpoints")."""
+    return callable(getattr(holder, "state", None)) and callable(getattr(holder, "restore", None))
 
 
 def _icarus_name(function: Callable) -> str:

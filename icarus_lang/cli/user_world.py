@@ -247,9 +247,9 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     remove_leftovers(out)
     resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, None, None)
     tally = new_tally(world)
-    tally_keeps = all(callable(getattr(tally, name, None)) for name in ("state", "restore"))
-    keeps = keeps_state(world) and tally_keeps
-    if keeps_state(world) and not tally_keeps:
+    world_keeps, tally_keeps = keeps_state(world), keeps_state(tally)
+    keeps = world_keeps and tally_keeps
+    if world_keeps and not tally_keeps:
         warn(f"{world_spec} keeps its state, but its tally() gives a {type(tally).__name__} without state() and "
              "restore(): the run is not checkpointed for exact resume (docs/worlds.md, \"Checkpoints\")")
     identity = agent_checkpoint.identity(file, reward.weights, applied_settings(learner, world), seed,
@@ -258,7 +258,7 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
         else (None, None)
     if resume_file and saved is None:
         why = f"{why_not}: " if why_not else ""
-        keeps_none = "" if keeps else f" ({world_spec if not keeps_state(world) else 'its tally'} keeps no state: " \
+        keeps_none = "" if keeps else f" ({world_spec if not world_keeps else 'its tally'} keeps no state: " \
                                       "docs/worlds.md, \"Checkpoints\")"
         warn(f"{why}{resume_file}'s values train on in a new run of {world_spec}, not as one uninterrupted "
              f"run{keeps_none}")

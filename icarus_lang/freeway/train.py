@@ -39,7 +39,6 @@ def evaluation_learner(model: Model, world: FreewayWorld, seed: int = 0) -> Lear
                    **reward_state(world, model.reward["weights"], frozen))
 
 
-
 class Training:
     """One training run to ``cycles`` cycles in all; metrics over the last ``window`` of them.
 
