@@ -29,7 +29,8 @@ from .app import (
 )
 from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
-from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
+from .training_loop import Trained, continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
+from .tries import keep_best
 from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, warn_replacing, world_option
 
 
@@ -63,9 +64,13 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
 @against_option
 @world_option
 @gym_options
+@click.option("--tries", default=1, show_default=True, type=click.IntRange(1), metavar="K",
+              help="Train K runs, at seeds SEED to SEED+K-1, and keep the one whose trained policy earns the most "
+                   "of its own reward over the window: the reward, not one seed's luck, picks the driver. K times "
+                   "the training; the others' seeds are printed, each retrained exactly by --seed.")
 def train(file: Path, reward_file: str | None, iterations: int, density: str | None, seed: int | None, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
-          against: str | None, world: str, env_id: str | None, binding_file: str | None) -> None:
+          against: str | None, world: str, env_id: str | None, binding_file: str | None, tries: int) -> None:
     """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
     report what it learned.
 
@@ -73,18 +78,39 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
     checked(against)  # the policies' names first; whether the skill has their options, once it is loaded
-    if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
+    if tries > 1 and resume_file:
+        abort(f"--tries {tries} trains new runs and --resume continues one: give one", 2)
+    gym = env_id or binding_file  # a Gymnasium env (docs/gymnasium.md)
+    if gym:
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
-        return train_gym(file, env_id, binding_file, reward_file, iterations, seed or 0, window, out_file,
-                         resume_file, config, checkpoint, min_met, against)
-    if reward_file is None:
-        abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
-    world = shipped_world(world)
-    if not is_freeway(world):
-        refuse_freeway_options(world, ("density",))
-        return user_world.train(file, world, reward_file, iterations, seed or 0, window, out_file, resume_file,
-                                config, checkpoint, min_met, against)
+    else:
+        if reward_file is None:
+            abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
+        world = shipped_world(world)
+        if not is_freeway(world):
+            refuse_freeway_options(world, ("density",))
+
+    def one(seed: int | None, out: str | None) -> Trained:
+        if gym:
+            return train_gym(file, env_id, binding_file, reward_file, iterations, seed or 0, window, out, resume_file,
+                             config, checkpoint, min_met, against)
+        if not is_freeway(world):
+            return user_world.train(file, world, reward_file, iterations, seed or 0, window, out, resume_file, config,
+                                    checkpoint, min_met, against)
+        return _train_freeway(file, reward_file, iterations, density, seed, window, out, resume_file, config,
+                              checkpoint, min_met, against)
+
+    if tries == 1:
+        trained = one(seed, out_file)
+        trained.show(trained.out)
+    else:
+        keep_best(one, tries, seed or 0, out_file, reward_file or binding_file)
+
+
+def _train_freeway(file: Path, reward_file: str, iterations: int, density: str | None, seed: int | None, window: int,
+                   out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
+                   against: str | None) -> Trained:
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
@@ -162,14 +188,18 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     model, report, _ = train_with_progress(step, lambda: training.cycle, start=start, iterations=iterations,
                                            label=reward.name, save=save, checkpoint=checkpoint, out=out,
                                            resumed_here=resumed_here)
-    program = training.drive.interpreter.program
-    console.print(display.coefficients_table(program, model.functions, top=6))
-    console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
-                                        f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
-    print_diagnostics_report(report, min_met)
-    # They drive as many cycles as the run's world did: an exact resume's began where its run did, at cycle 0 or,
-    # for a run begun from a model, at that model's cycles.
-    driven = training.world.cycle - training.world.warmup_cycles
-    compare(policies, plan=file, new_world=lambda: FreewayWorld(freeway, seed), seed=seed, reward=reward,
-            cycles=driven, window=compared, trained=earned[0] / compared, out=out)
-    print_saved(out, model)
+
+    def show(out: Path) -> None:
+        program = training.drive.interpreter.program
+        console.print(display.coefficients_table(program, model.functions, top=6))
+        console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
+                                            f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
+        print_diagnostics_report(report, min_met)
+        # They drive as many cycles as the run's world did: an exact resume's began where its run did, at cycle 0
+        # or, for a run begun from a model, at that model's cycles.
+        driven = training.world.cycle - training.world.warmup_cycles
+        compare(policies, plan=file, new_world=lambda: FreewayWorld(freeway, seed), seed=seed, reward=reward,
+                cycles=driven, window=compared, trained=earned[0] / compared, out=out)
+        print_saved(out, model)
+
+    return Trained(seed, reward.name, out, earned[0] / compared, compared, show)
