@@ -1,0 +1,128 @@
+"""``icarus train --tries K`` read from an experiment: in each group of K consecutive seeds, per driver and
+density, the run kept by its own window reward, against the group's first run (the protocol with K times fewer
+seeds) and its worst.
+
+Each reading is written as an experiment's folder (runs.csv, runs.json, claims.json: the paper's claims, policy
+quality, reliability) under --out, one per reading, which ``benchmarks/criteria.py`` and the outside readers
+(``claims.py``, ``separability.py``) read as they read an experiment's. A kept run goes on under its group's first
+seed, so that drivers stay paired by group; its policy quality is against the fixed policies of its own seed. The
+policy-quality cells of the runs kept by their window reward are read from that same window, so they flatter the
+choice; identification and the claims are not chosen by.
+
+Run:  python benchmarks/best_of_runs.py RESULTS --tries 2 [--out FOLDER]
+      (RESULTS: icarus experiment --runs N, N a multiple of K, with its fixed policies)
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from criteria import criteria, line  # noqa: E402
+
+from icarus_lang.experiments.claims import evaluate  # noqa: E402
+from icarus_lang.experiments.policies import quality  # noqa: E402
+from icarus_lang.experiments.reliability import reliability  # noqa: E402
+from icarus_lang.experiments.report import split  # noqa: E402
+from icarus_lang.experiments.runner import write_json  # noqa: E402
+from icarus_lang.experiments.summary import runs_csv, summarise  # noqa: E402
+from icarus_lang.models import write_atomically  # noqa: E402
+
+READINGS = ("first", "best", "worst")
+
+
+def groups_of(seeds: list[int], tries: int) -> list[list[int]]:
+    """Consecutive groups of ``tries`` seeds; a last group short of ``tries`` is left out."""
+    seeds = sorted(seeds)
+    return [seeds[i:i + tries] for i in range(0, len(seeds) - tries + 1, tries)]
+
+
+def pick(runs: list[dict], reading: str) -> dict:
+    """The first run, or the one with the highest (lowest) window reward; a tie keeps the earlier seed."""
+    if reading == "first":
+        return runs[0]
+    sign = 1 if reading == "best" else -1
+    return max(runs, key=lambda r: (sign * r["window_reward"], -r["job"]["seed"]))
+
+
+def relabelled(run: dict, seed: int) -> dict:
+    moved = copy.deepcopy(run)
+    moved["job"]["seed"] = seed
+    return moved
+
+
+def kept_runs(trained: list[dict], fixed: list[dict], tries: int, reading: str) -> tuple[list[dict], list[dict]]:
+    """(the runs kept, each under its group's first seed; their policy-quality rows, against their own seeds)."""
+    cells: dict[tuple, dict[int, dict]] = {}
+    for r in trained:
+        job = r["job"]
+        cells.setdefault((job["study"], str(job["density"]), job["driver"]), {})[job["seed"]] = r
+    fixed_at: dict[tuple, list[dict]] = {}
+    for r in fixed:
+        fixed_at.setdefault((r["job"]["study"], str(r["job"]["density"]), r["job"]["seed"]), []).append(r)
+    kept, rows = [], []
+    for (study, density, _), by_seed in sorted(cells.items()):
+        mine, theirs = [], []
+        for group in groups_of(list(by_seed), tries):
+            chosen = pick([by_seed[s] for s in group], reading)
+            mine.append(relabelled(chosen, group[0]))
+            theirs += [relabelled(r, group[0]) for r in fixed_at.get((study, density, chosen["job"]["seed"]), [])]
+        kept += mine
+        rows += quality(mine, theirs)
+    return kept, rows
+
+
+def write_reading(folder: Path, kept: list[dict], rows: list[dict]) -> dict:
+    """The reading as an experiment's folder; returns its criteria."""
+    folder.mkdir(parents=True, exist_ok=True)
+    write_atomically(folder / "runs.csv", runs_csv(kept))
+    write_json(folder / "runs.json", kept)
+    claims = evaluate(summarise(kept), sum(int(r["metrics"]["collisions"]) for r in kept), kept)
+    report = {"claims": [claim.__dict__ for claim in claims], "policy_quality": rows,
+              "reliability": reliability(kept)}
+    write_json(folder / "claims.json", report)
+    return criteria(json.loads(json.dumps(report)))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("results", type=Path, help="an icarus experiment's folder (its runs.json and policies.json)")
+    parser.add_argument("--tries", type=int, default=2, help="K: the seeds of a group (default 2)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="where the readings go, one folder each (default: a temporary folder)")
+    parser.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    args = parser.parse_args()
+    if args.tries < 1:
+        parser.error("--tries must be at least 1")
+    results = []
+    for name in ("runs.json", "policies.json"):
+        path = args.results / name
+        if not path.exists():
+            parser.error(f"{path}: not found (an icarus experiment's folder, with its fixed policies, is needed)")
+        results += json.loads(path.read_text(encoding="utf-8"))
+    trained, fixed = split(results)
+    seeds = {r["job"]["seed"] for r in trained}
+    if len(seeds) < args.tries:
+        parser.error(f"--tries {args.tries}: {args.results} has runs at {len(seeds)} seeds")
+    out = args.out or Path(tempfile.mkdtemp(prefix="best-of-runs-"))
+    if args.markdown:
+        print("| reading | paper cells beating both | drivers at >= 9 of 10 | one run names its driver, low / high "
+              "| claims (separate intervals) | road rage / reckless | collisions | cells, a tie counting "
+              "| drivers at >= 9 of 10, a tie counting |\n|---|---|---|---|---|---|---|---|---|")
+    for reading in READINGS:
+        folder = out / f"{reading}-of-{args.tries}"
+        found = write_reading(folder, *kept_runs(trained, fixed, args.tries, reading))
+        print(line(f"{reading} of {args.tries}", found, args.markdown))
+    print(f"\nthe readings' folders (runs.csv for claims.py and separability.py) are in {out}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
