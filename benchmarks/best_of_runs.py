@@ -7,7 +7,7 @@ quality, reliability) under --out, one per reading, which ``benchmarks/criteria.
 (``claims.py``, ``separability.py``) read as they read an experiment's. A kept run goes on under its group's first
 seed, so that drivers stay paired by group; its policy quality is against the fixed policies of its own seed. The
 policy-quality cells of the runs kept by their window reward are read from that same window, so they flatter the
-choice; identification and the claims are not chosen by.
+choice; identification and the claims are not what the runs were chosen by.
 
 Run:  python benchmarks/best_of_runs.py RESULTS --tries 2 [--out FOLDER]
       (RESULTS: icarus experiment --runs N, N a multiple of K, with its fixed policies)
@@ -112,6 +112,15 @@ def main() -> None:
     seeds = {r["job"]["seed"] for r in trained}
     if len(seeds) < args.tries:
         parser.error(f"--tries {args.tries}: {args.results} has runs at {len(seeds)} seeds")
+    cells: dict[tuple, set] = {}
+    for r in trained:
+        cells.setdefault((r["job"]["study"], str(r["job"]["density"]), r["job"]["driver"]), set()).add(r["job"]["seed"])
+    short = [" ".join(cell) for cell, theirs in cells.items() if theirs != seeds]
+    if short:  # groups of consecutive seeds would pair other seeds in that cell than in the others
+        parser.error(f"{args.results}: {', '.join(short)} lack runs at some of the seeds the others have")
+    if len(seeds) % args.tries:
+        print(f"warning: {len(seeds)} seeds are not groups of {args.tries}: the last {len(seeds) % args.tries} "
+              "are left out", file=sys.stderr)
     out = args.out or Path(tempfile.mkdtemp(prefix="best-of-runs-"))
     if args.markdown:
         print("| reading | paper cells beating both | drivers at >= 9 of 10 | one run names its driver, low / high "

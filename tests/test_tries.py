@@ -87,12 +87,40 @@ def test_a_failed_try_is_said_and_skipped_and_its_files_kept(tmp_path):
                     "--checkpoint", "20", "--tries", "3", "--out", str(out), cwd=tmp_path)
     assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
     assert "the world failed in cycle 31: RuntimeError: boom" in result.stderr
-    assert "1 of the 3 tries failed" in " ".join(result.stderr.split())
+    said = " ".join(result.stderr.split())
+    assert f"1 of the 3 tries failed (seed 1): what it saved is kept ({tmp_path / 'b.try-seed1.json'})" in said
     rows = printed_rewards(result.stdout)
     assert rows[1] == "failed" and set(rows) == {0, 1, 2}
     assert json.loads(out.read_text())["seed"] == max((0, 2), key=lambda seed: float(rows[seed]))
     assert json.loads((tmp_path / "b.try-seed1.json").read_text())["cycles"] == 20  # what the failed try saved
     assert not (tmp_path / "b.try-seed0.json").exists() and not (tmp_path / "b.try-seed2.json").exists()
+
+
+def test_a_try_whose_world_cannot_be_built_is_skipped(tmp_path):
+    (tmp_path / "picky.py").write_text(f"import sys\nsys.path.insert(0, {str(ROOM)!r})\nfrom room import Room\n\n\n"
+                                       "def picky(seed=0):\n    if seed == 1:\n"
+                                       "        raise ValueError('no room at seed 1')\n    return Room(seed)\n")
+    result = icarus("train", PLAN, "--world", "picky.py:picky", "--reward", THRIFTY, "--iterations", "300",
+                    "--tries", "3", "--out", "p.json", cwd=tmp_path)
+    said = " ".join(result.stderr.split())
+    assert result.returncode == 0 and "Traceback" not in said, said
+    assert "try 2 (seed 1):" in said and "no room at seed 1" in said
+    assert "1 of the 3 tries failed (seed 1): it saved no model" in said
+    assert printed_rewards(result.stdout)[1] == "failed"
+    assert sorted(p.name for p in tmp_path.glob("p.*json")) == ["p.json", "p.state.json"]
+
+
+def test_tries_that_tie_keep_the_lowest_seed(tmp_path):
+    (tmp_path / "flat.py").write_text("import icarus_lang\n\n\ndef flat(seed=0):\n    world = icarus_lang.World()\n"
+                                      "    world.add_action('wait', lambda: None)\n    world.add_action('nap', lambda: None)\n"
+                                      "    world.add_feature('calm', lambda: 1.0)\n    return world\n")
+    (tmp_path / "rest.icarus").write_text("Rest ()\n  :means [ wait()\n           nap() ]\n")
+    (tmp_path / "calm.toml").write_text("[weights]\ncalm = 1.0\n")
+    result = icarus("train", "rest.icarus", "--world", "flat.py:flat", "--reward", "calm.toml", "--iterations", "200",
+                    "--window", "100", "--seed", "6", "--tries", "3", "--out", "r.json", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert printed_rewards(result.stdout) == {6: "+1.0000", 7: "+1.0000", 8: "+1.0000"}  # every try the same
+    assert json.loads((tmp_path / "r.json").read_text())["seed"] == 6
 
 
 def test_every_try_failing_keeps_no_model_and_exits_non_zero(tmp_path):
@@ -138,6 +166,6 @@ def test_ctrl_c_keeps_every_try_where_it_trained(tmp_path):
     _, err = process.communicate(timeout=60)
     err = " ".join(err.split())
     assert process.returncode == 130 and "Traceback" not in err, err
-    assert f"the try finished before it is kept: {tmp_path / 't.try-seed0.json'}" in err
+    assert f"interrupted: the best try that finished (seed 0) is kept in {tmp_path / 't.try-seed0.json'}" in err
     assert json.loads((tmp_path / "t.try-seed0.json").read_text())["cycles"] == 3000
     assert 0 < json.loads(second.read_text())["cycles"] < 3000 and not out.exists()

@@ -85,6 +85,18 @@ def test_a_finished_run_trained_on_is_the_longer_run(tmp_path):
     assert load_diagnostics(tmp_path / "part.json").choices == load_diagnostics(tmp_path / "whole.json").choices
 
 
+def test_resuming_without_a_seed_continues_the_models_own(tmp_path):
+    whole = icarus(*TRAIN, "--iterations", "1500", "--window", "300", "--out", str(tmp_path / "whole.json"),
+                   cwd=tmp_path)
+    first = icarus(*TRAIN, "--iterations", "1000", "--window", "300", "--out", str(tmp_path / "part.json"),
+                   cwd=tmp_path)
+    unseeded = TRAIN[:TRAIN.index("--seed")]
+    more = icarus(*unseeded, "--iterations", "1500", "--resume", str(tmp_path / "part.json"), cwd=tmp_path)
+    assert whole.returncode == first.returncode == more.returncode == 0, whole.stderr + first.stderr + more.stderr
+    assert "new run" not in more.stderr, more.stderr
+    assert json.loads((tmp_path / "part.json").read_text()) == json.loads((tmp_path / "whole.json").read_text())
+
+
 def test_a_window_the_checkpoint_did_not_record_is_cut_to_what_it_can_cover(tmp_path):
     part = tmp_path / "part.json"
     assert icarus(*TRAIN, "--iterations", "2000", "--window", "1000", "--out", str(part), cwd=tmp_path).returncode == 0

@@ -31,7 +31,15 @@ from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import Trained, continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 from .tries import keep_best
-from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, warn_replacing, world_option
+from .user_world import (
+    is_freeway,
+    model_path,
+    refuse_freeway_options,
+    seed_or_resumed,
+    shipped_world,
+    warn_replacing,
+    world_option,
+)
 
 
 @main.command(short_help="Train a driver (or a skill in your world) from a reward table.")
@@ -45,12 +53,13 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
                    "and no --config, the density of the freeway the model was trained in, whose other settings "
                    "it keeps either way.")
 @click.option("--seed", type=int,
-              help="Fixes traffic, start and exploration. Default: 0; with --resume on the freeway, the resumed run's.")
+              help="Fixes traffic, start and exploration. Default: 0; with --resume, the resumed model's.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
               help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), metavar="MODEL",
-              help="Where to save the model (default: the --resume model, else models/<reward>-seed<seed>.json); "
-                   "its checkpoint goes beside it as MODEL.state.json.")
+              help="Where to save the model (default: the --resume model, else models/<reward>-seed<seed>.json, "
+                   "with --tries models/<reward>-seeds<first>-<last>.json); its checkpoint goes beside it as "
+                   "MODEL.state.json.")
 @click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="MODEL",
               help="Continue training a saved model (of this plan file, or an earlier version of it: what carries over "
                    "is printed) to --iterations cycles in all: exactly as "
@@ -66,8 +75,9 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
 @gym_options
 @click.option("--tries", default=1, show_default=True, type=click.IntRange(1), metavar="K",
               help="Train K runs, at seeds SEED to SEED+K-1, and keep the one whose trained policy earns the most "
-                   "of its own reward over the window: the reward, not one seed's luck, picks the driver. K times "
-                   "the training; the others' seeds are printed, each retrained exactly by --seed.")
+                   "of its own reward over the window (K times the training). The report, --against included, is "
+                   "the kept run's, chosen by that window; every try's reward is printed, and --seed S retrains any "
+                   "try exactly.")
 def train(file: Path, reward_file: str | None, iterations: int, density: str | None, seed: int | None, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
           against: str | None, world: str, env_id: str | None, binding_file: str | None, tries: int) -> None:
@@ -93,11 +103,11 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
 
     def one(seed: int | None, out: str | None) -> Trained:
         if gym:
-            return train_gym(file, env_id, binding_file, reward_file, iterations, seed or 0, window, out, resume_file,
-                             config, checkpoint, min_met, against)
+            return train_gym(file, env_id, binding_file, reward_file, iterations, seed_or_resumed(seed, resume_file),
+                             window, out, resume_file, config, checkpoint, min_met, against)
         if not is_freeway(world):
-            return user_world.train(file, world, reward_file, iterations, seed or 0, window, out, resume_file, config,
-                                    checkpoint, min_met, against)
+            return user_world.train(file, world, reward_file, iterations, seed_or_resumed(seed, resume_file), window,
+                                    out, resume_file, config, checkpoint, min_met, against)
         return _train_freeway(file, reward_file, iterations, density, seed, window, out, resume_file, config,
                               checkpoint, min_met, against)
 

@@ -3,7 +3,6 @@ Ctrl-C at the end of a cycle, and what a failure keeps."""
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +20,10 @@ from .progress import interrupts_between_cycles, progress
 class TrainingStopped(SystemExit):
     """Training failed mid-run (divergence, an illegal action, the plan's or the world's error): said already, and
     the process exits 1, unless ``icarus train --tries`` goes on with its next try."""
+
+
+class TrainingInterrupted(SystemExit):
+    """Ctrl-C during training: the model reached is saved and said; the process exits 130."""
 
 
 @dataclass
@@ -69,7 +72,7 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
         save(picture=True)
         tell(f"[yellow]interrupted after {cycle():,} cycles: model saved to {escape(str(out))}; "
              f"rerun with --resume {escape(str(out))} to {resume_says}[/]")
-        sys.exit(130)
+        raise TrainingInterrupted(130) from None
     except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
         at = saved[0] if saved else resumed_here
         kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"

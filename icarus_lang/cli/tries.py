@@ -1,24 +1,30 @@
 """``icarus train --tries K``: K runs at consecutive seeds, and the one whose trained policy earns the most of its
 own reward over the window kept (as k-means keeps the best of its ``n_init`` starts).
 
-Each try is the run ``icarus train --seed S`` would make, trained into files beside the model's; the one kept is
-moved to the model's path at the end, the other finished ones are removed. A try that fails is said and skipped,
-its files kept; Ctrl-C keeps every try's files.
+Each try is the run ``icarus train --seed S`` would make, trained into files beside the model's. The best so far
+is kept there and each try that earns no more is removed once it ends, so that at most two tries' files, and one
+training's state in memory, are kept while the next trains; the best is moved to the model's path at the end. A try
+that fails is said and skipped, what it saved kept; Ctrl-C keeps the best try so far and the one under way.
 """
 
 from __future__ import annotations
 
 import os
 import statistics
+import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
 from rich.markup import escape
 
 from icarus_lang import display
+from icarus_lang.errors import IcarusError
 
-from .app import abort, console, said_once, say, tell
-from .training_loop import Trained, TrainingStopped
+from .app import abort, console, print_error, said_once, say, tell
+from .progress import interrupts_between_cycles
+from .training_loop import Trained, TrainingInterrupted, TrainingStopped
 from .user_world import model_path, warn_replacing
 
 
@@ -38,17 +44,25 @@ def model_files(model: Path) -> list[Path]:
     return [model, *diagnostics_paths(model).values(), state_path(model)]
 
 
-def move_model(source: Path, target: Path) -> None:
-    """A model and the files beside it to ``target``'s name, each file renamed atomically; a file the source
-    lacks (a world without a checkpoint) is removed at the target, since it would belong to another run."""
+def move_model(source: Path, target: Path, since: float) -> None:
+    """A model and the files beside it to ``target``'s name, each file renamed atomically. A file the source lacks,
+    or has from before ``since`` (left by an earlier run: a world without checkpoints writes none), is removed at
+    the target instead, since it would belong to another run."""
     from icarus_lang.checkpoint import state_path
 
     state_path(target).unlink(missing_ok=True)
     for old, new in zip(model_files(source), model_files(target), strict=True):
-        if old.exists():
+        if written_since(old, since):
             os.replace(old, new)
         else:
             new.unlink(missing_ok=True)
+
+
+def written_since(path: Path, since: float) -> bool:
+    try:
+        return path.stat().st_mtime >= since
+    except FileNotFoundError:
+        return False
 
 
 def remove_model(model: Path) -> None:
@@ -60,40 +74,73 @@ def keep_best(one: Callable[[int, str], Trained], tries: int, seed: int, out_fil
               reward_file: str) -> None:
     """Train ``one(seed, out)`` at seeds ``seed`` to ``seed + tries - 1``, keep the best at ``out_file`` (default
     models/<reward>-seeds<first>-<last>.json) and print its report, then every try's reward."""
+    started = time.time() - 1.0  # a file written by this command is no older (a coarse file clock rounds down)
     last = seed + tries - 1
     out = model_path(out_file or f"models/{Path(reward_file).stem}-seeds{seed}-{last}.json", None, reward_file, seed)
     warn_replacing(out, None)
-    done: list[Trained] = []
+    best: Trained | None = None
+    rewards: dict[int, float] = {}
     failed: list[int] = []
     with said_once():
         for number, at in enumerate(range(seed, last + 1), 1):
             say(f"[bold]try {number} of {tries}[/]: seed {at}")
             try:
-                done.append(one(at, str(try_path(out, at))))
-            except TrainingStopped:
+                trained = one(at, str(try_path(out, at)))
+            except TrainingStopped:  # said by the training loop
                 failed.append(at)
-            except SystemExit as stop:  # Ctrl-C: the tries finished so far are kept where they trained
-                if stop.code == 130 and done:
-                    kept = ", ".join(escape(str(trained.out)) for trained in done)
-                    which = "the try finished before it is" if len(done) == 1 else \
-                        f"the {len(done)} tries finished before it are"
-                    tell(f"[yellow]{which} kept: {kept}[/]")
-                raise
-    if not done:
+                continue
+            except IcarusError as error:  # before its training began: the world of this seed, say
+                print_error(f"try {number} (seed {at}): {error}")
+                failed.append(at)
+                continue
+            except (TrainingInterrupted, KeyboardInterrupt):
+                _interrupted(best)
+            rewards[at] = trained.reward
+            if best is None or trained.reward > best.reward:  # a tie keeps the lower seed
+                best, worse = trained, best
+            else:
+                worse = trained
+            if worse is not None:
+                remove_model(worse.out)
+    if best is None:
         abort(f"every one of the {tries} tries failed (seeds {seed}-{last}): no model kept")
-    best = max(done, key=lambda trained: trained.reward)  # a tie keeps the lower seed
-    move_model(best.out, out)
-    for trained in done:
-        if trained is not best:
-            remove_model(trained.out)
-    best.show(out)
-    rewards = {trained.seed: trained.reward for trained in done}
+    with interrupts_between_cycles():  # Ctrl-C waits for the files to be moved
+        move_model(best.out, out, started)
+    try:
+        best.show(out)
+    except KeyboardInterrupt:
+        tell(f"[yellow]interrupted: the model kept is saved in {escape(str(out))}[/]")
+        sys.exit(130)
     console.print(display.tries_table([(at, rewards.get(at)) for at in range(seed, last + 1)], best.seed, best.name,
                                       best.window))
-    spread = sorted(rewards.values())
-    say(escape(f"kept the try at seed {best.seed}: {best.reward:+.4f} a cycle, against "
-               f"{spread[0]:+.4f} / {statistics.median(spread):+.4f} / {spread[-1]:+.4f} (min / median / max) over "
-               f"the {len(done)} tries that finished; any try retrains exactly with --seed S and the same options"))
+    say(escape(kept_line(best, sorted(rewards.values()))))
     if failed:
-        kept = ", ".join(escape(str(try_path(out, at))) for at in failed)
-        tell(f"[yellow]{len(failed)} of the {tries} tries failed: what they saved is kept ({kept})[/]")
+        _say_failed(failed, out, tries, started)
+
+
+def kept_line(best: Trained, rewards: list[float]) -> str:
+    again = "any try retrains exactly with --seed S in place of --tries (and another --out)"
+    if len(rewards) == 1:
+        return f"kept the try at seed {best.seed}, the only one that finished: {best.reward:+.4f} a cycle; {again}"
+    return (f"kept the try at seed {best.seed}: {best.reward:+.4f} a cycle, against {rewards[0]:+.4f} / "
+            f"{statistics.median(rewards):+.4f} / {rewards[-1]:+.4f} (min / median / max) over the {len(rewards)} "
+            f"tries that finished; {again}")
+
+
+def _interrupted(best: Trained | None) -> NoReturn:
+    """Ctrl-C between or during tries: the best finished so far is kept where it trained, and said."""
+    if best is not None:
+        tell(f"[yellow]interrupted: the best try that finished (seed {best.seed}) is kept in "
+             f"{escape(str(best.out))}[/]")
+    else:
+        tell("[yellow]interrupted before any try finished[/]")
+    sys.exit(130)
+
+
+def _say_failed(failed: list[int], out: Path, tries: int, started: float) -> None:
+    saved = [try_path(out, at) for at in failed if written_since(try_path(out, at), started)]
+    what = f"what they saved is kept ({', '.join(map(str, saved))})" if saved else "none of them saved a model"
+    if len(failed) == 1:
+        what = f"what it saved is kept ({saved[0]})" if saved else "it saved no model"
+    seeds = ", ".join(map(str, failed))
+    tell(f"[yellow]{escape(f'{len(failed)} of the {tries} tries failed (seed {seeds}): {what}')}[/]")

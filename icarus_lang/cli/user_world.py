@@ -99,6 +99,23 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
     return out
 
 
+def seed_or_resumed(seed: int | None, resume_file: str | None) -> int:
+    """``--seed``; without it the resumed model's, so that ``--resume`` continues the run it came from; else 0.
+    A model that cannot be read gives 0 here: loading it says what is wrong with it."""
+    if seed is not None:
+        return seed
+    if resume_file:
+        import json
+
+        try:
+            saved = json.loads(Path(resume_file).read_text(encoding="utf-8")).get("seed")
+        except (OSError, ValueError, AttributeError):
+            return 0
+        if isinstance(saved, int) and not isinstance(saved, bool):
+            return saved
+    return 0
+
+
 def warn_replacing(out: Path, resume_file: str | None) -> None:
     """Once training is sure to start: a model at ``out`` that is not the one resumed is about to be lost."""
     if out.exists() and not (resume_file and out.resolve() == Path(resume_file).resolve()):
