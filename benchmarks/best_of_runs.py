@@ -1,13 +1,14 @@
-"""``icarus train --tries K`` read from an experiment: in each group of K consecutive seeds, per driver and
-density, the run kept by its own window reward, against the group's first run (the protocol with K times fewer
-seeds) and its worst.
+"""The better of K runs, kept by its own window reward, read from an experiment: in each group of K consecutive
+seeds, per driver and density, the run with the highest reward per cycle over its training window, against the
+group's first run (the protocol with K times fewer seeds) and its worst.
 
 Each reading is written as an experiment's folder (runs.csv, runs.json, claims.json: the paper's claims, policy
 quality, reliability) under --out, one per reading, which ``benchmarks/criteria.py`` and the outside readers
 (``claims.py``, ``separability.py``) read as they read an experiment's. A kept run goes on under its group's first
 seed, so that drivers stay paired by group; its policy quality is against the fixed policies of its own seed. The
 policy-quality cells of the runs kept by their window reward are read from that same window, so they flatter the
-choice; identification and the claims are not what the runs were chosen by.
+choice; identification and the claims are not what the runs were chosen by, but are read from that window too.
+``frozen_policy.py --keep-best K`` reads the same choice from the final models driven frozen from the seed's start.
 
 Run:  python benchmarks/best_of_runs.py RESULTS --tries 2 [--out FOLDER]
       (RESULTS: icarus experiment --runs N, N a multiple of K, with its fixed policies)
@@ -45,12 +46,13 @@ def groups_of(seeds: list[int], tries: int) -> list[list[int]]:
     return [seeds[i:i + tries] for i in range(0, len(seeds) - tries + 1, tries)]
 
 
-def pick(runs: list[dict], reading: str) -> dict:
-    """The first run, or the one with the highest (lowest) window reward; a tie keeps the earlier seed."""
+def pick(runs: list[dict], reading: str, reward: str = "window_reward") -> dict:
+    """The first run, or the one with the highest (lowest) ``reward`` (its training window's reward per cycle);
+    a tie keeps the earlier seed."""
     if reading == "first":
         return runs[0]
     sign = 1 if reading == "best" else -1
-    return max(runs, key=lambda r: (sign * r["window_reward"], -r["job"]["seed"]))
+    return max(runs, key=lambda r: (sign * r[reward], -r["job"]["seed"]))
 
 
 def relabelled(run: dict, seed: int) -> dict:

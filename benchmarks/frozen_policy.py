@@ -10,8 +10,12 @@ normalisation frozen) on a fresh world of the same seed for the same
 cycles, and measures the same window, so that the trained policy and the
 fixed ones are compared like for like: each drives the seed from its start.
 
+``--keep-best K`` also reads the runs in groups of K consecutive seeds, as keeping the better of K runs by the
+reward of its training window would: the first of each group, the best and the worst, each counted both ways (its
+training window, and its final model frozen), with the driver named from one run's behaviour both ways.
+
 Run:  python benchmarks/frozen_policy.py [--drivers airport,safe] [--densities low] [--seed 4000] [--runs 5]
-          [--cycles 32000] [--window 20000] [--workers 2] [--out FOLDER] [--config learner.toml]
+          [--cycles 32000] [--window 20000] [--workers 2] [--out FOLDER] [--config learner.toml] [--keep-best K]
 Runs are saved under --out (a temporary folder by default); rerunning with the same --out reuses them.
 """
 
@@ -114,8 +118,64 @@ def report(results: list[dict], policies: tuple[str, ...]) -> str:
     return "\n".join(lines)
 
 
+def kept(results: list[dict], tries: int) -> str:
+    """The first, the best and the worst of each group of ``tries`` seeds by the training window's reward: the cells
+    beating both fixed policies and the drivers doing so in 9 groups of 10, and one run's driver named, read from the
+    training window and from the final model frozen."""
+    import copy
+
+    from best_of_runs import READINGS, groups_of, pick
+
+    from icarus_lang.experiments.reliability import identification
+
+    fixed = {(r["job"]["density"], r["job"]["policy"], r["job"]["seed"]): r["feature_means"]
+             for r in results if r["job"].get("policy")}
+    cells: dict[tuple, dict[int, dict]] = {}
+    for r in results:
+        if not r["job"].get("policy"):
+            cells.setdefault((r["job"]["density"], r["job"]["driver"]), {})[r["job"]["seed"]] = r
+    policies = sorted({policy for _, policy, _ in fixed})
+    lines = [f"| of {tries} | cells beating both, training window | drivers at 9 of 10 | frozen | drivers at 9 of 10 "
+             "| one run names its driver, training window | frozen |", "|" + "---|" * 7]
+    for reading in READINGS:
+        wins = {"trained": 0, "frozen": 0}
+        nine = dict.fromkeys(wins, 0)
+        runs = {"trained_metrics": [], "frozen_metrics": []}
+        groups = 0
+        for (density, _), by_seed in sorted(cells.items()):
+            mine = dict.fromkeys(wins, 0)
+            seed_groups = groups_of(list(by_seed), tries)
+            groups = len(seed_groups)
+            for group in seed_groups:
+                chosen = pick([by_seed[s] for s in group], reading, reward="trained")
+                seed = chosen["job"]["seed"]
+                others = [window_reward(chosen["weights"], fixed[(density, p, seed)]) for p in policies]
+                for kind in mine:
+                    mine[kind] += chosen[kind] > max(others)
+                for kind in runs:
+                    shown = copy.deepcopy(chosen)
+                    shown["job"]["seed"], shown["metrics"] = group[0], chosen[kind]
+                    runs[kind].append(shown)
+            for kind in mine:
+                wins[kind] += mine[kind]
+                nine[kind] += mine[kind] >= 0.9 * groups
+        named = {kind: " / ".join(f"{density} {found['accuracy']:.0%}"
+                                  for density, found in sorted(identification(found_runs).items(), reverse=True))
+                 for kind, found_runs in runs.items()}
+        lines.append(f"| {reading} | {wins['trained']} of {groups * len(cells)} | {nine['trained']} of {len(cells)} | "
+                     f"{wins['frozen']} of {groups * len(cells)} | {nine['frozen']} of {len(cells)} | "
+                     f"{named['trained_metrics']} | {named['frozen_metrics']} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
-    args = protocol_parser(__doc__.splitlines()[0]).parse_args()
+    parser = protocol_parser(__doc__.splitlines()[0])
+    parser.add_argument("--keep-best", type=int, default=None, metavar="K",
+                        help="also read the runs in groups of K consecutive seeds, the best of each kept by the reward "
+                             "of its training window")
+    args = parser.parse_args()
+    if args.keep_best is not None and not 1 <= args.keep_best <= args.runs:
+        parser.error(f"--keep-best {args.keep_best}: give 1 to --runs ({args.runs})")
     policies = ("first", "random")
     protocol = protocol_from(args, policies)
     with tempfile.TemporaryDirectory() as scratch:
@@ -138,6 +198,9 @@ def main() -> None:
     print(f"window reward per cycle (mean (min / median / max) over seeds {args.seed}-{args.seed + args.runs - 1}): "
           f"the last {args.window:,} of {args.cycles:,} cycles; {len(pending)} runs made in {seconds:.0f} s")
     print(report(results, policies))
+    if args.keep_best:
+        print(f"\nthe runs in groups of {args.keep_best} seeds, each group's run kept by its training window's reward:")
+        print(kept(results, args.keep_best))
 
 
 if __name__ == "__main__":

@@ -365,18 +365,6 @@ def against_table(found, name: str) -> Table:
     return table
 
 
-def tries_table(tried: list[tuple[int, float | None]], kept: int, name: str, window: int) -> Table:
-    """``icarus train --tries``: each try's seed and its trained policy's reward per cycle over the window
-    (None: training failed), the one kept marked."""
-    table = Table(title=f"{name}, {len(tried)} tries", title_justify="left")
-    table.add_column("seed", justify="right")
-    table.add_column(f"reward per cycle, last {window:,} cycles", justify="right")
-    table.add_column("")
-    for seed, reward in tried:
-        table.add_row(str(seed), "failed" if reward is None else f"{reward:+.4f}", "kept" if seed == kept else "")
-    return table
-
-
 def learning_curve(report) -> Text:
     """The learning curve in one line: the first and last bins' mean reward and mean |TD error|."""
     curve = report.curve

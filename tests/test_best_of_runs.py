@@ -1,5 +1,5 @@
-"""benchmarks/best_of_runs.py: ``icarus train --tries K`` read from a small experiment, each kept run and each
-policy-quality count checked against the experiment's own runs."""
+"""benchmarks/best_of_runs.py: the better of K runs by its own window reward, read from a small experiment; each
+kept run and each policy-quality count checked against the experiment's own runs."""
 
 from __future__ import annotations
 

@@ -91,3 +91,28 @@ def test_halting_stops_learning_at_its_cycle_and_not_before():
     assert all(not any(after[key]) for key in after.keys() - at_halt.keys())  # paths met later: unlearned, 0
     learning.learner.finite()
     assert weights(learning) != at_halt
+
+
+def test_the_best_of_k_reading_counts_each_group_by_the_run_its_training_window_keeps():
+    """Two drivers, four seeds in two groups of two; the fixed policies earn 2.5 (first) and 0 (random) at every
+    seed. Driver a's training windows earn 1, 3, 5, 2 and its frozen models 4, 0, 0, 4; driver b never beats them."""
+    x, y = {"speed_deviation": 1.0}, {"speed_deviation": 5.0}
+
+    def trained(driver, seed, reward, frozen):
+        return {"job": {"study": "paper", "density": "low", "driver": driver, "seed": seed}, "weights": {"f": 1.0},
+                "trained": reward, "frozen": frozen, "trained_metrics": x if driver == "a" else y,
+                "frozen_metrics": x if seed == 0 else y}
+
+    results = [trained("a", s, r, f) for s, r, f in zip(range(4), (1, 3, 5, 2), (4, 0, 0, 4), strict=True)]
+    results += [trained("b", s, -1.0, -1.0) for s in range(4)]
+    results += [{"job": {"density": "low", "policy": policy, "seed": s}, "feature_means": {"f": value}}
+                for s in range(4) for policy, value in (("first", 2.5), ("random", 0.0))]
+    table = [[cell.strip() for cell in line.strip("|").split("|")] for line in frozen_policy.kept(results, 2).splitlines()]
+    rows = {row[0]: row[1:] for row in table[2:]}
+    # The first of each group: seeds 0 and 2; the best: 1 and 2; the worst: 0 and 3.
+    assert [rows[r][0] for r in ("first", "best", "worst")] == ["1 of 4", "2 of 4", "0 of 4"]
+    assert [rows[r][2] for r in ("first", "best", "worst")] == ["1 of 4", "0 of 4", "2 of 4"]
+    assert rows["best"][1] == "1 of 2"  # driver a beats both in both groups' kept runs
+    # Every driver's training window is its own; the frozen drives of the first of each group are seed 0's x and
+    # seed 2's y for both drivers, so one run names the other driver.
+    assert rows["first"][4] == "low 100%" and rows["first"][5] == "low 0%"

@@ -8,7 +8,6 @@ to :data:`main`, parse options, call the library and render with rich.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 from pathlib import Path
@@ -28,12 +27,8 @@ PIPED_WIDTH = 1000  # columns of output to a file or pipe: tables at their natur
 
 
 def abort(message: str, code: int = 1) -> None:
-    print_error(message)
-    sys.exit(code)
-
-
-def print_error(message: str) -> None:
     errors.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+    sys.exit(code)
 
 
 def say(markup: str) -> None:
@@ -46,32 +41,8 @@ def tell(markup: str) -> None:
     errors.print(markup, highlight=False, soft_wrap=True)
 
 
-_said: set[str] | None = None  # while :func:`said_once` holds: the warnings printed so far
-
-
-@contextlib.contextmanager
-def said_once():
-    """Within it, a warning already printed is not printed again: runs of one command that differ only in their
-    seed (``icarus train --tries``) would each say the same."""
-    global _said
-    _said = set()
-    try:
-        yield
-    finally:
-        _said = None
-
-
-def _repeated(text: str) -> bool:
-    if _said is None:
-        return False
-    seen = text in _said
-    _said.add(text)
-    return seen
-
-
 def warn(message: str, colour: str = "yellow") -> None:
-    if not _repeated(message):
-        errors.print(f"[{colour}]warning:[/] {escape(message)}", highlight=False, soft_wrap=True)
+    errors.print(f"[{colour}]warning:[/] {escape(message)}", highlight=False, soft_wrap=True)
 
 
 class _Group(click.Group):
@@ -112,9 +83,7 @@ def print_diagnostics(items) -> None:
 def print_warnings(program) -> None:
     """A loaded program's warnings, on stderr; the command goes on."""
     for d in program.warnings:
-        shown = display.diagnostic(d)
-        if not _repeated(shown.plain):
-            errors.print(shown, soft_wrap=True)
+        errors.print(display.diagnostic(d), soft_wrap=True)
 
 
 def warn_exploration(learner, cycles: int, window: int, start: int = 0) -> None:

@@ -19,7 +19,7 @@ from icarus_lang.errors import ConfigError
 
 from .against import checked, compare
 from .app import abort, console, print_diagnostics_report, say
-from .training_loop import Trained, diagnostics_picture, print_saved, train_with_progress
+from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import behaviour, drive_world, model_path, resume, start_training
 
 
@@ -95,7 +95,7 @@ def print_env_returns(returns: list[float], env_id: str, span: str) -> None:
 
 def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, iterations: int,
               seed: int, window: int, out_file: str | None, resume_file: str | None, config: str | None,
-              checkpoint: int, min_met: int, against: str | None = None) -> Trained:
+              checkpoint: int, min_met: int, against: str | None = None) -> None:
     from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
     from icarus_lang.models import save_diagnostics, save_model
@@ -136,14 +136,10 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=start, iterations=iterations,
                                            label=f"on {env_id}", save=save, checkpoint=checkpoint, out=out,
                                            resume_says="train its values on")
-
-    def show(out: Path) -> None:
-        console.print(display.coefficients_table(agent.program, model.functions, top=6))
-        console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
-        print_diagnostics_report(report, min_met)
-        print_env_returns(world.returns[first[0]:], env_id, f"{window:,} cycles")
-        compare(policies, plan=file, new_world=lambda: gym_world(env_id, binding_file, seed)[0], seed=seed,
-                reward=reward, cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
-        print_saved(out, model)
-
-    return Trained(seed, reward.name, out, tally.reward_sum / tally.cycles, tally.cycles, show)
+    console.print(display.coefficients_table(agent.program, model.functions, top=6))
+    console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
+    print_diagnostics_report(report, min_met)
+    print_env_returns(world.returns[first[0]:], env_id, f"{window:,} cycles")
+    compare(policies, plan=file, new_world=lambda: gym_world(env_id, binding_file, seed)[0], seed=seed, reward=reward,
+            cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
+    print_saved(out, model)

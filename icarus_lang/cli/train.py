@@ -29,8 +29,7 @@ from .app import (
 )
 from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
-from .training_loop import Trained, continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
-from .tries import keep_best
+from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 from .user_world import (
     is_freeway,
     model_path,
@@ -57,9 +56,8 @@ from .user_world import (
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
               help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), metavar="MODEL",
-              help="Where to save the model (default: the --resume model, else models/<reward>-seed<seed>.json, "
-                   "with --tries models/<reward>-seeds<first>-<last>.json); its checkpoint goes beside it as "
-                   "MODEL.state.json.")
+              help="Where to save the model (default: the --resume model, else models/<reward>-seed<seed>.json); "
+                   "its checkpoint goes beside it as MODEL.state.json.")
 @click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="MODEL",
               help="Continue training a saved model (of this plan file, or an earlier version of it: what carries over "
                    "is printed) to --iterations cycles in all: exactly as "
@@ -73,14 +71,9 @@ from .user_world import (
 @against_option
 @world_option
 @gym_options
-@click.option("--tries", default=1, show_default=True, type=click.IntRange(1), metavar="K",
-              help="Train K runs, at seeds SEED to SEED+K-1, and keep the one whose trained policy earns the most "
-                   "of its own reward over the window (K times the training). The report, --against included, is "
-                   "the kept run's, chosen by that window; every try's reward is printed, and --seed S retrains any "
-                   "try exactly.")
 def train(file: Path, reward_file: str | None, iterations: int, density: str | None, seed: int | None, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
-          against: str | None, world: str, env_id: str | None, binding_file: str | None, tries: int) -> None:
+          against: str | None, world: str, env_id: str | None, binding_file: str | None) -> None:
     """Train a driver (or a skill in your world, --world) with SHARSHA from a reward table, save the model,
     report what it learned.
 
@@ -88,39 +81,18 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     MODEL.choices.csv, .curve.csv, .flips.csv and the picture MODEL.diagnostics.png.
     """
     checked(against)  # the policies' names first; whether the skill has their options, once it is loaded
-    if tries > 1 and resume_file:
-        abort(f"--tries {tries} trains new runs and --resume continues one: give one", 2)
-    gym = env_id or binding_file  # a Gymnasium env (docs/gymnasium.md)
-    if gym:
+    if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
-    else:
-        if reward_file is None:
-            abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
-        world = shipped_world(world)
-        if not is_freeway(world):
-            refuse_freeway_options(world, ("density",))
-
-    def one(seed: int | None, out: str | None) -> Trained:
-        if gym:
-            return train_gym(file, env_id, binding_file, reward_file, iterations, seed_or_resumed(seed, resume_file),
-                             window, out, resume_file, config, checkpoint, min_met, against)
-        if not is_freeway(world):
-            return user_world.train(file, world, reward_file, iterations, seed_or_resumed(seed, resume_file), window,
-                                    out, resume_file, config, checkpoint, min_met, against)
-        return _train_freeway(file, reward_file, iterations, density, seed, window, out, resume_file, config,
-                              checkpoint, min_met, against)
-
-    if tries == 1:
-        trained = one(seed, out_file)
-        trained.show(trained.out)
-    else:
-        keep_best(one, tries, seed or 0, out_file, reward_file or binding_file)
-
-
-def _train_freeway(file: Path, reward_file: str, iterations: int, density: str | None, seed: int | None, window: int,
-                   out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
-                   against: str | None) -> Trained:
+        return train_gym(file, env_id, binding_file, reward_file, iterations, seed_or_resumed(seed, resume_file),
+                         window, out_file, resume_file, config, checkpoint, min_met, against)
+    if reward_file is None:
+        abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
+    world = shipped_world(world)
+    if not is_freeway(world):
+        refuse_freeway_options(world, ("density",))
+        return user_world.train(file, world, reward_file, iterations, seed_or_resumed(seed, resume_file), window,
+                                out_file, resume_file, config, checkpoint, min_met, against)
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training
@@ -198,18 +170,14 @@ def _train_freeway(file: Path, reward_file: str, iterations: int, density: str |
     model, report, _ = train_with_progress(step, lambda: training.cycle, start=start, iterations=iterations,
                                            label=reward.name, save=save, checkpoint=checkpoint, out=out,
                                            resumed_here=resumed_here)
-
-    def show(out: Path) -> None:
-        program = training.drive.interpreter.program
-        console.print(display.coefficients_table(program, model.functions, top=6))
-        console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
-                                            f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
-        print_diagnostics_report(report, min_met)
-        # They drive as many cycles as the run's world did: an exact resume's began where its run did, at cycle 0
-        # or, for a run begun from a model, at that model's cycles.
-        driven = training.world.cycle - training.world.warmup_cycles
-        compare(policies, plan=file, new_world=lambda: FreewayWorld(freeway, seed), seed=seed, reward=reward,
-                cycles=driven, window=compared, trained=earned[0] / compared, out=out)
-        print_saved(out, model)
-
-    return Trained(seed, reward.name, out, earned[0] / compared, compared, show)
+    program = training.drive.interpreter.program
+    console.print(display.coefficients_table(program, model.functions, top=6))
+    console.print(display.metrics_table(training.drive.metrics.summary(), METRICS,
+                                        f"{reward.name}, behaviour over the last {min(window, iterations):,} cycles"))
+    print_diagnostics_report(report, min_met)
+    # They drive as many cycles as the run's world did: an exact resume's began where its run did, at cycle 0 or,
+    # for a run begun from a model, at that model's cycles.
+    driven = training.world.cycle - training.world.warmup_cycles
+    compare(policies, plan=file, new_world=lambda: FreewayWorld(freeway, seed), seed=seed, reward=reward,
+            cycles=driven, window=compared, trained=earned[0] / compared, out=out)
+    print_saved(out, model)

@@ -3,9 +3,9 @@ Ctrl-C at the end of a cycle, and what a failure keeps."""
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from rich.markup import escape
@@ -13,29 +13,8 @@ from rich.markup import escape
 from icarus_lang.errors import IcarusError
 from icarus_lang.heap import settled
 
-from .app import print_error, say, tell, warn
+from .app import abort, say, tell, warn
 from .progress import interrupts_between_cycles, progress
-
-
-class TrainingStopped(SystemExit):
-    """Training failed mid-run (divergence, an illegal action, the plan's or the world's error): said already, and
-    the process exits 1, unless ``icarus train --tries`` goes on with its next try."""
-
-
-class TrainingInterrupted(SystemExit):
-    """Ctrl-C during training: the model reached is saved and said; the process exits 130."""
-
-
-@dataclass
-class Trained:
-    """One finished training run of ``icarus train``, its report not yet printed."""
-
-    seed: int
-    name: str  # the reward table's
-    out: Path  # where its model and the files beside it are
-    reward: float  # the trained policy's mean reward per cycle over the window
-    window: int  # the cycles of that window
-    show: Callable[[Path], None]  # prints what it learned and how it drove, given where its model is now
 
 
 def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], int], *, start: int, iterations: int,
@@ -72,15 +51,14 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
         save(picture=True)
         tell(f"[yellow]interrupted after {cycle():,} cycles: model saved to {escape(str(out))}; "
              f"rerun with --resume {escape(str(out))} to {resume_says}[/]")
-        raise TrainingInterrupted(130) from None
+        sys.exit(130)
     except IcarusError as error:  # divergence, an illegal action or a runtime error of the plan
         at = saved[0] if saved else resumed_here
         kept = f"the model saved at cycle {at:,} is kept in {out}" if at else "no model was saved"
         if saved:  # the checkpoint's diagnostics are beside it already: draw them too
             save_diagnostics(saved[1], out, diagnostics_picture(saved[1], saved[2]))
         what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {cycle():,}"
-        print_error(f"{what}: {error}; {kept}")
-        raise TrainingStopped(1) from None
+        abort(f"{what}: {error}; {kept}")
 
 
 def continuing_diagnostics(resume_file: str | None, start: int, window_first: int, fresh) -> Callable:

@@ -25,7 +25,7 @@ from .against import checked, compare
 from .app import abort, console, print_diagnostics_report, print_warnings, tell, warn, warn_exploration
 from .carried import warn_if_empty, warn_rebinned
 from .progress import progress
-from .training_loop import Trained, continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
+from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 
 FREEWAY = "freeway"
 WORLD_HELP = ("The world: the built-in freeway, SUMO traffic (sumo, sumo:high, sumo:CARS per mile per lane; "
@@ -246,7 +246,7 @@ def _resumed_window(saved: dict, cycles: int, window: int) -> tuple[int, bool]:
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
-          against: str | None = None) -> Trained:
+          against: str | None = None) -> None:
     from icarus_lang import agent_checkpoint
     from icarus_lang.agent import Agent, applied_settings
     from icarus_lang.checkpoint import remove_leftovers, state_path
@@ -343,13 +343,9 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
                                            label=reward.name, save=save, checkpoint=checkpoint, out=out,
                                            resumed_here=resumed.cycles if resumed_here else None,
                                            resume_says="continue the run" if keeps else "train its values on")
-
-    def show(out: Path) -> None:
-        console.print(display.coefficients_table(agent.program, model.functions, top=6))
-        console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
-        print_diagnostics_report(report, min_met)
-        compare(policies, plan=file, new_world=lambda: load_world(world_spec, seed), seed=seed, reward=reward,
-                cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
-        print_saved(out, model)
-
-    return Trained(seed, reward.name, out, tally.reward_sum / tally.cycles, tally.cycles, show)
+    console.print(display.coefficients_table(agent.program, model.functions, top=6))
+    console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
+    print_diagnostics_report(report, min_met)
+    compare(policies, plan=file, new_world=lambda: load_world(world_spec, seed), seed=seed, reward=reward,
+            cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
+    print_saved(out, model)
