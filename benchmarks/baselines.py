@@ -8,7 +8,7 @@ checkers claims.py and separability.py read: `claims.py <out>/dqn-default`),
 <out>/baselines.csv, <out>/table.md and <out>/curves-<density>.png.
 DQN and PPO need the [baselines] extra.
 
-    python benchmarks/baselines.py --densities low --seeds 3000-3002             # the README's table
+    python benchmarks/baselines.py --densities low --seeds 3000-3002             # docs/baselines.md's table
     python benchmarks/baselines.py --cycles 320000 --densities low,high           # 10x the paper's budget
     python benchmarks/baselines.py --cycles 400 --window 200 --drivers safe       # a smoke test, seconds
     python benchmarks/baselines.py --learners sharsha --config benchmarks/learner-variants/previous-default.toml
