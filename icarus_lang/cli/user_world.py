@@ -102,14 +102,15 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
 def seed_or_resumed(seed: int | None, resume_file: str | None) -> int:
     """``--seed``; without it the resumed model's, so that ``--resume`` continues the run it came from; else 0.
     A model that cannot be read gives 0 here: loading it says what is wrong with it."""
+    from icarus_lang.errors import ConfigError
+    from icarus_lang.models import FORMAT, VERSION, read_versioned_json
+
     if seed is not None:
         return seed
     if resume_file:
-        import json
-
         try:
-            saved = json.loads(Path(resume_file).read_text(encoding="utf-8")).get("seed")
-        except (OSError, ValueError, AttributeError):
+            saved = read_versioned_json(resume_file, "model", FORMAT, (1, VERSION)).get("seed")
+        except ConfigError:
             return 0
         if isinstance(saved, int) and not isinstance(saved, bool):
             return saved
