@@ -420,3 +420,24 @@ def test_a_value_functions_huge_observation_count_is_a_clean_error_not_an_overfl
     with pytest.raises(ConfigError) as raised:
         load_model(path)
     assert "normalization.count must be a whole number from 0 to 2**53" in str(raised.value)
+
+
+def test_ctrl_c_while_the_report_prints_says_the_model_is_kept(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from icarus_lang import cli
+    from icarus_lang.cli import app
+    from icarus_lang.cli import train as train_command
+
+    def interrupt(*_):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_command, "print_saved", interrupt)  # the report's last line
+    out = tmp_path / "m.json"
+    result = CliRunner().invoke(cli.main, ["train", str(DRIVE), "--reward", str(REWARDS / "safe.toml"), "--iterations",
+                                           "50", "--window", "20", "--out", str(out)])
+    assert result.exit_code == 130 and out.exists()
+    said = " ".join(result.output.split())  # stdout and stderr together, in every click this project takes
+    assert "a model saved before it is kept, and --resume MODEL trains it on" in said
+    assert "rerunning the command resumes" in app.interrupted_message("experiment")
+    assert app.interrupted_message("run") == "[yellow]interrupted[/]"

@@ -61,9 +61,21 @@ class _Group(click.Group):
             abort(str(error))
         except OSError as error:
             abort(f"{getattr(error, 'filename', None) or ''}: {error.strerror or error}".lstrip(": "))
-        except KeyboardInterrupt:  # commands that save as they go (experiment, search) keep what they saved
-            tell("[yellow]interrupted[/]; what was saved is kept, and rerunning the command resumes")
+        except KeyboardInterrupt:  # outside a loop that handles it (training's says what it saved itself)
+            tell(interrupted_message(ctx.invoked_subcommand))
             sys.exit(130)
+
+
+RESUMED_BY_RERUN = ("experiment", "search")  # they save each run as it ends and reuse what is saved
+
+
+def interrupted_message(command: str | None) -> str:
+    """What Ctrl-C outside a command's own handling leaves, in the command's terms."""
+    if command in RESUMED_BY_RERUN:
+        return "[yellow]interrupted[/]; what was saved is kept, and rerunning the command resumes"
+    if command == "train":  # before training, nothing is saved; after it, while the report prints, the model is
+        return "[yellow]interrupted[/]; a model saved before it is kept, and --resume MODEL trains it on"
+    return "[yellow]interrupted[/]"
 
 
 def print_diagnostics(items) -> None:
