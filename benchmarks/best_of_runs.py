@@ -10,7 +10,7 @@ policy-quality cells of the runs kept by their window reward are read from that 
 choice; identification and the claims are not what the runs were chosen by, but are read from that window too.
 ``frozen_policy.py --keep-best K`` reads the same choice from the final models driven frozen from the seed's start.
 
-Run:  python benchmarks/best_of_runs.py RESULTS --tries 2 [--out FOLDER]
+Run:  python benchmarks/best_of_runs.py RESULTS --keep-best 2 [--out FOLDER] [--markdown]
       (RESULTS: icarus experiment --runs N, N a multiple of K, with its fixed policies)
 """
 
@@ -44,6 +44,22 @@ def groups_of(seeds: list[int], tries: int) -> list[list[int]]:
     """Consecutive groups of ``tries`` seeds; a last group short of ``tries`` is left out."""
     seeds = sorted(seeds)
     return [seeds[i:i + tries] for i in range(0, len(seeds) - tries + 1, tries)]
+
+
+def uneven(trained: list[dict], tries: int) -> str | None:
+    """Why the trained runs cannot be read in groups of ``tries`` seeds (cells at different seeds would pair
+    other seeds than the rest), or None; a warning on stderr if the last seeds make no whole group."""
+    seeds = {r["job"]["seed"] for r in trained}
+    cells: dict[tuple, set] = {}
+    for r in trained:
+        cells.setdefault((r["job"]["study"], str(r["job"]["density"]), r["job"]["driver"]), set()).add(r["job"]["seed"])
+    short = [" ".join(cell) for cell, theirs in cells.items() if theirs != seeds]
+    if short:
+        return f"{', '.join(short)} lack runs at some of the seeds the others have"
+    if len(seeds) % tries:
+        print(f"warning: {len(seeds)} seeds are not groups of {tries}: the last {len(seeds) % tries} are left out",
+              file=sys.stderr)
+    return None
 
 
 def pick(runs: list[dict], reading: str, reward: str = "window_reward") -> dict:
@@ -97,13 +113,13 @@ def write_reading(folder: Path, kept: list[dict], rows: list[dict]) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("results", type=Path, help="an icarus experiment's folder (its runs.json and policies.json)")
-    parser.add_argument("--tries", type=int, default=2, help="K: the seeds of a group (default 2)")
+    parser.add_argument("--keep-best", type=int, default=2, metavar="K", help="the seeds of a group (default 2)")
     parser.add_argument("--out", type=Path, default=None,
                         help="where the readings go, one folder each (default: a temporary folder)")
     parser.add_argument("--markdown", action="store_true", help="print a Markdown table")
     args = parser.parse_args()
-    if args.tries < 1:
-        parser.error("--tries must be at least 1")
+    if args.keep_best < 1:
+        parser.error("--keep-best must be at least 1")
     results = []
     for name in ("runs.json", "policies.json"):
         path = args.results / name
@@ -112,26 +128,20 @@ def main() -> None:
         results += json.loads(path.read_text(encoding="utf-8"))
     trained, fixed = split(results)
     seeds = {r["job"]["seed"] for r in trained}
-    if len(seeds) < args.tries:
-        parser.error(f"--tries {args.tries}: {args.results} has runs at {len(seeds)} seeds")
-    cells: dict[tuple, set] = {}
-    for r in trained:
-        cells.setdefault((r["job"]["study"], str(r["job"]["density"]), r["job"]["driver"]), set()).add(r["job"]["seed"])
-    short = [" ".join(cell) for cell, theirs in cells.items() if theirs != seeds]
-    if short:  # groups of consecutive seeds would pair other seeds in that cell than in the others
-        parser.error(f"{args.results}: {', '.join(short)} lack runs at some of the seeds the others have")
-    if len(seeds) % args.tries:
-        print(f"warning: {len(seeds)} seeds are not groups of {args.tries}: the last {len(seeds) % args.tries} "
-              "are left out", file=sys.stderr)
+    if len(seeds) < args.keep_best:
+        parser.error(f"--keep-best {args.keep_best}: {args.results} has runs at {len(seeds)} seeds")
+    problem = uneven(trained, args.keep_best)
+    if problem:
+        parser.error(f"{args.results}: {problem}")
     out = args.out or Path(tempfile.mkdtemp(prefix="best-of-runs-"))
     if args.markdown:
         print("| reading | paper cells beating both | drivers at >= 9 of 10 | one run names its driver, low / high "
               "| claims (separate intervals) | road rage / reckless | collisions | cells, a tie counting "
               "| drivers at >= 9 of 10, a tie counting |\n|---|---|---|---|---|---|---|---|---|")
     for reading in READINGS:
-        folder = out / f"{reading}-of-{args.tries}"
-        found = write_reading(folder, *kept_runs(trained, fixed, args.tries, reading))
-        print(line(f"{reading} of {args.tries}", found, args.markdown))
+        folder = out / f"{reading}-of-{args.keep_best}"
+        found = write_reading(folder, *kept_runs(trained, fixed, args.keep_best, reading))
+        print(line(f"{reading} of {args.keep_best}", found, args.markdown))
     print(f"\nthe readings' folders (runs.csv for claims.py and separability.py) are in {out}", file=sys.stderr)
 
 

@@ -124,10 +124,14 @@ def kept(results: list[dict], tries: int) -> str:
     training window and from the final model frozen."""
     import copy
 
-    from best_of_runs import READINGS, groups_of, pick
+    from best_of_runs import READINGS, groups_of, pick, uneven
 
     from icarus_lang.experiments.reliability import identification
 
+    problem = uneven([{**r, "job": {"study": "paper", **r["job"]}} for r in results if not r["job"].get("policy")],
+                     tries)
+    if problem:
+        raise SystemExit(f"--keep-best {tries}: {problem}")
     fixed = {(r["job"]["density"], r["job"]["policy"], r["job"]["seed"]): r["feature_means"]
              for r in results if r["job"].get("policy")}
     cells: dict[tuple, dict[int, dict]] = {}

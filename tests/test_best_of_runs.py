@@ -25,7 +25,7 @@ def experiment(tmp_path_factory):
 
 
 def readings(experiment: Path, out: Path, tries: int) -> dict[str, dict]:
-    done = subprocess.run([sys.executable, str(SCRIPT), str(experiment), "--tries", str(tries), "--out", str(out)],
+    done = subprocess.run([sys.executable, str(SCRIPT), str(experiment), "--keep-best", str(tries), "--out", str(out)],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     return {reading: json.loads((out / f"{reading}-of-{tries}" / "claims.json").read_text())
@@ -78,8 +78,17 @@ def test_the_run_kept_is_the_best_of_its_group_and_is_judged_against_its_own_see
 
 
 def test_an_experiment_without_enough_seeds_is_refused(experiment, tmp_path):
-    done = subprocess.run([sys.executable, str(SCRIPT), str(experiment), "--tries", "5"], capture_output=True,
+    done = subprocess.run([sys.executable, str(SCRIPT), str(experiment), "--keep-best", "5"], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 2 and "has runs at 4 seeds" in done.stderr
     missing = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert missing.returncode == 2 and "runs.json: not found" in missing.stderr
+    runs = json.loads((experiment / "runs.json").read_text())
+    gap = tmp_path / "gap"
+    gap.mkdir()
+    (gap / "runs.json").write_text(json.dumps(runs[1:]))  # one cell a seed short: its pairs would be other seeds
+    (gap / "policies.json").write_text((experiment / "policies.json").read_text())
+    uneven = subprocess.run([sys.executable, str(SCRIPT), str(gap)], capture_output=True, text=True, timeout=60)
+    job = runs[0]["job"]
+    assert uneven.returncode == 2, uneven.stderr
+    assert f"{job['study']} {job['density']} {job['driver']} lack runs at some of the seeds" in uneven.stderr

@@ -100,8 +100,9 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
 
 
 def seed_or_resumed(seed: int | None, resume_file: str | None) -> int:
-    """``--seed``; without it the resumed model's, so that ``--resume`` continues the run it came from; else 0.
-    A model that cannot be read gives 0 here: loading it says what is wrong with it."""
+    """``--seed``; without it the resumed model's, so that ``--resume`` continues the run it came from where the
+    world keeps its state (elsewhere the values train on in a new run of that seed); else 0. A model that cannot be
+    read gives 0 here: loading it says what is wrong with it."""
     from icarus_lang.errors import ConfigError
     from icarus_lang.models import FORMAT, VERSION, read_versioned_json
 
