@@ -40,14 +40,14 @@ from icarus_lang.models import write_atomically  # noqa: E402
 READINGS = ("first", "best", "worst")
 
 
-def groups_of(seeds: list[int], tries: int) -> list[list[int]]:
-    """Consecutive groups of ``tries`` seeds; a last group short of ``tries`` is left out."""
+def groups_of(seeds: list[int], group_size: int) -> list[list[int]]:
+    """Consecutive groups of ``group_size`` seeds; a last group short of ``group_size`` is left out."""
     seeds = sorted(seeds)
-    return [seeds[i:i + tries] for i in range(0, len(seeds) - tries + 1, tries)]
+    return [seeds[i:i + group_size] for i in range(0, len(seeds) - group_size + 1, group_size)]
 
 
-def uneven(trained: list[dict], tries: int) -> str | None:
-    """Why the trained runs cannot be read in groups of ``tries`` seeds (cells at different seeds would pair
+def uneven(trained: list[dict], group_size: int) -> str | None:
+    """Why the trained runs cannot be read in groups of ``group_size`` seeds (cells at different seeds would pair
     other seeds than the rest), or None; a warning on stderr if the last seeds make no whole group."""
     seeds = {r["job"]["seed"] for r in trained}
     cells: dict[tuple, set] = {}
@@ -56,8 +56,8 @@ def uneven(trained: list[dict], tries: int) -> str | None:
     short = [" ".join(cell) for cell, theirs in cells.items() if theirs != seeds]
     if short:
         return f"{', '.join(short)} lack runs at some of the seeds the others have"
-    if len(seeds) % tries:
-        print(f"warning: {len(seeds)} seeds are not groups of {tries}: the last {len(seeds) % tries} are left out",
+    if len(seeds) % group_size:
+        print(f"warning: {len(seeds)} seeds are not groups of {group_size}: the last {len(seeds) % group_size} are left out",
               file=sys.stderr)
     return None
 
@@ -77,7 +77,7 @@ def relabelled(run: dict, seed: int) -> dict:
     return moved
 
 
-def kept_runs(trained: list[dict], fixed: list[dict], tries: int, reading: str) -> tuple[list[dict], list[dict]]:
+def kept_runs(trained: list[dict], fixed: list[dict], group_size: int, reading: str) -> tuple[list[dict], list[dict]]:
     """(the runs kept, each under its group's first seed; their policy-quality rows, against their own seeds)."""
     cells: dict[tuple, dict[int, dict]] = {}
     for r in trained:
@@ -89,7 +89,7 @@ def kept_runs(trained: list[dict], fixed: list[dict], tries: int, reading: str) 
     kept, rows = [], []
     for (study, density, _), by_seed in sorted(cells.items()):
         mine, theirs = [], []
-        for group in groups_of(list(by_seed), tries):
+        for group in groups_of(list(by_seed), group_size):
             chosen = pick([by_seed[s] for s in group], reading)
             mine.append(relabelled(chosen, group[0]))
             theirs += [relabelled(r, group[0]) for r in fixed_at.get((study, density, chosen["job"]["seed"]), [])]

@@ -118,8 +118,8 @@ def report(results: list[dict], policies: tuple[str, ...]) -> str:
     return "\n".join(lines)
 
 
-def kept(results: list[dict], tries: int) -> str:
-    """The first, the best and the worst of each group of ``tries`` seeds by the training window's reward: the cells
+def kept(results: list[dict], group_size: int) -> str:
+    """The first, the best and the worst of each group of ``group_size`` seeds by the training window's reward: the cells
     beating both fixed policies and the drivers doing so in 9 groups of 10, and one run's driver named, read from the
     training window and from the final model frozen."""
     import copy
@@ -129,9 +129,9 @@ def kept(results: list[dict], tries: int) -> str:
     from icarus_lang.experiments.reliability import identification
 
     problem = uneven([{**r, "job": {"study": "paper", **r["job"]}} for r in results if not r["job"].get("policy")],
-                     tries)
+                     group_size)
     if problem:
-        raise SystemExit(f"--keep-best {tries}: {problem}")
+        raise SystemExit(f"--keep-best {group_size}: {problem}")
     fixed = {(r["job"]["density"], r["job"]["policy"], r["job"]["seed"]): r["feature_means"]
              for r in results if r["job"].get("policy")}
     cells: dict[tuple, dict[int, dict]] = {}
@@ -139,7 +139,7 @@ def kept(results: list[dict], tries: int) -> str:
         if not r["job"].get("policy"):
             cells.setdefault((r["job"]["density"], r["job"]["driver"]), {})[r["job"]["seed"]] = r
     policies = sorted({policy for _, policy, _ in fixed})
-    lines = [f"| of {tries} | cells beating both, training window | drivers at 9 of 10 | frozen | drivers at 9 of 10 "
+    lines = [f"| of {group_size} | cells beating both, training window | drivers at 9 of 10 | frozen | drivers at 9 of 10 "
              "| one run names its driver, training window | frozen |", "|" + "---|" * 7]
     for reading in READINGS:
         wins = {"trained": 0, "frozen": 0}
@@ -148,7 +148,7 @@ def kept(results: list[dict], tries: int) -> str:
         groups = 0
         for (density, _), by_seed in sorted(cells.items()):
             mine = dict.fromkeys(wins, 0)
-            seed_groups = groups_of(list(by_seed), tries)
+            seed_groups = groups_of(list(by_seed), group_size)
             groups = len(seed_groups)
             for group in seed_groups:
                 chosen = pick([by_seed[s] for s in group], reading, reward="trained")
