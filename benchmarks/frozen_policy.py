@@ -27,6 +27,7 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,34 +45,61 @@ def run(job: Job) -> dict:
     """A fixed policy's run as the experiment makes it; a trained run, then its final model driven frozen."""
     if job.policy:
         return run_job(job, str(ROOT))
-    from icarus_lang import load
+    training, trained, setup = train(job)
+    model = training.model()
+    # The seed's traffic from its start, as the fixed policies see it.
+    evaluated, frozen_metrics = drive_frozen(job, setup, model, job.seed)
+    # The same training to the window's start, then learning off: the window of the values reached then.
+    stopped = new_training(job, setup)
+    halted = feature_means(halting(stopped, job.cycles - job.window), job.cycles, job.window)
+    weights = dict(setup.reward.weights)
+    return {"job": job.to_json(), "weights": weights, "trained": window_reward(weights, trained),
+            "frozen": window_reward(weights, evaluated), "halted": window_reward(weights, halted),
+            "trained_metrics": training.drive.metrics.summary(), "frozen_metrics": frozen_metrics,
+            "halted_metrics": stopped.drive.metrics.summary(), "feature_means": trained,
+            "frozen_feature_means": evaluated, "halted_feature_means": halted}
+
+
+@dataclass
+class Setup:
+    """What a job's training and its frozen drives are built from."""
+
+    settings: object  # the freeway's settings (FreewaySettings)
+    learner: object  # SHARSHA's settings
+    reward: object  # the reward table
+
+
+def new_training(job: Job, setup: Setup):
+    from icarus_lang.freeway.train import Training
+
+    return Training(ROOT / job.plan, reward=setup.reward, freeway=setup.settings, learner=setup.learner,
+                    seed=job.seed, cycles=job.cycles, window=job.window, diagnostics=None)
+
+
+def train(job: Job):
+    """(the job's training, run to its end; its features' means over the window; its Setup)."""
     from icarus_lang.experiments.runner import job_settings
     from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.run import Drive
-    from icarus_lang.freeway.train import Training, evaluation_learner
-    from icarus_lang.freeway.world import FreewayWorld
     from icarus_lang.rewards import load_reward
 
     settings, learner = job_settings(job, str(ROOT))
-    reward = load_reward(ROOT / job.reward, FEATURES)
-    training = Training(ROOT / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
-                        cycles=job.cycles, window=job.window, diagnostics=None)
-    trained = feature_means(training.drive.step, job.cycles, job.window)
-    model = training.model()
-    world = FreewayWorld(settings, job.seed)  # the seed's traffic from its start, as the fixed policies see it
+    setup = Setup(settings, learner, load_reward(ROOT / job.reward, FEATURES))
+    training = new_training(job, setup)
+    return training, feature_means(training.drive.step, job.cycles, job.window), setup
+
+
+def drive_frozen(job: Job, setup: Setup, model, seed: int) -> tuple[dict, dict]:
+    """``model`` driven greedy with learning off, as ``icarus run --model`` drives it, from the start of ``seed``'s
+    traffic for the job's cycles: (its features' means over the window, its behaviour metrics)."""
+    from icarus_lang import load
+    from icarus_lang.freeway.run import Drive
+    from icarus_lang.freeway.train import evaluation_learner
+    from icarus_lang.freeway.world import FreewayWorld
+
+    world = FreewayWorld(setup.settings, seed)
     frozen = Drive(load(ROOT / job.plan, world.vocabulary), world, record_from=job.cycles - job.window,
-                   learner=evaluation_learner(model, world, job.seed))
-    evaluated = feature_means(frozen.step, job.cycles, job.window)
-    # The same training to the window's start, then learning off: the window of the values reached then.
-    stopped = Training(ROOT / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
-                       cycles=job.cycles, window=job.window, diagnostics=None)
-    halted = feature_means(halting(stopped, job.cycles - job.window), job.cycles, job.window)
-    weights = dict(reward.weights)
-    return {"job": job.to_json(), "weights": weights, "trained": window_reward(weights, trained),
-            "frozen": window_reward(weights, evaluated), "halted": window_reward(weights, halted),
-            "trained_metrics": training.drive.metrics.summary(), "frozen_metrics": frozen.metrics.summary(),
-            "halted_metrics": stopped.drive.metrics.summary(), "feature_means": trained,
-            "frozen_feature_means": evaluated, "halted_feature_means": halted}
+                   learner=evaluation_learner(model, world, seed))
+    return feature_means(frozen.step, job.cycles, job.window), frozen.metrics.summary()
 
 
 def halting(training, at: int):

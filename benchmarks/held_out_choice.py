@@ -29,11 +29,12 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from best_of_runs import groups_of, pick, uneven  # noqa: E402
+from frozen_policy import drive_frozen, train  # noqa: E402
 from policy_quality import protocol_from, protocol_parser  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.protocol import Job  # noqa: E402
-from icarus_lang.experiments.runner import feature_means, run_job, write_json  # noqa: E402
+from icarus_lang.experiments.runner import run_job, write_json  # noqa: E402
 
 # How a group's run is kept: by nothing (the first), by its training window's reward, by its frozen drive's at its
 # own seed (best and worst). None of them looks at the held-out drive it is judged on.
@@ -46,29 +47,14 @@ def run(job: Job, held_out: int = 1000) -> dict:
     own seed's start and from the held-out seed's."""
     if job.policy:
         return run_job(job, str(ROOT))
-    from icarus_lang import load
-    from icarus_lang.experiments.runner import job_settings
-    from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.freeway.run import Drive
-    from icarus_lang.freeway.train import Training, evaluation_learner
-    from icarus_lang.freeway.world import FreewayWorld
-    from icarus_lang.rewards import load_reward
-
-    settings, learner = job_settings(job, str(ROOT))
-    reward = load_reward(ROOT / job.reward, FEATURES)
-    training = Training(ROOT / job.plan, reward=reward, freeway=settings, learner=learner, seed=job.seed,
-                        cycles=job.cycles, window=job.window, diagnostics=None)
-    trained = feature_means(training.drive.step, job.cycles, job.window)
+    training, trained, setup = train(job)
     model = training.model()
-    weights = dict(reward.weights)
+    weights = dict(setup.reward.weights)
     result = {"job": job.to_json(), "weights": weights, "held_out_seed": job.seed + held_out,
               "trained": window_reward(weights, trained), "trained_metrics": training.drive.metrics.summary()}
     for kind, seed in (("own", job.seed), ("held_out", job.seed + held_out)):
-        world = FreewayWorld(settings, seed)
-        frozen = Drive(load(ROOT / job.plan, world.vocabulary), world, record_from=job.cycles - job.window,
-                       learner=evaluation_learner(model, world, seed))
-        means = feature_means(frozen.step, job.cycles, job.window)
-        result[kind], result[f"{kind}_metrics"] = window_reward(weights, means), frozen.metrics.summary()
+        means, result[f"{kind}_metrics"] = drive_frozen(job, setup, model, seed)
+        result[kind] = window_reward(weights, means)
     return result
 
 
