@@ -27,8 +27,8 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -60,8 +60,7 @@ def run(job: Job) -> dict:
             "frozen_feature_means": evaluated, "halted_feature_means": halted}
 
 
-@dataclass
-class Setup:
+class Setup(NamedTuple):  # not a dataclass: the tests load this file as a module that sys.modules does not hold
     """What a job's training and its frozen drives are built from."""
 
     settings: object  # the freeway's settings (FreewaySettings)
