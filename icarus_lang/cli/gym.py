@@ -18,9 +18,9 @@ from icarus_lang import display
 from icarus_lang.errors import ConfigError
 
 from .against import checked, compare
-from .app import abort, console, print_diagnostics_report, say
+from .app import abort, console, print_diagnostics_report, say, warn
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
-from .user_world import behaviour, drive_world, model_path, resume, start_training
+from .user_world import behaviour, drive_world, model_path, resume, seed_or_resumed, start_training
 
 
 def gym_options(command):
@@ -94,7 +94,7 @@ def print_env_returns(returns: list[float], env_id: str, span: str) -> None:
 
 
 def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_file: str | None, iterations: int,
-              seed: int, window: int, out_file: str | None, resume_file: str | None, config: str | None,
+              seed: int | None, window: int, out_file: str | None, resume_file: str | None, config: str | None,
               checkpoint: int, min_met: int, against: str | None = None) -> None:
     from icarus_lang.agent import Tally
     from icarus_lang.envs import GymAgent
@@ -103,14 +103,17 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     from icarus_lang.settings import load_settings
 
     settings = load_settings(config, ("learner",))
+    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, window)
+    seed = seed_or_resumed(seed, resumed)
     world, env_id = gym_world(env_id, binding_file, seed)
+    if resumed is not None:
+        warn(f"{resume_file}'s values train on in new episodes of {env_id} (a user world has no checkpoint of its "
+             "state)")
     if reward_file:
         reward = load_reward(reward_file, world.reward_features)
     else:  # the binding's [reward] table, or the env's own reward
         reward = reward_table(world.default_reward, world.reward_features, f"{env_id} reward", file=binding_file)
     out = model_path(out_file, resume_file, reward_file or binding_file, seed)
-    _, (functions, start, learner) = resume(file, resume_file, settings, iterations, window,
-                                            f"new episodes of {env_id}")
     agent = GymAgent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     policies = checked(against, [agent.program])
     cycles, window, continuing = start_training(agent, settings, env_id, iterations, start, window, out, resume_file)

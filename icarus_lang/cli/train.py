@@ -30,15 +30,7 @@ from .app import (
 from .carried import fit_model, freeway_for, warn_rebinned
 from .gym import gym_options, one_world, train_gym
 from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
-from .user_world import (
-    is_freeway,
-    model_path,
-    refuse_freeway_options,
-    seed_or_resumed,
-    shipped_world,
-    warn_replacing,
-    world_option,
-)
+from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_world, warn_replacing, world_option
 
 
 @main.command(short_help="Train a driver (or a skill in your world) from a reward table.")
@@ -84,15 +76,15 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
         one_world(world)
         refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density",))
-        return train_gym(file, env_id, binding_file, reward_file, iterations, seed_or_resumed(seed, resume_file),
-                         window, out_file, resume_file, config, checkpoint, min_met, against)
+        return train_gym(file, env_id, binding_file, reward_file, iterations, seed, window, out_file, resume_file,
+                         config, checkpoint, min_met, against)
     if reward_file is None:
         abort("missing option --reward: the reward weight table to train by (rewards/*.toml)", 2)
     world = shipped_world(world)
     if not is_freeway(world):
         refuse_freeway_options(world, ("density",))
-        return user_world.train(file, world, reward_file, iterations, seed_or_resumed(seed, resume_file), window,
-                                out_file, resume_file, config, checkpoint, min_met, against)
+        return user_world.train(file, world, reward_file, iterations, seed, window, out_file, resume_file,
+                                config, checkpoint, min_met, against)
     from icarus_lang import checkpoint as checkpoints
     from icarus_lang.freeway.features import FEATURES, METRICS
     from icarus_lang.freeway.train import Training

@@ -99,23 +99,12 @@ def model_path(out_file: str | None, resume_file: str | None, reward_file: str, 
     return out
 
 
-def seed_or_resumed(seed: int | None, resume_file: str | None) -> int:
-    """``--seed``; without it the resumed model's, so that ``--resume`` continues the run it came from where the
-    world keeps its state (elsewhere the values train on in a new run of that seed); else 0. A model that cannot be
-    read gives 0 here: loading it says what is wrong with it."""
-    from icarus_lang.errors import ConfigError
-    from icarus_lang.models import FORMAT, VERSION, read_versioned_json
-
+def seed_or_resumed(seed: int | None, resumed) -> int:
+    """``--seed``; without it the resumed model's (``resumed``, or None), so that ``--resume`` continues the run it
+    came from where the world keeps its state (elsewhere the values train on in a new run of that seed); else 0."""
     if seed is not None:
         return seed
-    if resume_file:
-        try:
-            saved = read_versioned_json(resume_file, "model", FORMAT, (1, VERSION)).get("seed")
-        except ConfigError:
-            return 0
-        if isinstance(saved, int) and not isinstance(saved, bool):
-            return saved
-    return 0
+    return resumed.seed if resumed is not None else 0
 
 
 def warn_replacing(out: Path, resume_file: str | None) -> None:
@@ -180,12 +169,10 @@ def drive_world(file: Path, world, label: str, cycles: int, seed: int, window: i
     console.print(behaviour(tally, f"{file.name} in {label}, seed {seed}: behaviour over {tally.cycles:,} cycles"))
 
 
-def resume(file: Path, resume_file: str | None, settings, iterations: int, window: int | None, where: str | None):
+def resume(file: Path, resume_file: str | None, settings, iterations: int, window: int | None):
     """The model resumed (or None) and what training starts from: (values, cycles trained, learner settings).
 
-    A world without a checkpoint of its state continues only the values; ``where`` says where they train on
-    (None: the caller says it). ``window``: the window the exploration warning is about (None: the caller warns,
-    once it knows the window).
+    ``window``: the window the exploration warning is about (None: the caller warns, once it knows the window).
     """
     from icarus_lang.models import load_model
 
@@ -193,8 +180,6 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
     if resume_file:
         resumed = load_model(resume_file, file)
         functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
-        if where is not None:
-            warn(f"{resume_file}'s values train on in {where} (a user world has no checkpoint of its state)")
         warn_if_empty(functions, resume_file)
         warn_rebinned(functions, learner, resume_file)
     if start >= iterations:
@@ -246,7 +231,7 @@ def _resumed_window(saved: dict, cycles: int, window: int) -> tuple[int, bool]:
     return window, False
 
 
-def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int, window: int,
+def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int | None, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
           against: str | None = None) -> None:
     from icarus_lang import agent_checkpoint
@@ -260,11 +245,12 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     from icarus_lang.world_loader import load_world
 
     settings = load_settings(config, ("learner",))
+    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, None)
+    seed = seed_or_resumed(seed, resumed)
     world = load_world(world_spec, seed)
     reward = load_reward(reward_file, world.reward_features)
     out = model_path(out_file, resume_file, reward_file, seed)
     remove_leftovers(out)
-    resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, None, None)
     tally = new_tally(world)
     world_keeps, tally_keeps = keeps_state(world), keeps_state(tally)
     keeps = world_keeps and tally_keeps
