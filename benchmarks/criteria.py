@@ -36,13 +36,13 @@ def criteria(report: dict) -> dict:
         road_rage = tuple(None if g is None else float(g) for g in ratio.groups()) if ratio else None
     collide = next((c for c in claims if "collision" in c["statement"]), None)
     counted = COLLISIONS.search(collide["evidence"]) if collide else None
+    tied = all("matches_all" in c for c in paper)  # a report from before the count: None, not 0
     return {
         "cells": sum(c["beats_all"] for c in paper), "cells_of": sum(c["seeds"] for c in paper),
         "drivers_nine": sum(c["beats_all"] >= 0.9 * c["seeds"] for c in paper), "drivers": len(paper),
-        # A tie counted as not losing (the safe driver's 0, its table's best): None in a report from before it.
-        "cells_tied": sum(c["matches_all"] for c in paper) if all("matches_all" in c for c in paper) else None,
-        "drivers_nine_tied": (sum(c["matches_all"] >= 0.9 * c["seeds"] for c in paper)
-                              if all("matches_all" in c for c in paper) else None),
+        # A tie counted as not losing (the safe driver's 0, its table's best).
+        "cells_tied": sum(c["matches_all"] for c in paper) if tied else None,
+        "drivers_nine_tied": sum(c["matches_all"] >= 0.9 * c["seeds"] for c in paper) if tied else None,
         "identified": identified, "claims": len(held), "claims_of": len(claims),
         "separated": sum(bool(c.get("separated")) for c in held),
         "road_rage": road_rage,

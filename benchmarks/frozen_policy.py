@@ -199,6 +199,27 @@ def kept(results: list[dict], group_size: int) -> str:
     return "\n".join(lines)
 
 
+def run_saving(jobs: list[Job], out: str | None, run, workers: int | None, fits=lambda saved: True):
+    """``run(job)`` for every job whose result is not saved under ``out`` (a temporary folder if None) for exactly
+    that job (and ``fits``), each saved as it ends: (every result, how many were made, their seconds)."""
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = Path(out) if out else Path(scratch)
+        results, pending = [], []
+        for job in jobs:
+            path = folder / f"{job.name}.json"
+            saved = json.loads(path.read_text()) if path.exists() else None
+            if saved and saved["job"] == job.to_json() and fits(saved):
+                results.append(saved)
+            else:
+                pending.append(job)
+        started = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for job, result in zip(pending, pool.map(run, pending)):
+                write_json(folder / f"{job.name}.json", result)
+                results.append(result)
+        return results, len(pending), time.perf_counter() - started
+
+
 def main() -> None:
     parser = protocol_parser(__doc__.splitlines()[0])
     parser.add_argument("--keep-best", type=int, default=None, metavar="K",
@@ -209,25 +230,9 @@ def main() -> None:
         parser.error(f"--keep-best {args.keep_best}: give 1 to --runs ({args.runs})")
     policies = ("first", "random")
     protocol = protocol_from(args, policies)
-    with tempfile.TemporaryDirectory() as scratch:
-        out = Path(args.out) if args.out else Path(scratch)
-        jobs = protocol.jobs()
-        results, pending = [], []
-        for job in jobs:
-            path = out / f"{job.name}.json"
-            saved = json.loads(path.read_text()) if path.exists() else None
-            if saved and saved["job"] == job.to_json():
-                results.append(saved)
-            else:
-                pending.append(job)
-        started = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            for job, result in zip(pending, pool.map(run, pending)):
-                write_json(out / f"{job.name}.json", result)
-                results.append(result)
-        seconds = time.perf_counter() - started
+    results, made, seconds = run_saving(protocol.jobs(), args.out, run, args.workers)
     print(f"window reward per cycle (mean (min / median / max) over seeds {args.seed}-{args.seed + args.runs - 1}): "
-          f"the last {args.window:,} of {args.cycles:,} cycles; {len(pending)} runs made in {seconds:.0f} s")
+          f"the last {args.window:,} of {args.cycles:,} cycles; {made} runs made in {seconds:.0f} s")
     print(report(results, policies))
     if args.keep_best:
         print(f"\nthe runs in groups of {args.keep_best} seeds, each group's run kept by its training window's reward:")

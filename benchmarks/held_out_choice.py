@@ -17,11 +17,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
+import functools
 import sys
-import tempfile
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,12 +26,12 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from best_of_runs import groups_of, pick, uneven  # noqa: E402
-from frozen_policy import drive_frozen, train  # noqa: E402
+from frozen_policy import drive_frozen, run_saving, train  # noqa: E402
 from policy_quality import protocol_from, protocol_parser  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.protocol import Job  # noqa: E402
-from icarus_lang.experiments.runner import run_job, write_json  # noqa: E402
+from icarus_lang.experiments.runner import run_job  # noqa: E402
 
 # How a group's run is kept: by nothing (the first), by its training window's reward, by its frozen drive's at its
 # own seed (best and worst). None of them looks at the held-out drive it is judged on.
@@ -110,25 +107,12 @@ def main() -> None:
     protocol = protocol_from(args, ("first", "random"))
     jobs = [j for j in protocol.jobs() if not j.policy]
     jobs += [dataclasses.replace(j, seed=j.seed + args.held_out) for j in protocol.jobs() if j.policy]
-    with tempfile.TemporaryDirectory() as scratch:
-        out = Path(args.out) if args.out else Path(scratch)
-        results, pending = [], []
-        for job in jobs:
-            path = out / f"{job.name}.json"
-            saved = json.loads(path.read_text()) if path.exists() else None
-            if saved and saved["job"] == job.to_json() and saved.get("held_out_seed", job.seed) in (
-                    job.seed, job.seed + args.held_out):
-                results.append(saved)
-            else:
-                pending.append(job)
-        started = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            for job, result in zip(pending, pool.map(run, pending, [args.held_out] * len(pending))):
-                write_json(out / f"{job.name}.json", result)
-                results.append(result)
-        seconds = time.perf_counter() - started
+    # A trained run saved with another offset was judged on other traffic.
+    results, made, seconds = run_saving(jobs, args.out, functools.partial(run, held_out=args.held_out), args.workers,
+                                        lambda saved: saved["job"].get("policy") or
+                                        saved.get("held_out_seed") == saved["job"]["seed"] + args.held_out)
     print(f"seeds {args.seed}-{args.seed + args.runs - 1}, judged at {args.seed + args.held_out}-"
-          f"{args.seed + args.runs - 1 + args.held_out}; {len(pending)} runs made in {seconds:.0f} s")
+          f"{args.seed + args.runs - 1 + args.held_out}; {made} runs made in {seconds:.0f} s")
     print(read(results, args.keep_best))
 
 
