@@ -71,6 +71,19 @@ def pick(runs: list[dict], reading: str, reward: str = "window_reward") -> dict:
     return max(runs, key=lambda r: (sign * r[reward], -r["job"]["seed"]))
 
 
+def kept_in_groups(trained: list[dict], group_size: int, reading: str,
+                   reward: str = "window_reward") -> dict[tuple, list[tuple[list[int], dict]]]:
+    """{(study, density, driver): [(a group of ``group_size`` consecutive seeds, the run ``pick`` keeps of it)]},
+    the cells in order."""
+    cells: dict[tuple, dict[int, dict]] = {}
+    for r in trained:
+        job = r["job"]
+        cells.setdefault((job.get("study", "paper"), str(job["density"]), job["driver"]), {})[job["seed"]] = r
+    return {cell: [(group, pick([by_seed[s] for s in group], reading, reward))
+                   for group in groups_of(list(by_seed), group_size)]
+            for cell, by_seed in sorted(cells.items())}
+
+
 def relabelled(run: dict, seed: int) -> dict:
     moved = copy.deepcopy(run)
     moved["job"]["seed"] = seed
@@ -79,18 +92,13 @@ def relabelled(run: dict, seed: int) -> dict:
 
 def kept_runs(trained: list[dict], fixed: list[dict], group_size: int, reading: str) -> tuple[list[dict], list[dict]]:
     """(the runs kept, each under its group's first seed; their policy-quality rows, against their own seeds)."""
-    cells: dict[tuple, dict[int, dict]] = {}
-    for r in trained:
-        job = r["job"]
-        cells.setdefault((job["study"], str(job["density"]), job["driver"]), {})[job["seed"]] = r
     fixed_at: dict[tuple, list[dict]] = {}
     for r in fixed:
         fixed_at.setdefault((r["job"]["study"], str(r["job"]["density"]), r["job"]["seed"]), []).append(r)
     kept, rows = [], []
-    for (study, density, _), by_seed in sorted(cells.items()):
+    for (study, density, _), choices in kept_in_groups(trained, group_size, reading).items():
         mine, theirs = [], []
-        for group in groups_of(list(by_seed), group_size):
-            chosen = pick([by_seed[s] for s in group], reading)
+        for group, chosen in choices:
             mine.append(relabelled(chosen, group[0]))
             theirs += [relabelled(r, group[0]) for r in fixed_at.get((study, density, chosen["job"]["seed"]), [])]
         kept += mine

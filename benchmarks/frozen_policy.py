@@ -60,7 +60,7 @@ def run(job: Job) -> dict:
             "frozen_feature_means": evaluated, "halted_feature_means": halted}
 
 
-class Setup(NamedTuple):  # not a dataclass: the tests load this file as a module that sys.modules does not hold
+class Setup(NamedTuple):
     """What a job's training and its frozen drives are built from."""
 
     settings: object  # the freeway's settings (FreewaySettings)
@@ -151,7 +151,7 @@ def kept(results: list[dict], group_size: int) -> str:
     training window and from the final model frozen."""
     import copy
 
-    from best_of_runs import READINGS, groups_of, pick, uneven
+    from best_of_runs import READINGS, kept_in_groups, uneven
 
     from icarus_lang.experiments.reliability import identification
 
@@ -161,10 +161,7 @@ def kept(results: list[dict], group_size: int) -> str:
         raise SystemExit(f"--keep-best {group_size}: {problem}")
     fixed = {(r["job"]["density"], r["job"]["policy"], r["job"]["seed"]): r["feature_means"]
              for r in results if r["job"].get("policy")}
-    cells: dict[tuple, dict[int, dict]] = {}
-    for r in results:
-        if not r["job"].get("policy"):
-            cells.setdefault((r["job"]["density"], r["job"]["driver"]), {})[r["job"]["seed"]] = r
+    trained = [r for r in results if not r["job"].get("policy")]
     policies = sorted({policy for _, policy, _ in fixed})
     lines = [f"| of {group_size} | cells beating both, training window | drivers at 9 of 10 | frozen | drivers at 9 of 10 "
              "| one run names its driver, training window | frozen |", "|" + "---|" * 7]
@@ -173,12 +170,11 @@ def kept(results: list[dict], group_size: int) -> str:
         nine = dict.fromkeys(wins, 0)
         runs = {"trained_metrics": [], "frozen_metrics": []}
         groups = 0
-        for (density, _), by_seed in sorted(cells.items()):
+        cells = kept_in_groups(trained, group_size, reading, reward="trained")
+        for (_, density, _), choices in cells.items():
             mine = dict.fromkeys(wins, 0)
-            seed_groups = groups_of(list(by_seed), group_size)
-            groups = len(seed_groups)
-            for group in seed_groups:
-                chosen = pick([by_seed[s] for s in group], reading, reward="trained")
+            groups = len(choices)
+            for group, chosen in choices:
                 seed = chosen["job"]["seed"]
                 others = [window_reward(chosen["weights"], fixed[(density, p, seed)]) for p in policies]
                 for kind in mine:

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from best_of_runs import groups_of, pick, uneven  # noqa: E402
+from best_of_runs import kept_in_groups, uneven  # noqa: E402
 from frozen_policy import drive_frozen, run_saving, train  # noqa: E402
 from policy_quality import protocol_from, protocol_parser  # noqa: E402
 
@@ -65,21 +65,17 @@ def read(results: list[dict], group_size: int) -> str:
     problem = uneven(trained, group_size)
     if problem:
         raise SystemExit(f"--keep-best {group_size}: {problem}")
-    cells: dict[tuple, dict[int, dict]] = {}
-    for r in trained:
-        cells.setdefault((r["job"]["density"], r["job"]["driver"]), {})[r["job"]["seed"]] = r
     policies = sorted({policy for _, policy, _ in fixed})
     lines = [f"| of {group_size}, kept | held-out drive: cells beating both | drivers at 9 of 10 "
              "| one run names its driver |", "|---|---|---|---|"]
     for name, reading, by in CHOICES:
         wins = nine = groups = 0
         named = []
-        for (density, _), by_seed in sorted(cells.items()):
+        cells = kept_in_groups(trained, group_size, reading, reward=by)
+        for (_, density, _), choices in cells.items():
             mine = 0
-            seed_groups = groups_of(list(by_seed), group_size)
-            groups = len(seed_groups)
-            for group in seed_groups:
-                chosen = pick([by_seed[s] for s in group], reading, reward=by)
+            groups = len(choices)
+            for group, chosen in choices:
                 others = [window_reward(chosen["weights"], fixed[(density, p, chosen["held_out_seed"])])
                           for p in policies]
                 mine += chosen["held_out"] > max(others)

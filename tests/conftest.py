@@ -3,8 +3,9 @@ choice point without a program, for testing choosers."""
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import signal
+import sys
 from pathlib import Path
 
 import pytest
@@ -51,12 +52,13 @@ def world_of():
 
 
 def benchmark(name: str):
-    """``benchmarks/NAME.py``, imported as a module (the folder is not a package)."""
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    """``benchmarks/NAME.py``, imported as the module its fellow benchmarks import it as (the folder is not a
+    package, and each benchmark puts it on ``sys.path``): one module, held in ``sys.modules``, as dataclasses and
+    pickling in worker processes need."""
+    folder = str(Path(__file__).resolve().parent.parent / "benchmarks")
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    return importlib.import_module(name)
 
 
 class FakePoint:
