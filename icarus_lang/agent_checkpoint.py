@@ -86,16 +86,28 @@ LOSSY = ("returned values that JSON gives back otherwise (tuples come back as li
 
 def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> None:
     """Write the checkpoint beside the model at ``model_path``, atomically: a kill mid-write leaves the previous one.
-    A ConfigError if the state() of the world or its tally fails or returns what JSON cannot hold."""
+    A ConfigError, naming the world or its tally, if its state() fails or returns what JSON cannot hold."""
     data = capture(agent, tally, current, where)
     try:
         text = json.dumps(data, allow_nan=False, separators=(",", ":"))
     except (TypeError, ValueError) as error:
-        raise ConfigError("--world", "state", f"the state() of the world or its tally returned what JSON cannot hold: "
-                                              f"{error}") from None
+        name, key = _culprit(data)
+        raise ConfigError("--world", key, f"the {name}'s state() returned what JSON cannot hold: {error}") from None
     if json.loads(text) != data:  # checked before the first cycle too, but a state() may change what it returns
-        raise ConfigError("--world", "state", f"the state() of the world or its tally {LOSSY}")
+        name, key = _culprit(data)
+        raise ConfigError("--world", key, f"the {name}'s state() {LOSSY}")
     write_atomically(state_path(model_path), text)
+
+
+def _culprit(data: dict) -> tuple[str, str]:
+    """(which part, its key) of a checkpoint that JSON cannot hold or gives back otherwise: the tally's, or else
+    the agent's, whose only part of the user's code is its world's state()."""
+    try:
+        if json.loads(json.dumps(data["tally"], allow_nan=False)) != data["tally"]:
+            return "tally", "tally"
+    except (TypeError, ValueError):
+        return "tally", "tally"
+    return "world", "state"
 
 
 def load(model_path: str | Path, current: dict, model_cycles: int = 0) -> tuple[dict | None, str | None]:

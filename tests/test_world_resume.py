@@ -198,8 +198,8 @@ def test_a_checkpoint_ahead_of_its_model_or_out_of_step_with_itself_is_refused(t
      "the world's state() failed: OSError: disk gone (at late.py:12) at cycle 2,000: the run goes on"),
     # Checked before the first cycle, a state() may still return a tuple later: restore() would get a list.
     ("return {**super().state(), 'late': (1, 2)}",
-     "JSON gives back otherwise (tuples come back as lists, number keys as strings); return lists, string keys and "
-     "plain numbers at cycle 2,000: the run goes on"),
+     "the world's state() returned values that JSON gives back otherwise (tuples come back as lists, number keys "
+     "as strings); return lists, string keys and plain numbers at cycle 2,000: the run goes on"),
 ])
 def test_a_world_state_that_fails_late_stops_the_checkpoints_and_the_run_goes_on(tmp_path, late, said):
     (tmp_path / "late.py").write_text(
@@ -293,3 +293,22 @@ def test_a_tally_whose_state_fails_is_said_before_training(tmp_path):
     assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
     assert "the tally's state() failed: RuntimeError: no (at bad_tally.py:9)" in result.stderr
     assert "training thrifty" not in result.stderr
+
+
+@pytest.mark.parametrize("world, tally, said", [
+    ({"minute": (1,)}, {"n": 1}, "--world: state: the world's state() returned values that JSON gives back otherwise"),
+    ({"minute": 1}, {"n": (1,)}, "--world: tally: the tally's state() returned values that JSON gives back otherwise"),
+    ({"minute": 1}, {"n": object()}, "--world: tally: the tally's state() returned what JSON cannot hold"),
+    ({"minute": float("nan")}, {"n": 1}, "--world: state: the world's state() returned what JSON cannot hold"),
+])
+def test_a_checkpoint_that_json_cannot_keep_names_whose_state_it_is(tmp_path, world, tally, said):
+    from types import SimpleNamespace
+
+    from icarus_lang.agent_checkpoint import Where, save
+    from icarus_lang.errors import ConfigError
+
+    agent = SimpleNamespace(state=lambda: {"world": world, "cycle": 5})
+    with pytest.raises(ConfigError) as raised:
+        save(agent, SimpleNamespace(state=lambda: tally), {}, Where(0, 5, 10, 0), tmp_path / "m.json")
+    assert str(raised.value).startswith(said)
+    assert not state_path(tmp_path / "m.json").exists()
