@@ -78,7 +78,7 @@ def kept_in_groups(trained: list[dict], group_size: int, reading: str,
     cells: dict[tuple, dict[int, dict]] = {}
     for r in trained:
         job = r["job"]
-        cells.setdefault((job.get("study", "paper"), str(job["density"]), job["driver"]), {})[job["seed"]] = r
+        cells.setdefault((job.get("study", "paper"), job["density"], job["driver"]), {})[job["seed"]] = r
     return {cell: [(group, pick([by_seed[s] for s in group], reading, reward))
                    for group in groups_of(list(by_seed), group_size)]
             for cell, by_seed in sorted(cells.items())}
@@ -94,7 +94,7 @@ def kept_runs(trained: list[dict], fixed: list[dict], group_size: int, reading: 
     """(the runs kept, each under its group's first seed; their policy-quality rows, against their own seeds)."""
     fixed_at: dict[tuple, list[dict]] = {}
     for r in fixed:
-        fixed_at.setdefault((r["job"]["study"], str(r["job"]["density"]), r["job"]["seed"]), []).append(r)
+        fixed_at.setdefault((r["job"]["study"], r["job"]["density"], r["job"]["seed"]), []).append(r)
     kept, rows = [], []
     for (study, density, _), choices in kept_in_groups(trained, group_size, reading).items():
         mine, theirs = [], []

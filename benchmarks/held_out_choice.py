@@ -106,7 +106,8 @@ def main() -> None:
     # A trained run saved with another offset was judged on other traffic.
     results, made, seconds = run_saving(jobs, args.out, functools.partial(run, held_out=args.held_out), args.workers,
                                         lambda saved: saved["job"].get("policy") or
-                                        saved.get("held_out_seed") == saved["job"]["seed"] + args.held_out)
+                                        (saved.get("held_out_seed") == saved["job"]["seed"] + args.held_out
+                                         and not saved.get("restarts")))  # varied_traffic.py's runs look alike
     print(f"seeds {args.seed}-{args.seed + args.runs - 1}, judged at {args.seed + args.held_out}-"
           f"{args.seed + args.runs - 1 + args.held_out}; {made} runs made in {seconds:.0f} s")
     print(read(results, args.keep_best))

@@ -49,6 +49,7 @@ def jumping(training, schedule: dict[int, int], settings):
     def step():
         seed = schedule.get(training.cycle)
         if seed is not None:
+            # The interpreter keeps only sequences' positions, and plans/drive.icarus has none.
             training.world.restore(FreewayWorld(settings, seed).state())
             training.drive.features = training.world.feature_values()  # what the next stack's state features read
         return training.step()
@@ -116,20 +117,23 @@ def main() -> None:
     parser.add_argument("--restarts", type=int, default=3, metavar="N",
                         help="fresh traffic this many times during exploration (default 3; 0: the protocol's training)")
     parser.add_argument("--explore", type=int, default=12_000, metavar="CYCLES",
-                        help="the cycles the jumps share out (default 12,000: where exploration ends)")
+                        help="the cycles the jumps share out (default 12,000: where the default learner's "
+                             "exploration ends)")
     parser.add_argument("--held-out", type=int, default=1000, metavar="OFFSET",
                         help="each model is judged on seed + OFFSET's traffic (default 1000)")
     args = parser.parse_args()
-    if args.restarts < 0 or not 0 < args.explore <= args.cycles - args.window:
-        parser.error("give --restarts 0 or more and --explore within the cycles before the window")
+    if args.restarts < 0 or not args.restarts < args.explore <= args.cycles - args.window:
+        parser.error("give --restarts 0 or more, and --explore more cycles than restarts and within the cycles "
+                     "before the window")
     if args.held_out < args.runs:
         parser.error(f"--held-out {args.held_out}: the held-out seeds would overlap the trained ones")
     protocol = protocol_from(args, ("first", "random"))
     jobs = protocol.jobs()
     jobs += [dataclasses.replace(j, seed=j.seed + args.held_out) for j in jobs if j.policy]
     made_by = functools.partial(run, restarts=args.restarts, explore=args.explore, held_out=args.held_out)
+    # held_out_choice.py's runs look alike but have no restarts: with 0 asked for, they are the same runs.
     results, made, seconds = run_saving(jobs, args.out, made_by, args.workers, lambda saved: saved["job"].get("policy") or (
-        (saved["restarts"], saved["explore"], saved["held_out_seed"] - saved["job"]["seed"])
+        (saved.get("restarts", 0), saved.get("explore", args.explore), saved.get("held_out_seed", 0) - saved["job"]["seed"])
         == (args.restarts, args.explore, args.held_out)))
     print(f"seeds {args.seed}-{args.seed + args.runs - 1}, {args.restarts} restarts in the first {args.explore:,} "
           f"cycles, judged at +{args.held_out}; {made} runs made in {seconds:.0f} s")

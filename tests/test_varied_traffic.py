@@ -17,8 +17,9 @@ def job(seed=7):
                cycles=2000, window=1000)
 
 
-def test_the_benchmarks_share_one_module_each_as_their_imports_do():
-    assert sys.modules["frozen_policy"].drive_frozen is varied_traffic.drive_frozen is held_out_choice.drive_frozen
+def test_the_tests_load_a_benchmark_as_the_module_its_fellow_benchmarks_import():
+    assert benchmark("frozen_policy") is sys.modules["frozen_policy"]
+    assert benchmark("frozen_policy").drive_frozen is varied_traffic.drive_frozen is held_out_choice.drive_frozen
 
 
 def test_without_restarts_it_is_the_protocols_training_judged_as_the_held_out_benchmark_judges_it():
@@ -26,6 +27,33 @@ def test_without_restarts_it_is_the_protocols_training_judged_as_the_held_out_be
     assert ours["jumps"] == {}
     assert [ours[k] for k in ("trained", "own", "held_out")] == [theirs[k] for k in ("trained", "own", "held_out")]
     assert ours["trained_metrics"] == theirs["trained_metrics"]
+
+
+def test_a_run_with_a_restart_trains_in_the_fresh_traffic_and_says_so():
+    plain, jumped = varied_traffic.run(job(), restarts=0, explore=1000), varied_traffic.run(job(), restarts=1, explore=1000)
+    assert jumped["jumps"] == {"500": 100_007} and jumped["restarts"] == 1
+    assert jumped["trained_metrics"] != plain["trained_metrics"]  # its window in seed 100,007's traffic
+
+
+def test_the_table_pairs_each_frozen_drive_with_the_fixed_policies_on_its_own_traffic():
+    """Two drivers, one seed (3) and its held-out seed (53). The fixed policies earn 1 and 0 on seed 3 and 5 and 0
+    on seed 53; driver a's frozen drives earn 2 (own) and 4 (held out), driver b's 0 and 6. A cell has one seed, so
+    a cell that wins is a driver at 9 of 10."""
+    def trained(driver, own, held, restarts):
+        metrics = {"speed_deviation": own}
+        return {"job": {"study": "paper", "density": "low", "driver": driver, "seed": 3}, "weights": {"f": 1.0},
+                "restarts": restarts, "held_out_seed": 53, "trained": 9.0, "own": own, "held_out": held,
+                "trained_metrics": metrics, "own_metrics": metrics, "held_out_metrics": metrics}
+
+    fixed = [{"job": {"density": "low", "policy": policy, "seed": seed}, "feature_means": {"f": value}}
+             for seed, values in ((3, (1.0, 0.0)), (53, (5.0, 0.0))) for policy, value in zip(("first", "random"), values)]
+    for restarts, window in ((0, "2 of 2 | 2 of 2"), (3, "- | -")):
+        rows = {row[0]: row[1:3] for row in ([c.strip() for c in line.strip("|").split("|")] for line in
+                varied_traffic.read([trained("a", 2.0, 4.0, restarts), trained("b", 0.0, 6.0, restarts), *fixed])
+                .splitlines()[2:])}
+        assert " | ".join(rows["training window"]) == window
+        assert rows["frozen, own seed"] == ["1 of 2", "1 of 2"]  # a's 2 beats 1; b's 0 does not
+        assert rows["frozen, held-out seed"] == ["1 of 2", "1 of 2"]  # b's 6 beats 5; a's 4 does not
 
 
 def test_the_jumps_share_out_the_exploration_and_take_seeds_far_from_the_runs():
