@@ -75,14 +75,19 @@ def new_training(job: Job, setup: Setup):
                     seed=job.seed, cycles=job.cycles, window=job.window, diagnostics=None)
 
 
-def train(job: Job):
-    """(the job's training, run to its end; its features' means over the window; its Setup)."""
+def setup_of(job: Job) -> Setup:
+    """The job's freeway and learner settings, as the experiment's runs take them, and its reward table."""
     from icarus_lang.experiments.runner import job_settings
     from icarus_lang.freeway.features import FEATURES
     from icarus_lang.rewards import load_reward
 
     settings, learner = job_settings(job, str(ROOT))
-    setup = Setup(settings, learner, load_reward(ROOT / job.reward, FEATURES))
+    return Setup(settings, learner, load_reward(ROOT / job.reward, FEATURES))
+
+
+def train(job: Job):
+    """(the job's training, run to its end; its features' means over the window; its Setup)."""
+    setup = setup_of(job)
     training = new_training(job, setup)
     return training, feature_means(training.drive.step, job.cycles, job.window), setup
 

@@ -45,9 +45,15 @@ def run(job: Job, held_out: int = 1000) -> dict:
     if job.policy:
         return run_job(job, str(ROOT))
     training, trained, setup = train(job)
+    return judged(job, setup, training, trained, held_out)
+
+
+def judged(job: Job, setup, training, trained: dict, held_out: int, **more) -> dict:
+    """A finished training's result (``trained``: its features' means over the window; ``more``: what else to
+    record), its final model driven frozen from its own seed's start and from the held-out seed's."""
     model = training.model()
     weights = dict(setup.reward.weights)
-    result = {"job": job.to_json(), "weights": weights, "held_out_seed": job.seed + held_out,
+    result = {"job": job.to_json(), "weights": weights, **more, "held_out_seed": job.seed + held_out,
               "trained": window_reward(weights, trained), "trained_metrics": training.drive.metrics.summary()}
     for kind, seed in (("own", job.seed), ("held_out", job.seed + held_out)):
         means, result[f"{kind}_metrics"] = drive_frozen(job, setup, model, seed)

@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from frozen_policy import Setup, drive_frozen, new_training, run_saving  # noqa: E402
+from frozen_policy import new_training, run_saving, setup_of  # noqa: E402
+from held_out_choice import judged  # noqa: E402
 from policy_quality import protocol_from, protocol_parser  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
@@ -61,24 +62,12 @@ def run(job: Job, restarts: int = 3, explore: int = 12_000, held_out: int = 1000
     frozen from its own seed's start and from the held-out seed's."""
     if job.policy:
         return run_job(job, str(ROOT))
-    from icarus_lang.experiments.runner import job_settings
-    from icarus_lang.freeway.features import FEATURES
-    from icarus_lang.rewards import load_reward
-
-    settings, learner = job_settings(job, str(ROOT))
-    setup = Setup(settings, learner, load_reward(ROOT / job.reward, FEATURES))
+    setup = setup_of(job)
     training = new_training(job, setup)
     schedule = jumps(job.seed, restarts, explore)
-    trained = feature_means(jumping(training, schedule, settings), job.cycles, job.window)
-    model = training.model()
-    weights = dict(setup.reward.weights)
-    result = {"job": job.to_json(), "weights": weights, "restarts": restarts, "explore": explore,
-              "jumps": {str(c): s for c, s in schedule.items()}, "held_out_seed": job.seed + held_out,
-              "trained": window_reward(weights, trained), "trained_metrics": training.drive.metrics.summary()}
-    for kind, seed in (("own", job.seed), ("held_out", job.seed + held_out)):
-        means, result[f"{kind}_metrics"] = drive_frozen(job, setup, model, seed)
-        result[kind] = window_reward(weights, means)
-    return result
+    trained = feature_means(jumping(training, schedule, setup.settings), job.cycles, job.window)
+    return judged(job, setup, training, trained, held_out, restarts=restarts, explore=explore,
+                  jumps={str(c): s for c, s in schedule.items()})
 
 
 def read(results: list[dict]) -> str:

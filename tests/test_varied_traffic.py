@@ -19,7 +19,8 @@ def job(seed=7):
 
 def test_the_tests_load_a_benchmark_as_the_module_its_fellow_benchmarks_import():
     assert benchmark("frozen_policy") is sys.modules["frozen_policy"]
-    assert benchmark("frozen_policy").drive_frozen is varied_traffic.drive_frozen is held_out_choice.drive_frozen
+    assert benchmark("frozen_policy").setup_of is varied_traffic.setup_of
+    assert benchmark("held_out_choice").judged is varied_traffic.judged is held_out_choice.judged
 
 
 def test_without_restarts_it_is_the_protocols_training_judged_as_the_held_out_benchmark_judges_it():
@@ -61,15 +62,11 @@ def test_the_jumps_share_out_the_exploration_and_take_seeds_far_from_the_runs():
 
 
 def test_a_jump_puts_the_car_into_a_fresh_world_of_its_seed():
-    from icarus_lang.experiments.runner import job_settings
-    from icarus_lang.freeway.features import FEATURES
     from icarus_lang.freeway.world import FreewayWorld
-    from icarus_lang.rewards import load_reward
 
     frozen_policy = sys.modules["frozen_policy"]
-    settings, learner = job_settings(job(), ".")
-
-    setup = frozen_policy.Setup(settings, learner, load_reward("rewards/crowd-lover.toml", FEATURES))
+    setup = frozen_policy.setup_of(job())
+    settings = setup.settings
     training = frozen_policy.new_training(job(), setup)
     step = varied_traffic.jumping(training, {5: 123}, settings)
     for _ in range(5):
