@@ -11,7 +11,7 @@ drives it) from its own seed's start and from a held-out seed's (seed + ``--held
 policies driven on that seed: cells beating both, and one run's driver named from its behaviour. ``--restarts 0``
 is the protocol's training.
 
-Run:  python benchmarks/varied_traffic.py [--restarts 3] [--explore 12000] [--held-out 1000] [--drivers ...]
+Run:  python benchmarks/varied_traffic.py [--restarts 3] [--explore CYCLES] [--held-out 1000] [--drivers ...]
           [--densities low,high] [--seed 1100] [--runs 10] [--workers 2] [--out FOLDER] [--config learner.toml]
 Runs are saved under --out (a temporary folder by default); rerunning with the same --out reuses them.
 """
@@ -34,6 +34,8 @@ from policy_quality import protocol_from, protocol_parser  # noqa: E402
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.protocol import Job  # noqa: E402
 from icarus_lang.experiments.runner import feature_means, run_job  # noqa: E402
+from icarus_lang.learning import SharshaSettings  # noqa: E402
+from icarus_lang.settings import load_settings  # noqa: E402
 
 JUMP = 100_000  # the k-th jump's traffic seed is the run's seed + k JUMP: far from every seed reported
 
@@ -55,6 +57,14 @@ def jumping(training, schedule: dict[int, int], settings):
             training.drive.features = training.world.feature_values()  # what the next stack's state features read
         return training.step()
     return step
+
+
+def exploration_end(learner: SharshaSettings) -> int | None:
+    """The cycle at which the learner stops exploring: its linear epsilon schedule's end, if that is 0."""
+    epsilon = learner.epsilon
+    if learner.exploration != "epsilon-greedy" or epsilon.shape != "linear" or epsilon.end != 0:
+        return None
+    return epsilon.cycles
 
 
 def run(job: Job, restarts: int = 3, explore: int = 12_000, held_out: int = 1000) -> dict:
@@ -105,12 +115,17 @@ def main() -> None:
     parser = protocol_parser(__doc__.splitlines()[0])
     parser.add_argument("--restarts", type=int, default=3, metavar="N",
                         help="fresh traffic this many times during exploration (default 3; 0: the protocol's training)")
-    parser.add_argument("--explore", type=int, default=12_000, metavar="CYCLES",
-                        help="the cycles the jumps share out (default 12,000: where the default learner's "
-                             "exploration ends)")
+    parser.add_argument("--explore", type=int, default=None, metavar="CYCLES",
+                        help="the cycles the jumps share out (default: where the learner's epsilon reaches 0, "
+                             "12,000 for the default learner)")
     parser.add_argument("--held-out", type=int, default=1000, metavar="OFFSET",
                         help="each model is judged on seed + OFFSET's traffic (default 1000)")
     args = parser.parse_args()
+    if args.explore is None:
+        args.explore = exploration_end(load_settings(args.config, ("learner",)).learner)
+        if args.explore is None:
+            parser.error("the learner's exploration does not end at a cycle (epsilon-greedy, linear, to 0): "
+                         "give --explore")
     if args.restarts < 0 or not args.restarts < args.explore <= args.cycles - args.window:
         parser.error("give --restarts 0 or more, and --explore more cycles than restarts and within the cycles "
                      "before the window")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from conftest import benchmark
 
@@ -79,3 +80,23 @@ def test_a_jump_puts_the_car_into_a_fresh_world_of_its_seed():
     fresh = FreewayWorld(settings, 123)
     assert seen == [(fresh.state(), fresh.feature_values())] and seen[0][0] != before
     assert training.cycle == 6
+
+
+def test_the_jumps_share_out_the_exploration_the_learner_has():
+    from icarus_lang.learning import SharshaSettings
+    from icarus_lang.learning.settings import Schedule
+
+    assert varied_traffic.exploration_end(SharshaSettings()) == SharshaSettings().epsilon.cycles == 12_000
+    assert varied_traffic.exploration_end(SharshaSettings(epsilon=Schedule(0.2, 0.0, cycles=5000))) == 5000
+    assert varied_traffic.exploration_end(SharshaSettings(epsilon=Schedule(0.2, 0.01, cycles=5000))) is None
+    assert varied_traffic.exploration_end(SharshaSettings(exploration="softmax")) is None
+
+
+def test_without_explore_the_benchmark_asks_for_it_when_exploration_never_ends(tmp_path):
+    import subprocess
+
+    config = tmp_path / "learner.toml"
+    config.write_text("[learner]\nexploration = \"softmax\"\n")
+    done = subprocess.run([sys.executable, str(Path(varied_traffic.__file__)), "--config", str(config), "--runs", "1"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "give --explore" in done.stderr
