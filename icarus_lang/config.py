@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import typing
 from pathlib import Path
@@ -48,8 +49,13 @@ def build(cls, data: dict, file: str, prefix: str = ""):
             raise ConfigError(file, where, f"unknown setting; expected one of {', '.join(sorted(known))}")
         kind = hints[name]
         if dataclasses.is_dataclass(kind):
+            by_number = hasattr(kind, "from_number")  # a schedule: a number is one that stays put
+            if by_number and not isinstance(value, (dict, bool)) and isinstance(value, (int, float)):
+                values[name] = kind.from_number(_coerce(float, value, file, where))
+                continue
             if not isinstance(value, dict):
-                raise ConfigError(file, where, f"expected a table{_like(cls, name)}, not {shown(value)}")
+                raise ConfigError(file, where, f"expected {'a number or ' if by_number else ''}a table"
+                                               f"{_like(cls, name)}, not {shown(value)}")
             values[name] = build(kind, value, file, where + ".")
         else:
             values[name] = _coerce(kind, value, file, where)
@@ -86,12 +92,41 @@ def _toml(value) -> str:
 
 def build_checked(cls, data, file: str, prefix: str):
     """:func:`build`, then the settings' own ``check()`` of how their fields go together: a problem is a
-    ConfigError at the table (``prefix`` without its dot)."""
+    ConfigError at the key it names (see :func:`check_settings`)."""
     settings = build(cls, data, file, prefix)
+    check_settings(settings, file, prefix.rstrip("."))
+    return settings
+
+
+def check_settings(settings, file: str, table: str) -> None:
+    """A ConfigError for the problem ``settings.check()`` finds, if any, at the key it is about.
+
+    A check's message starts with the setting it is about (``gamma must lie in [0, 1]``, ``idm.a must be
+    positive``): the error names that key in ``table`` and, for a single value, the value found.
+    """
     problem = settings.check()
     if problem:
-        raise ConfigError(file, prefix.rstrip("."), problem)
-    return settings
+        key, message = located_problem(settings, problem)
+        raise ConfigError(file, f"{table}.{key}" if key and table else key or table, message)
+
+
+def located_problem(settings, problem: str) -> tuple[str, str]:
+    """(the setting a ``check()`` message starts with, "" if none; the message for that key)."""
+    match = re.match(r"([a-z_]+(?:\.[a-z_]+)*)(:?)\s+(.*)", problem, re.S)
+    if not match:
+        return "", problem
+    path, colon, rest = match.groups()
+    value = settings
+    for part in path.split("."):
+        if not dataclasses.is_dataclass(value) or part not in {f.name for f in dataclasses.fields(value)}:
+            return "", problem
+        value = getattr(value, part)
+    if colon:  # "feature_bins: edges must ...": what follows is about the setting
+        return path, rest
+    if not rest.startswith("must "):  # the message speaks of the setting as a whole: keep it
+        return path, problem
+    found = "" if dataclasses.is_dataclass(value) else f", found {shown(value)}"
+    return path, rest + found
 
 
 def as_json(settings) -> dict:

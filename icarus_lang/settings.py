@@ -14,7 +14,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import build, build_checked, read_toml
+from .config import build, build_checked, check_settings, read_toml
 from .errors import ConfigError
 from .experiments.protocol import ProtocolSettings, protocol_from_table
 from .freeway.params import DENSITIES, FreewaySettings
@@ -36,9 +36,7 @@ class Settings:
     def freeway_at(self, density: float | str | None = None) -> FreewaySettings:
         """The freeway at ``density`` (a scenario name or cars per mile per lane; None: the file's), checked."""
         settings = self.freeway if density is None else self.freeway.with_density(density)
-        problem = settings.check()
-        if problem:
-            raise ConfigError(self.file or "--density", "freeway", problem)
+        check_settings(settings, self.file or "--density", "freeway")
         return settings
 
     def learner_over(self, base: SharshaSettings) -> SharshaSettings:
@@ -46,9 +44,7 @@ class Settings:
         if self.file is None:
             return base
         settings = dataclasses.replace(base, **{key: getattr(self.learner, key) for key in self.learner_keys})
-        problem = settings.check()
-        if problem:
-            raise ConfigError(self.file, "learner", problem)
+        check_settings(settings, self.file, "learner")
         return settings
 
 
@@ -89,7 +85,5 @@ def recorded_freeway(table, file: str, prefix: str) -> FreewaySettings | None:
     if table is None:
         return None
     freeway = freeway_table(table, file, prefix)
-    problem = freeway.check()
-    if problem:
-        raise ConfigError(file, prefix.rstrip("."), problem)
+    check_settings(freeway, file, prefix.rstrip("."))
     return freeway

@@ -144,3 +144,15 @@ def test_show_draws_the_plan_tree(tmp_path):
                    "option 1: ignore-car-behind (?ttib, ?rdb)"):
         assert option in out
     assert "hard-brake()  action" in out and "move-left  shown above" not in out
+
+
+@pytest.mark.parametrize("command", [
+    ("run", "plans/drive.icarus", "--cycles", "10"),
+    ("train", "plans/drive.icarus", "--reward", "rewards/safe.toml", "--iterations", "10"),
+    ("run", "plans/cartpole.icarus", "--binding", "bindings/cartpole.toml", "--cycles", "10"),
+    ("experiment", "--runs", "1", "--cycles", "10"),
+])
+def test_a_negative_seed_is_a_usage_error(tmp_path, command):
+    result = icarus(*command, "--seed", "-1", cwd=ROOT)
+    assert result.returncode == 2 and "Invalid value for '--seed': -1 is not in the range x>=0" in result.stderr
+    assert "Traceback" not in result.stderr

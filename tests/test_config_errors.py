@@ -156,8 +156,11 @@ def test_experiment_densities_are_checked_before_any_run(tmp_path):
      "expected low or high or cars per mile per lane, not 'hihg'"),
     ('[experiment]\nroad_rage_density = "90"\n', ("experiment",), "experiment.road_rage_density",
      "expected a density between 0 and 60"),
-    ("[learner]\nalpha = 0.1\n", ("learner",), "learner.alpha",
-     'expected a table such as { start = 0.03, end = 0.003, cycles = 32000, shape = "linear" }, not 0.1'),
+    ('[learner]\nalpha = "0.1"\n', ("learner",), "learner.alpha",
+     "expected a number or a table such as { start = 0.03, end = 0.003, cycles = 32000, shape = \"linear\" }, "
+     "not '0.1'"),
+    ("[learner]\nalpha = nan\n", ("learner",), "learner.alpha", "expected a finite number, not nan"),
+    ("[freeway]\nidm = 3\n", ("freeway",), "freeway.idm", "expected a table such as { accel = "),
     ("[learner]\ngamma = true\n", ("learner",), "learner.gamma", "expected a finite number, not true"),
     ('[freeway]\ndensity = "hi"\n', ("freeway",), "freeway.density", "expected low or high or cars per mile"),
 ])

@@ -490,3 +490,35 @@ def test_the_runs_made_are_counted_in_words():
     from icarus_lang.cli.progress import run_count
 
     assert (run_count(0), run_count(1), run_count(1200)) == ("0 runs", "1 run", "1,200 runs")
+
+
+@pytest.mark.parametrize("table, message", [
+    ("seed = -1", "experiment.seed: must not be negative, found -1"),
+    ("runs = 0", "experiment.runs: must be at least 1, found 0"),
+    ("window = -5", "experiment.window: must be at least 1, found -5"),
+    ('drivers = ["safe", "saef"]', "experiment.drivers: no reward table 'saef' in rewards/; did you mean safe?"),
+])
+def test_an_experiment_table_that_cannot_run_is_an_error_before_any_run(tmp_path, table, message):
+    config = tmp_path / "exp.toml"
+    config.write_text(f"[experiment]\n{table}\n")
+    result = icarus("experiment", "--config", str(config), "--out", str(tmp_path / "out"), cwd=ROOT)
+    assert result.returncode == 1 and f"{config}: {message}" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "out").exists()
+
+
+def test_a_driver_without_a_reward_table_names_those_there_are(tmp_path):
+    result = icarus("experiment", "--drivers", "safe,airprot", "--out", str(tmp_path / "out"), cwd=ROOT)
+    assert result.returncode == 2 and not (tmp_path / "out").exists()
+    assert "--drivers: no reward table 'airprot' in rewards/; did you mean airport?" in result.stderr
+    tables = sorted(p.stem for p in (ROOT / "rewards").glob("*.toml"))
+    assert f"(the drivers there: {', '.join(tables)})" in result.stderr
+
+
+def test_the_ray_backend_without_ray_says_how_to_install_it(tmp_path, monkeypatch):
+    from icarus_lang.errors import IcarusError
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError, as where it is not installed
+    job = ProtocolSettings(drivers=("safe",), runs=1, cycles=20, window=10, densities=("low",),
+                           road_rage=False).jobs()[0]
+    with pytest.raises(IcarusError, match=r"the ray backend needs Ray: pip install 'icarus-lang\[ray\]'"):
+        run_jobs([job], tmp_path / "out", str(ROOT), backend="ray")

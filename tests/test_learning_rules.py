@@ -378,14 +378,15 @@ def test_schedules_at_their_ends_and_between():
     ({"exploration": "boltzmann"}, "exploration must be one of"),
     ({"traces": "dutch"}, "traces must be one of"),
     ({"alpha": Schedule(0.1, 0.0, shape="cubic")}, "alpha.shape must be one of"),
-    ({"temperature": Schedule(-0.1, 0.0)}, "temperature must not be negative"),
-    ({"epsilon": Schedule(0.1, -0.1)}, "epsilon must not be negative"),
-    ({"gamma": 1.01}, "gamma and lam must lie in [0, 1]"),
-    ({"gamma": -0.01}, "gamma and lam must lie in [0, 1]"),
-    ({"lam": 1.5}, "gamma and lam must lie in [0, 1]"),
-    ({"lam": -0.5}, "gamma and lam must lie in [0, 1]"),
-    ({"epsilon": Schedule(1.01, 0.0)}, "epsilon must lie in [0, 1]"),
-    ({"epsilon": Schedule(1.0, 1.5)}, "epsilon must lie in [0, 1]"),
+    ({"temperature": Schedule(-0.1, 0.0)}, "temperature.start must not be negative"),
+    ({"epsilon": Schedule(0.1, -0.1)}, "epsilon.end must not be negative"),
+    ({"alpha": Schedule(0.1, 0.0, cycles=-5)}, "alpha.cycles must not be negative"),
+    ({"gamma": 1.01}, "gamma must lie in [0, 1]"),
+    ({"gamma": -0.01}, "gamma must lie in [0, 1]"),
+    ({"lam": 1.5}, "lam must lie in [0, 1]"),
+    ({"lam": -0.5}, "lam must lie in [0, 1]"),
+    ({"epsilon": Schedule(1.01, 0.0)}, "epsilon.start must lie in [0, 1]"),
+    ({"epsilon": Schedule(1.0, 1.5)}, "epsilon.end must lie in [0, 1]"),
     ({"clip": 0.0}, "clip must be positive"),
 ])
 def test_each_bad_setting_is_named(change, message):
@@ -434,7 +435,13 @@ def test_learner_settings_from_toml(tmp_path):
     assert (loaded.gamma, loaded.lam, loaded.epsilon) == (0.5, 0.5, Schedule(0.3, 0.1, cycles=100))
     assert (settings.learner.gamma, settings.learner.lam) == (0.5, SharshaSettings().lam)  # a new run: the defaults
     path.write_text('[learner]\nexploration = "boltzmann"\n')
-    with pytest.raises(ConfigError, match="learner: exploration must be one of"):
+    with pytest.raises(ConfigError, match="learner.exploration: must be one of"):
+        load_settings(path)
+    path.write_text("[learner]\nalpha = 0.1\n")  # a plain number: a step size that stays put
+    assert load_settings(path).learner.alpha == Schedule(0.1, 0.1, shape="constant")
+    assert all(load_settings(path).learner.alpha.at(cycle) == 0.1 for cycle in (0, 10_000, 10**9))
+    path.write_text("[learner]\nalpha = true\n")
+    with pytest.raises(ConfigError, match="learner.alpha: expected a number or a table"):
         load_settings(path)
 
 

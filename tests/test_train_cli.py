@@ -274,9 +274,16 @@ def test_bad_reward_file_on_the_command_line(tmp_path):
 
 def test_bad_learner_settings(tmp_path):
     config = tmp_path / "l.toml"
-    for text, message in [("[learner]\nexploration = \"curious\"\n", "exploration must be one of"),
+    for text, message in [("[learner]\nexploration = \"curious\"\n", "learner.exploration: must be one of"),
                           ("[learner]\ngama = 0.9\n", "learner.gama: unknown setting"),
-                          ("[learner]\nepsilon = { start = 2.0, end = 0.1 }\n", "epsilon must lie in [0, 1]")]:
+                          ("[learner]\nepsilon = { start = 2.0, end = 0.1 }\n",
+                           "learner.epsilon.start: must lie in [0, 1], found 2.0"),
+                          ("[learner]\ngamma = 1.5\n", "learner.gamma: must lie in [0, 1], found 1.5"),
+                          ("[learner]\nalpha = { start = 0.1, end = 0.0, cycles = -5 }\n",
+                           "learner.alpha.cycles: must not be negative (0: constant), found -5"),
+                          ("[learner]\nalpha = \"fast\"\n", "learner.alpha: expected a number or a table such as"),
+                          ("[learner]\noptimism = 0.5\nreward_centering = 0.0\n",
+                           "learner.optimism: optimism lowers the centred reward")]:
         config.write_text(text)
         result = icarus("train", str(DRIVE), "--reward", str(REWARDS / "safe.toml"), "--iterations", "10",
                         "--config", str(config), cwd=tmp_path)
@@ -285,8 +292,11 @@ def test_bad_learner_settings(tmp_path):
 
 @pytest.mark.parametrize("text, message", [
     ("[learner]\nalpha = { start = 0.2 }\n", "learner.alpha: missing end"),
-    ("[freeway]\ndt = 0\n", "dt must be positive"),
-    ("[freeway]\nroad_length = -5\n", "road_length must be positive"),
+    ("[freeway]\ndt = 0\n", "freeway.dt: must be positive, found 0.0"),
+    ("[freeway]\nroad_length = -5\n", "freeway.road_length: must be positive"),
+    ("[freeway]\ndensity = -3\n", "freeway.density: must lie in (0, 60]"),
+    ("[freeway]\nspeed_min = 90\n", "freeway.speed_min: must be below speed_max (70), found 90.0"),
+    ("[freeway]\nidm = { accel = -1 }\n", "freeway.idm.accel: must be positive, found -1.0"),
 ])
 def test_settings_that_cannot_work_are_clean_errors(tmp_path, text, message):
     config = tmp_path / "c.toml"

@@ -27,7 +27,7 @@ from .user_world import is_freeway, refuse_freeway_options, shipped_world, world
                    "[freeway] density, else low; with --model and no --config, the density of the freeway the "
                    "model was trained in, whose other settings it keeps either way.")
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles to run (0.2 s each).")
-@click.option("--seed", default=0, show_default=True, type=int,
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0),
               help="Fixes traffic and the agent's start: same seed, same run.")
 @click.option("--window", type=click.IntRange(1), metavar="N",
               help="Report metrics over the last N cycles (default: all).")

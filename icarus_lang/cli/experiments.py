@@ -47,7 +47,7 @@ def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str,
 @click.option("--window", type=click.IntRange(1), help="Metrics over the last N cycles (default 20,000).")
 @click.option("--densities", help="Comma-separated densities: low, high or cars per mile per lane (8 is low, 25 "
                                    "high; default: low,high).")
-@click.option("--seed", type=int, help="Seed of the first run (default 0).")
+@click.option("--seed", type=click.IntRange(0), help="Seed of the first run (default 0).")
 @click.option("--road-rage/--no-road-rage", default=None, help="Also run section 3.5 (default: yes).")
 @click.option("--fixed-policies/--no-fixed-policies", default=None,
               help="Also drive fixed policies on the same seeds, to check the learned policies against "
@@ -112,7 +112,8 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
 
         require_sumo()  # a missing extra said once now, not by every run
     jobs = protocol.jobs()
-    warn_exploration(settings.learner, protocol.cycles, protocol.window)
+    unknown_driver(protocol.drivers, protocol.rewards, "--drivers" if drivers else f"{config}: experiment.drivers",
+                   2 if drivers else 1)
     for job in jobs:  # fail early on a bad plan or reward file, before any process starts
         for path in (job.plan, job.reward):
             if path and not Path(path).is_file():
@@ -126,6 +127,7 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
         if problem:  # named where the policies came from, as a config file's other errors are
             abort(f"--policies {problem}" if policies or not config else f"{config}: experiment.policies: {problem}",
                   2 if policies or not config else 1)
+    warn_exploration(settings.learner, protocol.cycles, protocol.window)
     out = Path(out_dir)
     if protocol.world != "freeway" and click.get_current_context().get_parameter_source("out_dir") \
             is click.core.ParameterSource.DEFAULT:
@@ -163,7 +165,7 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
               help="Training runs per trial (fewer make the scores noisy).")
 @click.option("--cycles", default=32_000, show_default=True, type=click.IntRange(1), help="Cycles per run.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1), help="Metrics window.")
-@click.option("--seed", default=0, show_default=True, type=int, help="Seeds the sampler and the runs.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seeds the sampler and the runs.")
 @where_it_runs("results/search", "Results folder; rerunning resumes the study stored there.",
                "Trials evaluated at once (default: every core).",
                "Where trials run: local processes, or a Ray cluster (pip install 'icarus-lang[ray]').",
@@ -222,3 +224,16 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
              "shown came closest, and its behaviour is partly the learner's mistakes")
     say(f"best reward table written to [bold]{escape(str(Path(out_dir) / 'best.toml'))}[/] "
         f"({result['trials']} trials)")
+
+
+def unknown_driver(drivers, rewards: str, where: str, status: int) -> None:
+    """Stop, naming the tables there are, if a driver has no reward table in the ``rewards`` folder."""
+    import difflib
+
+    for driver in drivers:
+        if not (Path(rewards) / f"{driver}.toml").is_file():
+            known = sorted(path.stem for path in Path(rewards).glob("*.toml"))
+            close = difflib.get_close_matches(driver, known, n=1)
+            hint = f"; did you mean {close[0]}?" if close else ""
+            abort(f"{where}: no reward table {driver!r} in {rewards}/{hint} (the drivers there: "
+                  f"{', '.join(known) or 'none'})", status)

@@ -43,7 +43,7 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
               help="Traffic density. Default: the --config file's [freeway] density, else low; with --resume "
                    "and no --config, the density of the freeway the model was trained in, whose other settings "
                    "it keeps either way.")
-@click.option("--seed", type=int,
+@click.option("--seed", type=click.IntRange(0),
               help="Fixes traffic, start and exploration. Default: 0; with --resume, the resumed model's.")
 @click.option("--window", default=20_000, show_default=True, type=click.IntRange(1),
               help="Report behaviour over the last N cycles (the paper: 20,000 of 32,000).")

@@ -13,7 +13,7 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import build
+from ..config import build_checked
 from ..errors import ConfigError
 
 PAPER_DRIVERS = ("airport", "safe", "goldfish", "reckless", "crowd-lover", "crowd-hater")
@@ -85,6 +85,15 @@ class ProtocolSettings:
     policies: tuple[str, ...] = ("first", "random")  #: fixed policies: first, random, prefer-K (see policies.py)
     world: str = "freeway"  #: where every run drives: the built-in freeway, or sumo (SUMO traffic, docs/sumo.md)
 
+    def check(self) -> str | None:
+        """What is wrong with these settings, or None (the command line's options are checked by click)."""
+        for name in ("runs", "cycles", "window"):
+            if getattr(self, name) < 1:
+                return f"{name} must be at least 1"
+        if self.seed < 0:
+            return "seed must not be negative"
+        return None
+
     def jobs(self) -> list[Job]:
         """Every run: the paper's, section 3.5's, then the fixed policies'."""
         out = []
@@ -150,7 +159,7 @@ def protocol_from_table(data, file: str) -> ProtocolSettings:
     for key in LISTS:
         if key in data and not all(isinstance(x, (str, int, float)) for x in data[key]):
             raise ConfigError(file, f"experiment.{key}", "expected a list of names")
-    protocol = build(ProtocolSettings, {k: _as_field(k, v) for k, v in data.items()}, file, "experiment.")
+    protocol = build_checked(ProtocolSettings, {k: _as_field(k, v) for k, v in data.items()}, file, "experiment.")
     for policy in protocol.policies:
         check_policy(policy, file)
     check_world(protocol.world, file)

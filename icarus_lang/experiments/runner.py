@@ -406,9 +406,9 @@ def ray_session(address: str | None) -> Iterator[int]:
 
 
 def _run_ray(pending: list[Job], root: str, address: str | None, finish) -> None:
-    import ray
+    with ray_session(address):  # first: without Ray installed it says how to install it
+        import ray
 
-    with ray_session(address):
         remote = ray.remote(_guarded_on_ray)
         root = str(Path(root).resolve())
         refs = {remote.remote(job, root): job for job in pending}

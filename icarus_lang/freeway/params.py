@@ -115,8 +115,10 @@ class FreewaySettings:
             return "turnover must not be negative (0: never)"
         if not 0 < self.density <= 60:
             return "density must lie in (0, 60] cars per mile per lane"
-        if self.speed_sd < 0 or not self.speed_min < self.speed_max:
-            return "speed_sd must not be negative, and speed_min must be below speed_max"
+        if self.speed_sd < 0:
+            return "speed_sd must not be negative"
+        if not self.speed_min < self.speed_max:
+            return f"speed_min must be below speed_max ({self.speed_max:g})"
         for group in (self.idm, self.agent):
             for f in fields(group):
                 if isinstance(getattr(group, f.name), (int, float)) and getattr(group, f.name) <= 0:

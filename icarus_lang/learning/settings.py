@@ -27,6 +27,11 @@ class Schedule:
     cycles: int = 32_000  #: linear: cycles to reach ``end``; exponential: cycles to cover 1 - 1/e of the way
     shape: str = "linear"  #: constant, linear or exponential
 
+    @classmethod
+    def from_number(cls, value: float) -> Schedule:
+        """The schedule a settings file's plain number means (``alpha = 0.1``): that value at every cycle."""
+        return cls(value, value, shape="constant")
+
     def at(self, cycle: int) -> float:
         if self.shape == "constant" or self.cycles <= 0:
             return self.start
@@ -133,12 +138,17 @@ class SharshaSettings:
             schedule = getattr(self, name)
             if schedule.shape not in SHAPES:
                 return f"{name}.shape must be one of {', '.join(SHAPES)}"
-            if schedule.start < 0 or schedule.end < 0:
-                return f"{name} must not be negative"
-        if not 0 <= self.gamma <= 1 or not 0 <= self.lam <= 1:
-            return "gamma and lam must lie in [0, 1]"
-        if self.epsilon.start > 1 or self.epsilon.end > 1:
-            return "epsilon must lie in [0, 1]"
+            for end in ("start", "end"):
+                if getattr(schedule, end) < 0:
+                    return f"{name}.{end} must not be negative"
+            if schedule.cycles < 0:
+                return f"{name}.cycles must not be negative (0: constant)"
+        for name in ("gamma", "lam"):
+            if not 0 <= getattr(self, name) <= 1:
+                return f"{name} must lie in [0, 1]"
+        for end in ("start", "end"):
+            if getattr(self.epsilon, end) > 1:
+                return f"epsilon.{end} must lie in [0, 1]"
         if not 0 <= self.reward_centering <= 1:
             return "reward_centering must lie in [0, 1]"
         if not self.optimism >= 0:
