@@ -378,6 +378,9 @@ def learning_curve(report) -> Text:
     def number(v, signed=False):
         return "-" if v is None else f"{v:+.3g}" if signed else f"{v:.3g}"
 
+    if len(curve) == 1:
+        return Text(f"learning curve, one point (cycles {span(first)}): mean reward {number(first.mean_reward, True)}, "
+                    f"mean |TD error| {number(first.mean_abs_td_error)}")
     return Text(f"learning curve, first and last of {len(curve)} points (cycles {span(first)} -> {span(last)}): "
                 f"mean reward {number(first.mean_reward, True)} -> {number(last.mean_reward, True)}, "
                 f"mean |TD error| {number(first.mean_abs_td_error)} -> {number(last.mean_abs_td_error)}")

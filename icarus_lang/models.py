@@ -69,7 +69,10 @@ def write_atomically(path: str | Path, data: str | bytes) -> None:
     if isinstance(data, str):
         data = data.encode("utf-8")
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as error:  # named by the file asked for, not by the temporary one beside it
+        raise OSError(error.errno, f"cannot be written ({error.strerror})", str(path)) from None
     try:
         mask = os.umask(0)
         os.umask(mask)

@@ -222,7 +222,9 @@ def _hint(error: lark.exceptions.UnexpectedToken, token: Token) -> str:
     if token.type == "NAME" and "LPAR" in expected:
         return "a plan's head needs parentheses, e.g. Drive ()"
     if token.type == "COMP_OP" and "COMP_OP" not in expected:
-        return "comparisons do not chain; write two statements"
+        if expected & {"PLUS", "MUL_OP"}:  # after a value: a second comparison of it
+            return "comparisons do not chain; write two statements"
+        return "two comparison operators in a row: a comparison is a value, one operator, a value (?x = 3)"
     return ""
 
 

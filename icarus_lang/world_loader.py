@@ -102,7 +102,7 @@ def load_world(spec: str, seed: int | None = None) -> World:
             hint = "; SUMO's ring is --world sumo, sumo:low, sumo:high or sumo:CARS (cars per mile per lane)"
         raise ConfigError("--world", "", f"{where} has no {name}{hint}")
     if not callable(factory):
-        raise ConfigError("--world", "", f"{where}:{name} is a {type(factory).__name__}, not a function returning a World")
+        raise ConfigError("--world", "", f"{where}:{name} is {article(type(factory).__name__)}, not a function returning a World")
     try:
         takes_seed = seed is not None and "seed" in inspect.signature(factory).parameters
     except (TypeError, ValueError):
@@ -128,3 +128,8 @@ def user_failure(error: BaseException) -> str:
     ours = Path(__file__).resolve().parent  # the package: frames of importlib and ours are not theirs
     theirs = [f for f in frames if ours not in Path(f.filename).resolve().parents and "<frozen" not in f.filename]
     return f"{text} (at {Path(theirs[-1].filename).name}:{theirs[-1].lineno})" if theirs else text
+
+
+def article(noun: str) -> str:
+    """``an int``, ``a str``: the noun with its indefinite article, for messages."""
+    return f"{'an' if noun[:1].lower() in 'aeiou' else 'a'} {noun}"

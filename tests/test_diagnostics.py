@@ -378,3 +378,14 @@ def test_the_example_in_docs_learning_runs_in_a_world_of_its_own():
     assert result.returncode == 0, result.stderr
     rows, found = result.stdout.splitlines()
     assert "Thermostat/0:heat" in rows and "Thermostat/1:wait" in rows and found == "[]"
+
+
+def test_a_learning_curve_of_one_point_says_so(trained):
+    from icarus_lang.display import learning_curve
+
+    _, model, _ = trained
+    report = load_diagnostics(model)
+    one = dataclasses.replace(report, curve=report.curve[:1])
+    text = learning_curve(one).plain
+    assert text.startswith("learning curve, one point (cycles 1-1,000): mean reward ") and "->" not in text
+    assert learning_curve(report).plain.startswith("learning curve, first and last of 2 points")

@@ -142,6 +142,8 @@ def test_an_empty_file_has_no_plans():
     ("P :means [ a() ]", 1, 3, "unexpected ':means'", ""),
     ("P () # c", 1, 6, "unexpected character '#'", "comments start with ';'"),
     ("P () :objective [ a() < b() < c() ]", 1, 29, "unexpected '<'", "do not chain"),
+    ("P () :objective [ ?x = = 3 ]", 1, 24, "unexpected '='", "two comparison operators in a row"),
+    ("P () :objective [ ?x < = 3 ]", 1, 24, "unexpected '='", "two comparison operators in a row"),
     ("P () :objective [ bind (x, 1) ]", 1, 25, "unexpected 'x'", ""),
     ("P () :objective [ 3 + ]", 1, 23, "unexpected ']'", ""),
     ("P (?a ?b) :means [ a() ]", 1, 7, "unexpected '?b'", ""),

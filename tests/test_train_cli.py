@@ -8,6 +8,7 @@ import re
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 from test_cli import DRIVE, ROOT, icarus, icarus_command
@@ -451,3 +452,29 @@ def test_ctrl_c_while_the_report_prints_says_the_model_is_kept(tmp_path, monkeyp
     assert "a model saved before it is kept, and --resume MODEL trains it on" in said
     assert "rerunning the command resumes" in app.interrupted_message("experiment")
     assert app.interrupted_message("run") == "[yellow]interrupted[/]"
+
+
+def test_train_takes_cycles_as_run_and_experiment_spell_it(tmp_path):
+    for option in ("--iterations", "--cycles"):
+        result = icarus("train", str(DRIVE), "--reward", str(REWARDS / "safe.toml"), option, "25",
+                        "--out", str(tmp_path / f"{option[2:]}.json"), cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+    models = [json.loads((tmp_path / f"{name}.json").read_text()) for name in ("iterations", "cycles")]
+    assert models[0]["cycles"] == models[1]["cycles"] == 25 and models[0]["value_functions"] == models[1]["value_functions"]
+
+
+def test_a_file_that_cannot_be_written_is_named_not_its_temporary(tmp_path, monkeypatch):
+    import errno
+    import tempfile
+
+    from icarus_lang.models import write_atomically
+
+    def refused(prefix, suffix, dir):
+        raise PermissionError(errno.EACCES, "Permission denied", str(Path(dir) / f"{prefix}k4baxc9b{suffix}"))
+
+    monkeypatch.setattr(tempfile, "mkstemp", refused)
+    with pytest.raises(OSError) as raised:
+        write_atomically(tmp_path / "model.json", "{}")
+    assert raised.value.filename == str(tmp_path / "model.json") and raised.value.errno == errno.EACCES
+    assert str(raised.value.strerror) == "cannot be written (Permission denied)"
+    assert not list(tmp_path.iterdir())

@@ -46,7 +46,7 @@ BROKEN = {
     ("no_such_module:world", "--world: no module named no_such_module"),
     ("{tmp}/missing.py:world", "missing.py: no such file"),
     ("{tmp}/notaworld.py:wrold", "notaworld.py has no wrold; did you mean world?"),
-    ("{tmp}/notaworld.py:value", "notaworld.py:value is a int, not a function returning a World"),
+    ("{tmp}/notaworld.py:value", "notaworld.py:value is an int, not a function returning a World"),
     ("{tmp}/notaworld.py:world", "notaworld.py:world() returned int, not an icarus_lang.World"),
     ("{tmp}/raises.py:world", "raises.py:world() failed: KeyError: 'sensors' (at raises.py:4)"),
     ("{tmp}/syntax.py:world", "importing {tmp}/syntax.py failed: SyntaxError:"),

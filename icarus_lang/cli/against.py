@@ -20,7 +20,7 @@ from .progress import progress
 against_option = click.option(
     "--against", metavar="POLICIES",
     help="After training, drive each of these fixed policies (comma-separated: first, the first applicable option; "
-         "random, a uniform pick; prefer-K, option K whenever it applies) on the same world and seed for as many "
+         "random, a uniform pick; prefer-K, option K whenever it applies, K counted from 0 as the choices table counts: prefer-0 is the first) on the same world and seed for as many "
          "cycles, and compare its reward per cycle over the window with the trained policy's.")
 
 

@@ -52,7 +52,8 @@ def where_it_runs(out: str, out_help: str, workers_help: str, backend_help: str,
 @click.option("--fixed-policies/--no-fixed-policies", default=None,
               help="Also drive fixed policies on the same seeds, to check the learned policies against "
                    "(default: yes).")
-@click.option("--policies", help="Comma-separated fixed policies: first, random, prefer-K (default: first,random).")
+@click.option("--policies", help="Comma-separated fixed policies: first, random, prefer-K (option K whenever it applies, "
+                   "counted from 0; default: first,random).")
 @where_it_runs("results", "Results folder; rerunning resumes, skipping the runs saved there (in a world of yours, "
                           "default results/<plan>).",
                "Local processes (default: every core).",

@@ -37,8 +37,8 @@ from .user_world import is_freeway, model_path, refuse_freeway_options, shipped_
 @plan_file
 @click.option("--reward", "reward_file", type=click.Path(exists=True, dir_okay=False),
               help="The agent: a reward weight table (rewards/*.toml); with --env, default the binding's.")
-@click.option("--iterations", default=32_000, show_default=True, type=click.IntRange(1),
-              help="Training cycles in all (with --resume, the model's included).")
+@click.option("--iterations", "--cycles", "iterations", default=32_000, show_default=True, type=click.IntRange(1),
+              help="Training cycles in all (with --resume, the model's included); --cycles says the same, as run and experiment spell it.")
 @click.option("--density", metavar="low|high|N",
               help="Traffic density. Default: the --config file's [freeway] density, else low; with --resume "
                    "and no --config, the density of the freeway the model was trained in, whose other settings "
@@ -124,10 +124,10 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
         window = checkpoints.resumed_window(state, iterations, window if given else None)
     begun = 0 if state is not None else start  # where this run's cycles, and its window, count from
-    warn_exploration(learner, iterations - begun, window, begun)
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
     policies = checked(against, [training.drive.interpreter.program])
+    warn_exploration(learner, iterations - begun, window, begun)  # once the plan and the policies are sound
     # The last cycles of this process's that the fixed policies are compared over.
     compared = min(training.window, iterations - start)
     earned = [0.0]

@@ -277,9 +277,9 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
                   "cycles already; --iterations is the number of cycles to train to, theirs included")
         start, functions = saved["start"], None
         window, recorded = _resumed_window(saved, iterations - start, asked)
-    warn_exploration(learner, iterations - start, window, start)  # of the window this run reports
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
     policies = checked(against, [agent.program])
+    warn_exploration(learner, iterations - start, window, start)  # of the window this run reports
     if saved is not None:
         agent_checkpoint.restore(agent, tally, saved, diagnostics=False)
         if not recorded:
