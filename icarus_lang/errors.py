@@ -7,6 +7,7 @@ that the CLI and the library give the same message.
 
 from __future__ import annotations
 
+import unicodedata
 from dataclasses import dataclass
 from typing import Literal
 
@@ -44,7 +45,8 @@ class Diagnostic:
             width = min(width, max(1, len(self.source_line) - self.span.column + 1))
             quoted, column = _window(self.source_line, self.span.column)
             width = min(width, max(1, len(quoted) - column + 1))
-            caret = " " * (column - 1) + "^" * width
+            # Under the characters as a terminal draws them: a wide one (日) takes two cells.
+            caret = " " * cells(quoted[:column - 1]) + "^" * max(1, cells(quoted[column - 1:column - 1 + width]))
             lines.append(f" {number} | {quoted}")
             lines.append(f" {gutter} | {caret}")
         if self.hint:
@@ -60,6 +62,13 @@ def _window(text: str, column: int) -> tuple[str, int]:
     quoted = text[start:start + QUOTE_WIDTH]
     head, tail = "..." if start else "", "..." if start + QUOTE_WIDTH < len(text) else ""
     return head + quoted + tail, column - start + len(head)
+
+
+def cells(text: str) -> int:
+    """The terminal cells ``text`` takes: two for a wide East Asian character, none for a combining mark."""
+    if text.isascii():
+        return len(text)
+    return sum(0 if unicodedata.combining(c) else 2 if unicodedata.east_asian_width(c) in "WF" else 1 for c in text)
 
 
 def source_line(source: str, line: int) -> str:
@@ -131,8 +140,12 @@ class IcarusRuntimeError(IcarusError):
                  for name, args, at in stack]
         if len(lines) > 12:  # runaway recursion: the top and the bottom tell the story
             lines = [*lines[:4], f"\n  ... {len(lines) - 8} more ...", *lines[-4:]]
-        trail = "".join(lines)
-        super().__init__(f"{where}in plan {plan}: {message}{trail}")
+        self.trail = "".join(lines).lstrip("\n")  #: the calling stack, one "in Plan(args) called at ..." a line
+        super().__init__(f"{where}in plan {plan}: {message}" + "".join(lines))
+
+    def diagnostic(self, source: str) -> Diagnostic:
+        """The error as a plan file's diagnostic, quoting its line of ``source`` (the plan file's text)."""
+        return Diagnostic("error", f"in plan {self.plan}: {self.reason}", self.span, source_line(source, self.span.line))
 
 
 class WorldError(IcarusError):

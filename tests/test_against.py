@@ -129,20 +129,20 @@ def test_a_user_world_and_a_gym_env(tmp_path):
         verdict_matches(result, expected)
 
 
-@pytest.mark.parametrize("given, says, first_thing", [
-    ("first,bogus", "unknown fixed policy 'bogus'", True),
-    ("prefer-4", "prefer-4: the skill's choice points have at most 4 options (0-3)", False),
-    ("first,,random", "expected fixed policies separated by commas", True),
+@pytest.mark.parametrize("given, says", [
+    ("first,bogus", "unknown fixed policy 'bogus'"),
+    ("prefer-4", "prefer-4: the skill's choice points have at most 4 options (0-3)"),
+    ("first,,random", "expected fixed policies separated by commas"),
 ])
-def test_bad_policies_stop_before_training(tmp_path, given, says, first_thing):
-    """A name no policy has is refused before anything else is said (here, that 200 cycles end exploration
-    early); an option the skill lacks, once the skill is loaded."""
+def test_bad_policies_stop_before_training(tmp_path, given, says):
+    """A policy the skill cannot drive is refused before anything else is said (here, that 200 cycles end
+    exploration early): a name no policy has at once, an option the skill lacks once the skill is loaded."""
     model = tmp_path / "m.json"
     result = icarus("train", str(DRIVE), "--reward", AIRPORT, "--iterations", "200", "--against", given,
                     "--out", str(model), cwd=tmp_path)
     assert result.returncode == 1 and f"error: --against: {says}" in result.stderr, result.stderr
     assert "Traceback" not in result.stderr and not model.exists()
-    assert ("warning" not in result.stderr) == first_thing, result.stderr
+    assert "warning" not in result.stderr, result.stderr
 
 
 def test_policies_are_named_once_and_checked_against_the_skill():

@@ -102,3 +102,39 @@ def test_a_long_chain_of_plans_checks_in_linear_time():
 
     small, large = cpu(200), cpu(1600)  # 1,600 plans: 14,400 tokens, within the limit
     assert large < 8 * small * 3, (small, large)  # 8 times the plans: quadratic would be 64 times
+
+
+@pytest.mark.parametrize("before, cells", [("日本語", 6), ("e\u0301te", 3), ("plain", 5)])
+def test_the_caret_stands_under_its_character_as_a_terminal_draws_the_line(before, cells):
+    # A wide character takes two cells and a combining accent none: the caret counts cells, the column characters.
+    line = f'"{before}" = bogus()'
+    column = line.index("bogus") + 1
+    _, quoted, caret = Diagnostic("error", "e", Span("f", 1, column, 1, column + 5), line).render().splitlines()
+    assert caret.split("| ", 1)[1] == " " * (cells + 5) + "^" * 5
+    assert quoted.split("| ", 1)[1] == line
+
+
+def test_a_syntax_error_ends_with_its_count_as_check_errors_do(tmp_path):
+    plan = tmp_path / "broken.icarus"
+    plan.write_text("plan Drive\n")
+    result = CliRunner().invoke(cli.main, ["check", str(plan)])
+    assert result.exit_code == 1
+    assert result.output.splitlines()[0] == f"{plan}:1:6: error: unexpected 'Drive'; expected '('"
+    assert result.output.splitlines()[-1] == "1 error"
+
+
+def test_a_runtime_error_quotes_its_line_of_the_plan_file(tmp_path):
+    plan = tmp_path / "div0.icarus"
+    plan.write_text("Drive ()\n  :requires [ bind (?x, 1 / 0) ]\n  :means [ cruise() ]\n")
+    result = CliRunner().invoke(cli.main, ["run", str(plan), "--cycles", "3"])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.output.splitlines()[-4:] == [
+        f"{plan}:2:25: error: in plan Drive: division by zero",
+        " 2 |   :requires [ bind (?x, 1 / 0) ]",
+        "   |                         ^^^^^",
+        "  in Drive()"]
+    plan.write_bytes(b"\xff")  # gone, or not text, by the time the error is shown: the message alone
+    from icarus_lang.errors import IcarusRuntimeError
+
+    error = IcarusRuntimeError("division by zero", "Drive", Span(str(plan), 2, 25, 2, 30), (("Drive", (), None),))
+    assert cli.app._runtime_diagnostic(error) is None and str(error).startswith(f"{plan}:2:25: in plan Drive:")

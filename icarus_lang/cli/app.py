@@ -18,7 +18,7 @@ from rich.markup import escape
 
 import icarus_lang
 from icarus_lang import display
-from icarus_lang.errors import IcarusError
+from icarus_lang.errors import IcarusError, IcarusRuntimeError
 
 console = Console(emoji=False)  # a :word: in a path, a world or a plan is text, not an emoji code
 errors = Console(stderr=True, emoji=False)
@@ -51,11 +51,15 @@ class _Group(click.Group):
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
-        except icarus_lang.IcarusSyntaxError as error:
-            errors.print(display.diagnostic(error.diagnostic), soft_wrap=True)
-            sys.exit(1)
-        except icarus_lang.IcarusCheckError as error:
+        except (icarus_lang.IcarusSyntaxError, icarus_lang.IcarusCheckError) as error:
             print_diagnostics(error.diagnostics)
+            sys.exit(1)
+        except IcarusRuntimeError as error:
+            quoted = _runtime_diagnostic(error)
+            if quoted is None:
+                abort(str(error))
+            errors.print(display.diagnostic(quoted), soft_wrap=True)
+            errors.print(escape(error.trail), style="dim", highlight=False, soft_wrap=True)
             sys.exit(1)
         except IcarusError as error:
             abort(str(error))
@@ -76,6 +80,16 @@ def interrupted_message(command: str | None) -> str:
     if command == "train":  # before training, nothing is saved; after it, while the report prints, the model is
         return "[yellow]interrupted[/]; a model saved before it is kept, and --resume MODEL trains it on"
     return "[yellow]interrupted[/]"
+
+
+def _runtime_diagnostic(error):
+    """A runtime error as a diagnostic quoting its plan file's line, or None if that file cannot be read."""
+    if error.span is None:
+        return None
+    try:
+        return error.diagnostic(Path(error.span.file).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def print_diagnostics(items) -> None:
