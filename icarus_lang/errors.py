@@ -121,6 +121,7 @@ class IcarusCheckError(IcarusError):
         lines = [f"{errors:,} error{'s' * (errors != 1)} in plan file", *(d.render() for d in shown)]
         super().__init__("\n".join(lines + [more] if more else lines))
         self.diagnostics = diagnostics
+        self.note = ""  #: what the command adds about why this plan was checked against these names
 
 
 class IcarusRuntimeError(IcarusError):

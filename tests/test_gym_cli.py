@@ -42,6 +42,15 @@ def test_train_on_cartpole_saves_a_model_that_evaluates(tmp_path):
     assert planned.returncode == 0 and "Push-toward" in planned.stdout, planned.stderr
     freeway = icarus("show", PLAN, "--world", "freeway", "--model", str(out), cwd=tmp_path)
     assert freeway.returncode == 1 and "unknown plan or function pole-angle" in freeway.stderr
+    assert "note:" not in freeway.stderr  # the world was asked for, not the model's
+    # Another world's plan with the model: checked in the model's world, and the errors end by saying so
+    drive = str(ROOT / "plans" / "drive.icarus")
+    for command in ("show", "run"):
+        other = icarus(command, drive, "--model", str(out), cwd=tmp_path)
+        assert other.returncode == 1 and "unknown plan or function time-to-impact" in other.stderr
+        assert other.stderr.strip().splitlines()[-1] == (
+            f"note: {out} was trained in the env CartPole-v1, so the plan was checked against its names; --world, "
+            "--env or --binding names another world")
     # icarus run without FILE: the plan and env the model was trained on; its plan and binding moved beside it
     data = json.loads(out.read_text())
     data["plan"]["file"], data["world"]["binding"] = "gone/cartpole.icarus", "gone/cartpole.toml"

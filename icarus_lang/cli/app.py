@@ -53,6 +53,8 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except (icarus_lang.IcarusSyntaxError, icarus_lang.IcarusCheckError) as error:
             print_diagnostics(error.diagnostics)
+            if getattr(error, "note", ""):
+                tell(f"[dim]note: {escape(error.note)}[/]")
             sys.exit(1)
         except IcarusRuntimeError as error:
             quoted = _runtime_diagnostic(error)

@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from rich.markup import escape
+
+from icarus_lang.errors import IcarusCheckError
 
 from .app import abort, errors, warn
 
@@ -103,3 +106,16 @@ def freeway_for(settings, trained, density: str | None):
 
     base = settings if trained is None else Settings(trained)
     return base.freeway_at(None if density is None else parse_density(density))
+
+
+@contextlib.contextmanager
+def in_trained_world(model_file: str, trained: tuple[str | None, str | None, str | None]):
+    """Plan errors met inside say which world the model chose: the plan given was checked in it."""
+    try:
+        yield
+    except IcarusCheckError as error:
+        world, env_id, binding = trained
+        where = f"the env {env_id}" if env_id else f"the binding {binding}" if binding else f"the world {world}"
+        error.note = (f"{model_file} was trained in {where}, so the plan was checked against its names; "
+                      "--world, --env or --binding names another world")
+        raise

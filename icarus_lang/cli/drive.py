@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -14,7 +15,7 @@ from icarus_lang import display
 
 from . import user_world
 from .app import abort, console, main, print_warnings, tell
-from .carried import fit_model, freeway_for, trained_freeway, trained_in, trained_on
+from .carried import fit_model, freeway_for, in_trained_world, trained_freeway, trained_in, trained_on
 from .gym import gym_options, one_world, run_gym
 from .progress import progress
 from .user_world import is_freeway, refuse_freeway_options, shipped_world, world_option
@@ -58,76 +59,79 @@ def run(file: Path | None, density: str | None, cycles: int, seed: int, window: 
     if file is None and model_file is None:
         raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
     given = click.get_current_context().get_parameter_source("world") is not ParameterSource.DEFAULT
+    noted = contextlib.nullcontext()
     if model_file is not None and not (given or env_id or binding_file):  # in the world it was trained in
         if file is None:
             file, trained = trained_on(model_file)
         else:
             trained = trained_in(model_file)
+            noted = in_trained_world(model_file, trained)  # the plan given may be another world's
         world, env_id, binding_file = trained[0] or world, trained[1], trained[2]
         if world.startswith("sumo:") and density is not None:  # the ring at --density, as --world sumo takes it
             world = "sumo"
-    if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
-        one_world(world)
-        refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density", "config", "watch", "speed"))
-        return run_gym(file, env_id, binding_file, reward_file, cycles, seed, window, trace, model_file)
-    world = shipped_world(world)
-    if not is_freeway(world):
-        refuse_freeway_options(world, ("density", "config", "watch", "speed"))
-        return user_world.run(file, world, cycles, seed, window, trace, model_file, reward_file)
-    if reward_file:
-        abort("--reward: the freeway reports its behaviour metrics; a reward table is for --world MODULE:FACTORY "
-              "(or icarus train)", 2)
-    from icarus_lang.freeway.features import METRICS
-    from icarus_lang.freeway.run import Drive
-    from icarus_lang.freeway.world import FreewayWorld
-    from icarus_lang.settings import load_settings
+    with noted:
+        if env_id or binding_file:  # a Gymnasium env (docs/gymnasium.md)
+            one_world(world)
+            refuse_freeway_options(f"--env {env_id or ''}".strip(), ("density", "config", "watch", "speed"))
+            return run_gym(file, env_id, binding_file, reward_file, cycles, seed, window, trace, model_file)
+        world = shipped_world(world)
+        if not is_freeway(world):
+            refuse_freeway_options(world, ("density", "config", "watch", "speed"))
+            return user_world.run(file, world, cycles, seed, window, trace, model_file, reward_file)
+        if reward_file:
+            abort("--reward: the freeway reports its behaviour metrics; a reward table is for --world MODULE:FACTORY "
+                  "(or icarus train)", 2)
+        from icarus_lang.freeway.features import METRICS
+        from icarus_lang.freeway.run import Drive
+        from icarus_lang.freeway.world import FreewayWorld
+        from icarus_lang.settings import load_settings
 
-    if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
-        abort("--watch draws a live view and needs a terminal, but the output is not one; "
-              "use --trace for a plain log of every cycle, or leave --watch out for the metrics", 2)
-    model = trained = None
-    if model_file:
-        from icarus_lang.models import load_model
+        if watch and not console.is_terminal:  # a live view redrawn in place would only pile up frames in a file
+            abort("--watch draws a live view and needs a terminal, but the output is not one; "
+                  "use --trace for a plain log of every cycle, or leave --watch out for the metrics", 2)
+        model = trained = None
+        if model_file:
+            from icarus_lang.models import load_model
 
-        model = load_model(model_file, file)
-        trained = trained_freeway(model, model_file) if config is None else None
-    settings = freeway_for(load_settings(config, ("freeway",)), trained, density)
-    world = FreewayWorld(settings, seed)
-    program = icarus_lang.load(file, world.vocabulary)
-    print_warnings(program)
-    learner = None
-    if model is not None:
-        from icarus_lang.freeway.train import evaluation_learner
+            model = load_model(model_file, file)
+            trained = trained_freeway(model, model_file) if config is None else None
+        settings = freeway_for(load_settings(config, ("freeway",)), trained, density)
+        world = FreewayWorld(settings, seed)
+        program = icarus_lang.load(file, world.vocabulary)
+        print_warnings(program)
+        learner = None
+        if model is not None:
+            from icarus_lang.freeway.train import evaluation_learner
 
-        fit_model(model, program, file, model_file)
-        learner = evaluation_learner(model, world, seed)
-    drive = Drive(program, world, record_from=cycles - window if window else 0, learner=learner)
-    try:
-        if watch:
-            _watch(drive, cycles, speed)
-        elif trace:
-            console.print(display.TRACE_LEGEND, style="dim", highlight=False)
-            for _ in range(cycles):
-                step = drive.step()
-                values = learner.shown_values if learner else None
-                console.print(display.stack_line(step.decision, values), soft_wrap=True, highlight=False)
-        else:
-            with progress() as shown:
-                task = shown.add_task("driving", total=cycles, rate="")
-                started = time.perf_counter()
-                for cycle in range(cycles):
-                    drive.step()
-                    if cycle % 500 == 499:
-                        rate = (cycle + 1) / (time.perf_counter() - started)
-                        shown.update(task, completed=cycle + 1, rate=f"{rate:,.0f} cycles/s")
-    except KeyboardInterrupt:
-        tell(f"[yellow]interrupted after {drive.cycle:,} cycles[/]")
-        console.print(display.metrics_table(drive.metrics.summary(), METRICS,
-                                            f"behaviour over {drive.metrics.cycles:,} cycles"))
-        sys.exit(130)
-    title = (f"{file.name}, density {settings.density:g} cars/mile/lane ({settings.traffic_cars} cars), seed {seed}: "
-             f"behaviour over {drive.metrics.cycles:,} cycles")
-    console.print(display.metrics_table(drive.metrics.summary(), METRICS, title))
+            fit_model(model, program, file, model_file)
+            learner = evaluation_learner(model, world, seed)
+        drive = Drive(program, world, record_from=cycles - window if window else 0, learner=learner)
+        try:
+            if watch:
+                _watch(drive, cycles, speed)
+            elif trace:
+                console.print(display.TRACE_LEGEND, style="dim", highlight=False)
+                for _ in range(cycles):
+                    step = drive.step()
+                    values = learner.shown_values if learner else None
+                    console.print(display.stack_line(step.decision, values), soft_wrap=True, highlight=False)
+            else:
+                with progress() as shown:
+                    task = shown.add_task("driving", total=cycles, rate="")
+                    started = time.perf_counter()
+                    for cycle in range(cycles):
+                        drive.step()
+                        if cycle % 500 == 499:
+                            rate = (cycle + 1) / (time.perf_counter() - started)
+                            shown.update(task, completed=cycle + 1, rate=f"{rate:,.0f} cycles/s")
+        except KeyboardInterrupt:
+            tell(f"[yellow]interrupted after {drive.cycle:,} cycles[/]")
+            console.print(display.metrics_table(drive.metrics.summary(), METRICS,
+                                                f"behaviour over {drive.metrics.cycles:,} cycles"))
+            sys.exit(130)
+        title = (f"{file.name}, density {settings.density:g} cars/mile/lane ({settings.traffic_cars} cars), seed {seed}: "
+                 f"behaviour over {drive.metrics.cycles:,} cycles")
+        console.print(display.metrics_table(drive.metrics.summary(), METRICS, title))
 
 
 def _watch(drive, cycles: int, speed: float) -> None:

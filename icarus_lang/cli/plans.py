@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from .app import (
     say,
     warn,
 )
-from .carried import trained_in, trained_on
+from .carried import in_trained_world, trained_in, trained_on
 from .gym import env_vocabulary, gym_options
 
 WORLD_HELP = ("Check names against this world's sensors and actions ('none': plans and built-ins only; sumo, "
@@ -110,17 +111,20 @@ def show(file: Path | None, world: str | None, vocabulary_file: str | None, top:
     if file is None and model_file is None:
         raise click.UsageError("give a plan FILE, or --model MODEL for the plan it was trained on")
     one_vocabulary(world, vocabulary_file)
+    noted = contextlib.nullcontext()
     if model_file is not None and world is None and not (vocabulary_file or env_id or binding_file):
         if file is None:  # the plan file and the world it was trained on
             file, (world, env_id, binding_file) = trained_on(model_file)
         else:
-            world, env_id, binding_file = trained_in(model_file)
+            world, env_id, binding_file = trained = trained_in(model_file)
+            noted = in_trained_world(model_file, trained)  # the plan given may be another world's
     world = world or "freeway"
     if env_id or binding_file:  # the names a binding gives a Gymnasium env (docs/gymnasium.md)
         names = env_vocabulary(env_id, binding_file, world, vocabulary_file)
     else:
         names = vocabulary(world, vocabulary_file)
-    program = icarus_lang.load(file, names, top)
+    with noted:
+        program = icarus_lang.load(file, names, top)
     print_warnings(program)
     functions = model = None
     if model_file:
