@@ -341,10 +341,11 @@ class _Walk:
         close = cache[call.name]
         if call.name.lower() in ("true", "false") and not call.args:
             hint = f"the truth values are written in lower case: {call.name.lower()}, not {call.name}()"
+        elif not self.checker.vocabulary.names():  # a world's name, most likely: a plan's would only mislead
+            hint = ("checked without a world's names (--world none): the world's sensors and actions are unknown; "
+                    "check against the world it runs in (--world, --env)")
         elif close:
             hint = f"did you mean {close[0]}?"
-        elif not self.checker.vocabulary.names():
-            hint = "no world vocabulary was given: check against a world (icarus check --world ...)"
         else:
             hint = ""
         end = call.span.column + len(call.name)

@@ -69,7 +69,7 @@ def load_world(spec: str, seed: int | None = None) -> World:
     spec = SHIPPED.get(spec, spec)
     where, _, name = spec.rpartition(":")
     if not where or not name.isidentifier():
-        raise ConfigError("--world", "", f"expected module:factory or file.py:factory, not {spec!r}")
+        raise ConfigError("--world", "", f"expected freeway, sumo (sumo:high, sumo:CARS), module:factory or file.py:factory, not {spec!r}")
     path = Path(where)
     if where.endswith(".py") or path.parent != Path("."):
         if not path.is_file():

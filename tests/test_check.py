@@ -70,7 +70,18 @@ def test_unknown_name_suggests_a_close_one():
 def test_unknown_name_without_vocabulary_says_so():
     with pytest.raises(IcarusCheckError) as raised:
         loads("P () :means [ go() ]")
-    assert "no world vocabulary" in raised.value.diagnostics[0].hint
+    assert raised.value.diagnostics[0].hint.startswith("checked without a world's names (--world none)")
+
+
+def test_without_vocabulary_a_world_name_is_not_taken_for_a_plan_of_another_case():
+    # cruise is the freeway's action; the plan Cruise only looks like it
+    with pytest.raises(IcarusCheckError) as raised:
+        loads("P () :means [ Cruise() ] Cruise () :means [ cruise() ]")
+    (diagnostic,) = raised.value.diagnostics
+    assert "did you mean" not in diagnostic.hint and "world's names" in diagnostic.hint
+    with pytest.raises(IcarusCheckError) as raised:
+        loads("P () :means [ Cruise() ] Cruise () :means [ cruse() ]", VOCAB)
+    assert "did you mean" in raised.value.diagnostics[0].hint  # with a world: a close name is a likely typo
 
 
 def test_output_parameter_only_where_the_plan_binds_it_first():

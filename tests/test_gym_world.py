@@ -154,3 +154,19 @@ def test_at_a_truncation_the_last_step_bootstraps_and_at_a_termination_it_does_n
     assert updates(binding, goal=10, limit=4, agent_class=Agent) == ([(1.0, True)] * 4, [None])
     assert updates(binding, goal=10, limit=4, agent_class=Agent, time_ran_out=False) == \
         ([(1.0, True)] * 3 + [(1.0, False)], [1.0])
+
+
+def test_a_sensor_that_fails_says_where_the_binding_writes_it(tmp_path):
+    from icarus_lang.errors import IcarusRuntimeError
+
+    text = (ROOT / "bindings" / "cartpole.toml").read_text()
+    assert '\npole-angle = "obs[2]"' in text
+    binding = tmp_path / "b.toml"
+    binding.write_text(text.replace('\npole-angle = "obs[2]"', '\npole-angle = "obs[2] / 0"'))
+    world = GymWorld("CartPole-v1", binding, seed=0)
+    agent = Agent(ROOT / "plans" / "cartpole.icarus", world, reward=None)
+    with pytest.raises(IcarusRuntimeError) as raised:
+        agent.run(5)
+    assert raised.value.reason == (f"sensor pole-angle raised ZeroDivisionError: float division by zero "
+                                   f"({binding}: sensors.pole-angle = 'obs[2] / 0')")
+    assert isinstance(raised.value.__cause__, ZeroDivisionError)

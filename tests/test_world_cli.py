@@ -51,7 +51,7 @@ BROKEN = {
     ("{tmp}/raises.py:world", "raises.py:world() failed: KeyError: 'sensors' (at raises.py:4)"),
     ("{tmp}/syntax.py:world", "importing {tmp}/syntax.py failed: SyntaxError:"),
     ("{tmp}/imports.py:world", "failed: ModuleNotFoundError: No module named 'no_such_package_here' (at imports.py:1)"),
-    ("thermostat", "expected module:factory or file.py:factory, not 'thermostat'"),
+    ("thermostat", "expected freeway, sumo (sumo:high, sumo:CARS), module:factory or file.py:factory, not 'thermostat'"),
     ("room:smile:", "not 'room:smile:'"),  # printed as typed, not as rich's emoji code for :smile:
 ])
 def test_a_bad_world_is_a_clear_error_without_a_traceback(tmp_path, spec, says):

@@ -38,8 +38,7 @@ class GymWorld(World):
         self.binding.check_spaces(self.env.observation_space, self.env.action_space)
         self.scope: dict[str, object] = {"obs": None, "reward": 0.0, "terminated": False, "truncated": False}
         for quantity in self.binding.sensors:
-            evaluate = quantity.expression.evaluate
-            self.add_sensor(quantity.name, lambda evaluate=evaluate: evaluate(self.scope), arity=0,
+            self.add_sensor(quantity.name, self._sensor(quantity), arity=0,
                             returns="boolean" if quantity.expression.boolean else "number", doc=quantity.doc)
         for name, value in self.binding.actions.items():
             self.add_action(name, lambda value=value: self._take(value), arity=0, doc=f"the env's action {value}")
@@ -85,6 +84,21 @@ class GymWorld(World):
         scope["reward"], scope["terminated"], scope["truncated"] = reward, self.terminated, self.truncated
         self.step_reward = reward
         self.episode_return += reward
+
+    def _sensor(self, quantity):
+        evaluate, scope = quantity.expression.evaluate, self.scope
+        where = f"{self.binding.file}: sensors.{quantity.name} = {quantity.expression.text!r}"
+
+        def read():
+            try:
+                return evaluate(scope)
+            except Exception as error:  # reported by the plan's call of the sensor: say where the sensor is written
+                try:
+                    located = type(error)(f"{error} ({where})")
+                except Exception:  # an exception type that takes other arguments: as it was
+                    raise error from None
+                raise located from error
+        return read
 
     def _feature(self, name: str, evaluate):
         def value() -> float:
