@@ -41,3 +41,15 @@ def test_the_rooms_state_methods_are_the_examples():
     shown = block_after("<!-- room-state -->", "python")
     source = (ROOT / "examples" / "room" / "room.py").read_text(encoding="utf-8")
     assert "\n".join("    " + line if line else "" for line in shown.splitlines()) in source
+
+
+def test_the_vocabulary_example_declares_what_the_page_says(tmp_path):
+    import icarus_lang
+    from icarus_lang.world import load_vocabulary
+
+    file = tmp_path / "room.toml"
+    file.write_text(block_after("<!-- vocabulary-example -->", "toml"), encoding="utf-8")
+    vocabulary = load_vocabulary(file)
+    assert vocabulary.sensors["temperature"].returns == "number" and vocabulary.sensors["window-open"].returns == "boolean"
+    assert vocabulary.actions["heat"].arities == (1,) and vocabulary.facts["adjacent"].arity == 2
+    icarus_lang.loads("Warm () :requires [ temperature() < 19 *not* (window-open()) ] :means [ heat(2) ]", vocabulary)

@@ -92,7 +92,7 @@ def check(file: Path, world: str, vocabulary_file: str | None, top: str | None, 
 
 @main.command(short_help="Draw the plan tree (and learned values).")
 @click.argument("file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--world", metavar="freeway|none|MODULE:FACTORY",
+@click.option("--world", metavar="freeway|none|sumo|MODULE:FACTORY",
               help=f"{WORLD_HELP} Default: freeway, or with --model the world the model was trained in.")
 @vocabulary_option
 @top_option
