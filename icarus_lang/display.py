@@ -273,16 +273,19 @@ def coefficients_table(checked: CheckedProgram, functions: dict, top: int = 0) -
     table.add_column("choice point › option: feature", overflow="fold", ratio=1)
     for column in ("coefficient", "mean", "std"):
         table.add_column(column, justify="right", no_wrap=True)
+    cut = False
     for point, option, vf in choice_functions(checked, functions):
         std, terms = vf.std(), vf.terms()
         rows = list(enumerate(vf.weights))
-        if top:
-            rows = [rows[0]] + sorted(rows[1:], key=lambda r: -abs(r[1]))[:top - 1]
+        if top and len(rows) > top:
+            rows, cut = [rows[0]] + sorted(rows[1:], key=lambda r: -abs(r[1]))[:top - 1], True
         table.add_row(Text.assemble((point, "bold cyan"), " › ", (option, "yellow")), end_section=False)
         for i, w in rows:
             name, feature = terms[i]
             stats = ("", "") if feature == 0 else (f"{vf.mean[feature]:.3g}", f"{std[feature]:.3g}")
             table.add_row(Text("  " + name), f"{w:+.4f}", *stats)
+    if cut:
+        table.title += f" (the bias and the {top - 1} largest of each option; icarus show --model lists all)"
     return table
 
 

@@ -60,6 +60,20 @@ def test_the_coefficient_table_keeps_whole_names_at_80_columns():
     assert "-1.2500" in text and "4.5" in text
 
 
+def test_the_coefficient_table_says_when_it_shows_only_the_largest():
+    world = make_world({"s": 1.0}, actions=("go",))
+    source = "Top () :means [ A() go() ]\nA () :requires [ bind (?x, s()) bind (?y, s()) ] :means [ go() ]\n"
+    program = icarus_lang.loads(source, world.vocabulary)
+    vf = ValueFunction("shown", ["bias", "A.?x", "A.?y"])
+    vf.weights = [0.5, -0.25, 2.0]
+    functions = {"Top>A@means/0": vf}
+    whole, cut = display.coefficients_table(program, functions), display.coefficients_table(program, functions, top=2)
+    assert whole.title == display.coefficients_table(program, functions, top=3).title  # nothing left out
+    assert cut.title == whole.title + " (the bias and the 1 largest of each option; icarus show --model lists all)"
+    names = [cell.plain.strip() for cell in cut.columns[0]._cells]
+    assert names == ["Top › A", "bias", "A.?y"]  # |2.0| > |-0.25|
+
+
 def test_check_says_1_plan_and_1_choice_point(tmp_path):
     plan = tmp_path / "one.icarus"
     plan.write_text("P () :means [ cruise() hard-brake() ]\n")
