@@ -326,6 +326,11 @@ def claims_table(claims) -> Table:
     return table
 
 
+CHOICES_CAPTION = ("met: the learner's choices at the point, where two or more options applied (in commit mode, its "
+                   "rankings); applicable, greedy, exploring: counted at those. An option that applied alone ran and "
+                   "learned its value uncounted here.")
+
+
 def choices_table(report) -> Table:
     """Per choice point and option, the diagnostics' counts: each cell training / final window."""
     from .learning.diagnostics_report import flip_rate, rows_by_point
@@ -336,7 +341,8 @@ def choices_table(report) -> Table:
         first = next(iter(window.values()))[0]
         span = f" / final window (cycles {first.first_cycle:,}-{first.last_cycle:,})"
     table = Table(title=f"choices: training{span}", title_justify="left",
-                  caption=None if training else "no choice points: no plan's :means has two options")
+                  caption=CHOICES_CAPTION if training else "no choice points: no plan's :means has two options",
+                  caption_justify="left")
     for column in ("choice point", "met", "option", "applicable", "greedy", "exploring"):
         table.add_column(column, justify="left" if column in ("choice point", "option") else "right")
     table.add_column("flips in window", justify="right")

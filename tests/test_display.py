@@ -118,3 +118,16 @@ def test_search_defaults_to_8_runs_and_documents_its_backend():
     text = " ".join(result.output.split())
     assert "Training runs per trial (fewer make the scores noisy). [default: 8; x>=1]" in text
     assert "--backend [local|ray] Where trials run" in text
+
+
+def test_the_choices_table_says_what_it_counts(tmp_path):
+    from icarus_lang.models import load_diagnostics
+
+    model, root = tmp_path / "m.json", Path(__file__).resolve().parent.parent
+    result = CliRunner().invoke(cli.main, ["train", str(root / "plans" / "drive.icarus"), "--reward",
+                                           str(root / "rewards" / "safe.toml"),
+                                           "--iterations", "300", "--window", "100", "--out", str(model)])
+    assert result.exit_code == 0, result.output
+    table = display.choices_table(load_diagnostics(model))
+    assert table.caption == display.CHOICES_CAPTION
+    assert "An option that applied alone ran and learned its value" in " ".join(result.output.split())
