@@ -522,3 +522,16 @@ def test_the_ray_backend_without_ray_says_how_to_install_it(tmp_path, monkeypatc
                            road_rage=False).jobs()[0]
     with pytest.raises(IcarusError, match=r"the ray backend needs Ray: pip install 'icarus-lang\[ray\]'"):
         run_jobs([job], tmp_path / "out", str(ROOT), backend="ray")
+
+
+def test_reward_search_without_optuna_says_so_first(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from icarus_lang import cli
+
+    monkeypatch.setitem(sys.modules, "optuna", None)  # import optuna raises ImportError, as where it is not installed
+    monkeypatch.chdir(ROOT)
+    result = CliRunner().invoke(cli.main, ["search", str(ROOT / "rewards" / "search" / "road-rage.toml"), "--runs",
+                                           "1", "--cycles", "400", "--out", str(tmp_path / "search")])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.output.strip() == "error: reward search needs Optuna: pip install 'icarus-lang[search]'"

@@ -184,7 +184,10 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     from icarus_lang.learning import SharshaSettings
 
     space = load_space(space_file)
-    warn_exploration(SharshaSettings(), cycles, min(window, cycles))  # a search trains with the default learner
+    try:
+        import optuna  # noqa: F401
+    except ImportError:  # said before anything else, as the other commands say a missing extra
+        abort("reward search needs Optuna: pip install 'icarus-lang[search]'")
     for path in (space.plan, space.baseline):
         if path and not Path(path).is_file():
             abort(f"{space_file}: {path}: no such file")
@@ -195,6 +198,7 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
         problem = unreachable_preference(space.must_beat, [icarus_lang.load(space.plan, freeway_vocabulary())])
         if problem:
             abort(f"{space_file}: search.must_beat: {problem}")
+    warn_exploration(SharshaSettings(), cycles, min(window, cycles))  # a search trains with the default learner
     with progress() as shown:
         task = shown.add_task(f"searching {space.name}", total=trials, rate="", unit="trial")
         best = {"score": None}
