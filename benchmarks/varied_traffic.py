@@ -122,7 +122,7 @@ def main() -> None:
                         help="each model is judged on seed + OFFSET's traffic (default 1000)")
     args = parser.parse_args()
     if args.explore is None:
-        args.explore = exploration_end(load_settings(args.config, ("learner",)).learner)
+        args.explore = exploration_end(load_settings(args.config or None).learner)  # as the runs read --config
         if args.explore is None:
             parser.error("the learner's exploration does not end at a cycle (epsilon-greedy, linear, to 0): "
                          "give --explore")

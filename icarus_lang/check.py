@@ -338,14 +338,14 @@ class _Walk:
         if call.name not in cache:  # a name misspelt many times is looked up once
             known = set(self.checker.plans) | self.checker.vocabulary.names() | set(BUILTINS)
             cache[call.name] = difflib.get_close_matches(call.name, sorted(known), n=1)
-        close = cache[call.name]
+        close, worldless = cache[call.name], not self.checker.vocabulary.names()
         if call.name.lower() in ("true", "false") and not call.args:
             hint = f"the truth values are written in lower case: {call.name.lower()}, not {call.name}()"
-        elif not self.checker.vocabulary.names():  # a world's name, most likely: a plan's would only mislead
+        elif close and not (worldless and close[0].lower() == call.name.lower()):
+            hint = f"did you mean {close[0]}?"
+        elif worldless:  # a world's action, most likely (cruise): a plan that differs only in case would mislead
             hint = ("checked without a world's names (--world none): the world's sensors and actions are unknown; "
                     "check against the world it runs in (--world, --env)")
-        elif close:
-            hint = f"did you mean {close[0]}?"
         else:
             hint = ""
         end = call.span.column + len(call.name)

@@ -50,7 +50,7 @@ def build(cls, data: dict, file: str, prefix: str = ""):
         kind = hints[name]
         if dataclasses.is_dataclass(kind):
             by_number = hasattr(kind, "from_number")  # a schedule: a number is one that stays put
-            if by_number and not isinstance(value, (dict, bool)) and isinstance(value, (int, float)):
+            if by_number and isinstance(value, (int, float)) and not isinstance(value, bool):
                 values[name] = kind.from_number(_coerce(float, value, file, where))
                 continue
             if not isinstance(value, dict):
@@ -98,15 +98,19 @@ def build_checked(cls, data, file: str, prefix: str):
     return settings
 
 
-def check_settings(settings, file: str, table: str) -> None:
+def check_settings(settings, file: str, table: str, given: tuple[str, ...] | None = None) -> None:
     """A ConfigError for the problem ``settings.check()`` finds, if any, at the key it is about.
 
-    A check's message starts with the setting it is about (``gamma must lie in [0, 1]``, ``idm.a must be
-    positive``): the error names that key in ``table`` and, for a single value, the value found.
+    A check's message starts with the setting it is about (``gamma must lie in [0, 1]``, ``idm.accel must
+    be positive``): the error names that key in ``table`` and, for a single value, the value found.
+    ``given``: the settings the file gave, if others came from elsewhere (a resumed model's); a problem
+    about one it did not give is the combination's, named at the table.
     """
     problem = settings.check()
     if problem:
         key, message = located_problem(settings, problem)
+        if key and given is not None and key.split(".")[0] not in given:
+            key, message = "", problem
         raise ConfigError(file, f"{table}.{key}" if key and table else key or table, message)
 
 
@@ -116,11 +120,13 @@ def located_problem(settings, problem: str) -> tuple[str, str]:
     if not match:
         return "", problem
     path, colon, rest = match.groups()
-    value = settings
+    value, parent = settings, None
     for part in path.split("."):
         if not dataclasses.is_dataclass(value) or part not in {f.name for f in dataclasses.fields(value)}:
             return "", problem
-        value = getattr(value, part)
+        parent, value = value, getattr(value, part)
+    if hasattr(parent, "from_number") and "." in path and parent == parent.from_number(value):
+        path = path.rpartition(".")[0]  # "epsilon = 2" in the file: the key it wrote, not epsilon.start
     if colon:  # "feature_bins: edges must ...": what follows is about the setting
         return path, rest
     if not rest.startswith("must "):  # the message speaks of the setting as a whole: keep it

@@ -44,7 +44,7 @@ class Settings:
         if self.file is None:
             return base
         settings = dataclasses.replace(base, **{key: getattr(self.learner, key) for key in self.learner_keys})
-        check_settings(settings, self.file, "learner")
+        check_settings(settings, self.file, "learner", self.learner_keys)
         return settings
 
 

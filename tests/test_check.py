@@ -82,6 +82,9 @@ def test_without_vocabulary_a_world_name_is_not_taken_for_a_plan_of_another_case
     with pytest.raises(IcarusCheckError) as raised:
         loads("P () :means [ Cruise() ] Cruise () :means [ cruse() ]", VOCAB)
     assert "did you mean" in raised.value.diagnostics[0].hint  # with a world: a close name is a likely typo
+    with pytest.raises(IcarusCheckError) as raised:  # without one, a plan's typo still gets its suggestion
+        loads("P () :means [ Cruse() ] Cruise () :means [ P() ]")
+    assert raised.value.diagnostics[0].hint == "did you mean Cruise?"
 
 
 def test_output_parameter_only_where_the_plan_binds_it_first():

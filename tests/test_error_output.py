@@ -138,3 +138,19 @@ def test_a_runtime_error_quotes_its_line_of_the_plan_file(tmp_path):
 
     error = IcarusRuntimeError("division by zero", "Drive", Span(str(plan), 2, 25, 2, 30), (("Drive", (), None),))
     assert cli.app._runtime_diagnostic(error) is None and str(error).startswith(f"{plan}:2:25: in plan Drive:")
+
+
+def test_a_runtime_error_in_training_quotes_its_line_and_says_what_was_kept(tmp_path):
+    plan = tmp_path / "div0.icarus"
+    plan.write_text("Drive ()\n  :requires [ bind (?x, 1 / 0) ]\n  :means [ cruise() ]\n")
+    reward = tmp_path / "safe.toml"
+    reward.write_text('name = "safe"\n[weights]\ncollision = -1.0\n')
+    result = CliRunner().invoke(cli.main, ["train", str(plan), "--reward", str(reward), "--iterations", "50",
+                                           "--out", str(tmp_path / "m.json")])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.output.splitlines()[-5:] == [
+        f"{plan}:2:25: error: in plan Drive: division by zero",
+        " 2 |   :requires [ bind (?x, 1 / 0) ]",
+        "   |                         ^^^^^",
+        "  in Drive()",
+        "error: training stopped at cycle 0: no model was saved"]

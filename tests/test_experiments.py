@@ -535,3 +535,17 @@ def test_reward_search_without_optuna_says_so_first(tmp_path, monkeypatch):
                                            "1", "--cycles", "400", "--out", str(tmp_path / "search")])
     assert result.exit_code == 1 and "Traceback" not in result.output
     assert result.output.strip() == "error: reward search needs Optuna: pip install 'icarus-lang[search]'"
+
+
+def test_the_default_drivers_without_their_folder_say_where_to_run(tmp_path):
+    result = icarus("experiment", "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert result.returncode == 1 and not (tmp_path / "out").exists()
+    assert result.stderr.strip() == ("error: the paper's drivers: no folder rewards/ of reward tables here (run from "
+                                     "the project's folder, or set experiment.rewards in a --config file)")
+    config = tmp_path / "c.toml"
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "safe.toml").write_text((ROOT / "rewards" / "safe.toml").read_text())
+    config.write_text(f'[experiment]\nrewards = "{tmp_path / "tables"}"\n')
+    result = icarus("experiment", "--config", str(config), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert f"{config}: experiment.rewards: no reward table 'airport' in {tmp_path / 'tables'}/" in result.stderr
+    assert "(the drivers there: safe)" in result.stderr

@@ -443,6 +443,19 @@ def test_learner_settings_from_toml(tmp_path):
     path.write_text("[learner]\nalpha = true\n")
     with pytest.raises(ConfigError, match="learner.alpha: expected a number or a table"):
         load_settings(path)
+    path.write_text("[learner]\nepsilon = 2\n")  # the key the file wrote, not the schedule's start
+    with pytest.raises(ConfigError) as raised:
+        load_settings(path)
+    assert (raised.value.key, raised.value.expected) == ("learner.epsilon", "must lie in [0, 1], found 2.0")
+    # Over a resumed model's settings, a problem with one the file did not give is the combination's
+    path.write_text("[learner]\nnormalize = false\n")
+    with pytest.raises(ConfigError) as raised:
+        load_settings(path).learner_over(SharshaSettings(trust_updates=5))
+    assert raised.value.key == "learner" and raised.value.expected.startswith("trust_updates counts the options'")
+    path.write_text("[learner]\nnormalize = false\ntrust_updates = 3\n")
+    with pytest.raises(ConfigError) as raised:
+        load_settings(path).learner_over(SharshaSettings())
+    assert raised.value.key == "learner.trust_updates"
 
 
 def test_frozen_settings_learn_nothing_choose_greedily_and_keep_the_rest():

@@ -92,11 +92,18 @@ def test_the_jumps_share_out_the_exploration_the_learner_has():
     assert varied_traffic.exploration_end(SharshaSettings(exploration="softmax")) is None
 
 
-def test_without_explore_the_benchmark_asks_for_it_when_exploration_never_ends(tmp_path):
+def test_without_explore_the_benchmark_reads_the_learner_its_runs_read(tmp_path, monkeypatch):
     import subprocess
 
     config = tmp_path / "learner.toml"
-    config.write_text("[learner]\nexploration = \"softmax\"\n")
+    config.write_text("[freeway]\ndensity = 12\n[learner]\nexploration = \"softmax\"\n")  # as --config allows
     done = subprocess.run([sys.executable, str(Path(varied_traffic.__file__)), "--config", str(config), "--runs", "1"],
                           capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2 and "give --explore" in done.stderr
+    assert done.returncode == 2 and "give --explore" in done.stderr, done.stderr
+    # Without --config, the default learner's: the benchmark starts its runs (stopped here before any)
+    started = []
+    monkeypatch.setattr(varied_traffic, "run_saving", lambda *a, **k: started.append(a[2].keywords) or ([], 0, 0.0))
+    monkeypatch.setattr(varied_traffic, "read", lambda results: "")
+    monkeypatch.setattr(sys, "argv", ["varied_traffic.py", "--runs", "1"])
+    varied_traffic.main()
+    assert started == [{"restarts": 3, "explore": 12_000, "held_out": 1000}]

@@ -57,11 +57,8 @@ class _Group(click.Group):
                 tell(f"[dim]note: {escape(error.note)}[/]")
             sys.exit(1)
         except IcarusRuntimeError as error:
-            quoted = _runtime_diagnostic(error)
-            if quoted is None:
+            if not print_runtime_error(error):
                 abort(str(error))
-            errors.print(display.diagnostic(quoted), soft_wrap=True)
-            errors.print(escape(error.trail), style="dim", highlight=False, soft_wrap=True)
             sys.exit(1)
         except IcarusError as error:
             abort(str(error))
@@ -82,6 +79,17 @@ def interrupted_message(command: str | None) -> str:
     if command == "train":  # before training, nothing is saved; after it, while the report prints, the model is
         return "[yellow]interrupted[/]; a model saved before it is kept, and --resume MODEL trains it on"
     return "[yellow]interrupted[/]"
+
+
+def print_runtime_error(error: IcarusRuntimeError) -> bool:
+    """A plan's runtime error on stderr as a diagnostic quoting its line, then its calling stack; False (nothing
+    printed) if its plan file cannot be read."""
+    quoted = _runtime_diagnostic(error)
+    if quoted is None:
+        return False
+    errors.print(display.diagnostic(quoted), soft_wrap=True)
+    errors.print(escape(error.trail), style="dim", highlight=False, soft_wrap=True)
+    return True
 
 
 def _runtime_diagnostic(error):

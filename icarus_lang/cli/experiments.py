@@ -113,8 +113,7 @@ def experiment(plan, config, drivers, runs, cycles, window, densities, seed, roa
 
         require_sumo()  # a missing extra said once now, not by every run
     jobs = protocol.jobs()
-    unknown_driver(protocol.drivers, protocol.rewards, "--drivers" if drivers else f"{config}: experiment.drivers",
-                   2 if drivers else 1)
+    unknown_driver(protocol, drivers_from(drivers, config, settings.experiment))
     for job in jobs:  # fail early on a bad plan or reward file, before any process starts
         for path in (job.plan, job.reward):
             if path and not Path(path).is_file():
@@ -180,14 +179,11 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
     a table counts only if its trained runs earn more of its own reward than
     those fixed policies on the same seeds.
     """
-    from icarus_lang.experiments.search import load_space, run_search
+    from icarus_lang.experiments.search import load_space, require_optuna, run_search
     from icarus_lang.learning import SharshaSettings
 
     space = load_space(space_file)
-    try:
-        import optuna  # noqa: F401
-    except ImportError:  # said before anything else, as the other commands say a missing extra
-        abort("reward search needs Optuna: pip install 'icarus-lang[search]'")
+    require_optuna()  # before anything else is said, as the other commands say a missing extra
     for path in (space.plan, space.baseline):
         if path and not Path(path).is_file():
             abort(f"{space_file}: {path}: no such file")
@@ -231,14 +227,32 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
         f"({result['trials']} trials)")
 
 
-def unknown_driver(drivers, rewards: str, where: str, status: int) -> None:
-    """Stop, naming the tables there are, if a driver has no reward table in the ``rewards`` folder."""
+def drivers_from(option: str | None, config: str | None, experiment) -> tuple[str, int]:
+    """Where the experiment's drivers and their folder were named, for an error, and its exit status."""
+    from icarus_lang.experiments.protocol import ProtocolSettings
+
+    if option:
+        return "--drivers", 2
+    default = ProtocolSettings()
+    if config and experiment.drivers != default.drivers:
+        return f"{config}: experiment.drivers", 1
+    if config and experiment.rewards != default.rewards:
+        return f"{config}: experiment.rewards", 1
+    return "the paper's drivers", 1
+
+
+def unknown_driver(protocol, where: tuple[str, int]) -> None:
+    """Stop, naming the tables there are, if a driver has no reward table in the protocol's rewards folder."""
     import difflib
 
-    for driver in drivers:
-        if not (Path(rewards) / f"{driver}.toml").is_file():
-            known = sorted(path.stem for path in Path(rewards).glob("*.toml"))
+    rewards = Path(protocol.rewards)
+    for driver in protocol.drivers:
+        if not (rewards / f"{driver}.toml").is_file():
+            if not rewards.is_dir():
+                abort(f"{where[0]}: no folder {protocol.rewards}/ of reward tables here (run from the project's "
+                      "folder, or set experiment.rewards in a --config file)", where[1])
+            known = sorted(path.stem for path in rewards.glob("*.toml"))
             close = difflib.get_close_matches(driver, known, n=1)
             hint = f"; did you mean {close[0]}?" if close else ""
-            abort(f"{where}: no reward table {driver!r} in {rewards}/{hint} (the drivers there: "
-                  f"{', '.join(known) or 'none'})", status)
+            abort(f"{where[0]}: no reward table {driver!r} in {protocol.rewards}/{hint} (the drivers there: "
+                  f"{', '.join(known) or 'none'})", where[1])

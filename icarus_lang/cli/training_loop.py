@@ -10,10 +10,10 @@ from pathlib import Path
 
 from rich.markup import escape
 
-from icarus_lang.errors import IcarusError
+from icarus_lang.errors import IcarusError, IcarusRuntimeError
 from icarus_lang.heap import settled
 
-from .app import abort, say, tell, warn
+from .app import abort, print_runtime_error, say, tell, warn
 from .progress import interrupts_between_cycles, progress
 
 
@@ -58,6 +58,8 @@ def train_with_progress(step: Callable[[], float | None], cycle: Callable[[], in
         if saved:  # the checkpoint's diagnostics are beside it already: draw them too
             save_diagnostics(saved[1], out, diagnostics_picture(saved[1], saved[2]))
         what = "training diverged" if isinstance(error, Divergence) else f"training stopped at cycle {cycle():,}"
+        if isinstance(error, IcarusRuntimeError) and print_runtime_error(error):  # the plan's line, quoted
+            abort(f"{what}: {kept}")
         abort(f"{what}: {error}; {kept}")
 
 

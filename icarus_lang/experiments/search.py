@@ -107,6 +107,15 @@ def reward_toml(name: str, description: str, weights: dict[str, float], note: st
     return "\n".join(lines) + "\n"
 
 
+def require_optuna():
+    """The optuna module, or an IcarusError saying how to install the extra it comes with."""
+    try:
+        import optuna
+    except ImportError:
+        raise IcarusError("reward search needs Optuna: pip install 'icarus-lang[search]'") from None
+    return optuna
+
+
 def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, window: int, seed: int,
                workers: int | None, backend: str = "local", address: str | None = None,
                on_trial: Callable[[int, dict, float, bool], None] | None = None) -> dict:
@@ -115,10 +124,7 @@ def run_search(space: Space, out: Path, trials: int, runs: int, cycles: int, win
 
     ``on_trial(number, weights, score, feasible)`` is told of each trial as it ends (feasible: it out-earned
     the ``must_beat`` policies, or there are none)."""
-    try:
-        import optuna
-    except ImportError:
-        raise IcarusError("reward search needs Optuna: pip install 'icarus-lang[search]'") from None
+    optuna = require_optuna()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
     storage = f"sqlite:///{(out / 'study.db').resolve()}"
