@@ -148,3 +148,25 @@ def test_a_density_with_a_single_run_has_nothing_to_identify_it_against():
     two = [{**one, "job": {**one["job"], "density": "low"}}, {**one, "job": {**one["job"], "density": "low", "driver": "safe"}}]
     assert identification([one]) == {}
     assert set(identification([one, *two])) == {"low"}
+
+
+def test_a_seed_at_which_every_driver_behaved_alike_is_named():
+    from icarus_lang.experiments.reliability import alike, alike_sentence, reliability, reliability_markdown
+
+    runs = synthetic_runs()
+    assert alike(runs) == {}  # noisy metrics: no seed has six identical runs
+    same = {"speed_deviation": 0.8, "following_distance": None, "lane_changes": 0, "speed_changes": 1, "cutoffs": 0,
+            "collisions": 0, "passed": 1, "lane_left": 1.0, "lane_center": 0.0, "lane_right": 0.0, "cycles": 300}
+    for r in runs:
+        if r["job"]["density"] == "low" and r["job"]["seed"] in (1, 3):
+            r["metrics"] = dict(same)
+    assert alike(runs) == {"low": [1, 3]}
+    runs[[r["job"]["density"] == "low" and r["job"]["seed"] == 3 for r in runs].index(True)]["metrics"]["cutoffs"] = 1
+    assert alike(runs) == {"low": [1]}  # one metric apart in one run: that seed offered a choice
+    one_driver = [r for r in runs if r["job"]["driver"] == "safe"]
+    assert alike(one_driver) == {}  # one driver alone is always like itself
+    section = reliability(runs)
+    assert section["alike"] == {"low": [1]}
+    assert alike_sentence(section).startswith("Every driver behaved identically at low density seed 1: ")
+    assert alike_sentence(section) in reliability_markdown(section)
+    assert alike_sentence({"alike": {}}) == "" and alike_sentence({}) == ""

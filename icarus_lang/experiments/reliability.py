@@ -116,10 +116,38 @@ def variance_ratio(results: list[dict]) -> dict[str, dict[str, dict]]:
     return out
 
 
+def alike(results: list[dict]) -> dict[str, list[int]]:
+    """Per density, the seeds at which every driver's run behaved identically (every behaviour metric equal):
+    the world offered no choice there that a reward could decide, so no run of that seed can be told by its
+    driver but by chance. Only densities with two or more drivers are read."""
+    out: dict[str, list[int]] = {}
+    for density, runs in _paper_runs(results).items():
+        by_seed: dict[int, list[dict]] = {}
+        for r in runs:
+            by_seed.setdefault(r["job"]["seed"], []).append(r)
+        same = [seed for seed, group in sorted(by_seed.items())
+                if len({r["job"]["driver"] for r in group}) > 1
+                and len({tuple(_feature(r["metrics"], m) for m in METRICS) for r in group}) == 1]
+        if same:
+            out[density] = same
+    return out
+
+
 def reliability(results: list[dict]) -> dict:
     """The reliability section of claims.json."""
-    return {"identification": identification(results), "spread": spread(results),
+    return {"identification": identification(results), "alike": alike(results), "spread": spread(results),
             "variance_ratio": variance_ratio(results)}
+
+
+def alike_sentence(section: dict) -> str:
+    """What the report says of the seeds at which every driver behaved alike ("" if none)."""
+    found = section.get("alike") or {}
+    if not found:
+        return ""
+    where = "; ".join(f"{density} density seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}"
+                      for density, seeds in found.items())
+    return (f"Every driver behaved identically at {where}: the world offered no choice there that a reward could "
+            "decide (the policy-quality cells of such a seed are ties, and its runs are named only by chance).")
 
 
 def _g(value) -> str:
@@ -137,6 +165,8 @@ def reliability_markdown(section: dict) -> list[str]:
     for density, ident in found.items():
         lines.append(f"- {density} density: {ident['accuracy']:.0%} ({ident['hits']}/{ident['runs']}; "
                      f"chance {ident['chance']:.0%})")
+    if alike_sentence(section):
+        lines += ["", alike_sentence(section)]
     for density, ident in found.items():
         names = list(ident["confusion"])
         lines += ["", f"Confusion at {density} density (rows: the driver that made the run; columns: the guess):", "",

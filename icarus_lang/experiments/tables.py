@@ -66,9 +66,13 @@ def reliability_tables(report: Report) -> list[Table]:
     out = []
     for density, ident in found.items():
         names = list(ident["confusion"])
+        seeds = section.get("alike", {}).get(density)
         table = Table(title=f"driver identified from one run at {density} density: {ident['accuracy']:.0%} "
                             f"({ident['hits']}/{ident['runs']}, chance {ident['chance']:.0%}); rows: true, "
-                            "columns: guessed", title_justify="left")
+                            "columns: guessed", title_justify="left", caption_justify="left",
+                      caption=f"every driver behaved identically at seed{'s' * (len(seeds) > 1)} "
+                              f"{', '.join(map(str, seeds))}: the world offered no choice there that a reward could "
+                              "decide" if seeds else None)
         table.add_column("driver")
         for name in names:
             table.add_column(name, justify="right")
