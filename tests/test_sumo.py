@@ -256,3 +256,18 @@ def test_no_traffic_car_merges_beside_the_agent_while_it_changes_lanes(libsumo):
             assert all(vehicle.getLaneChangeMode(car) == default_mode for car in beside)  # released
     assert changes >= 3 and held >= 1, (changes, held)
     world.close()
+
+
+def test_check_in_sumo_needs_no_sumo_and_checks_the_names_sumo_has(monkeypatch):
+    from click.testing import CliRunner
+
+    from icarus_lang import cli
+
+    # test_the_names_and_reward_features_are_the_freeways checks that the ring's names are the freeway's
+    for module in ("libsumo", "traci", "sumolib"):
+        monkeypatch.setitem(sys.modules, module, None)  # as where the sumo extra is not installed
+    for world in ("sumo", "sumo:high", "sumo:12"):
+        result = CliRunner().invoke(cli.main, ["check", str(DRIVE), "--world", world])
+        assert result.exit_code == 0 and result.output.startswith(f"ok {DRIVE}"), result.output
+    result = CliRunner().invoke(cli.main, ["check", str(DRIVE), "--world", "sumo:99"])
+    assert result.exit_code == 1 and "expected low, high or a density between 0 and 60" in result.output

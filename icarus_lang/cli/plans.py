@@ -44,14 +44,16 @@ def vocabulary(world: str, vocabulary_file: str | None):
         from icarus_lang.world import load_vocabulary
 
         return load_vocabulary(vocabulary_file)
-    if world == "freeway":
+    from icarus_lang.world_loader import load_world, ring_density, shipped
+
+    if world == "freeway" or shipped(world):
         from icarus_lang.freeway.vocabulary import freeway_vocabulary
 
-        return freeway_vocabulary()
+        if world != "freeway" and ":" in world:
+            ring_density(world)  # a density SUMO's ring cannot have is refused as running there would be
+        return freeway_vocabulary()  # SUMO's ring has the freeway's names: checking needs no SUMO
     if world == "none":
         return None
-    from icarus_lang.world_loader import load_world
-
     return load_world(world).vocabulary
 
 
