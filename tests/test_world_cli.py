@@ -207,3 +207,27 @@ def test_a_world_that_fails_mid_run_is_a_clear_error_and_keeps_the_last_checkpoi
     assert ("training stopped at cycle 30: the world failed in cycle 31: RuntimeError: boom (at bad.py:9); "
             "the model saved at cycle 20 is kept") in " ".join(result.stderr.split())
     assert json.loads(model.read_text())["cycles"] == 20
+
+
+def test_a_model_of_another_skill_and_world_is_not_resumed_over(tmp_path):
+    cartpole = tmp_path / "cartpole.json"
+    trained = icarus("train", str(ROOT / "plans" / "cartpole.icarus"), "--binding", str(ROOT / "bindings" / "cartpole.toml"),
+                     "--iterations", "300", "--window", "100", "--out", str(cartpole), cwd=tmp_path)
+    assert trained.returncode == 0, trained.stderr
+    before = cartpole.read_bytes()
+    for command in (["--world", WORLD, "--reward", THRIFTY],
+                    ["--binding", str(ROOT / "bindings" / "mountaincar.toml")]):
+        plan = PLAN if command[0] == "--world" else str(ROOT / "plans" / "mountaincar.icarus")
+        result = icarus("train", plan, *command, "--resume", str(cartpole), "--iterations", "600", "--window", "100",
+                        cwd=tmp_path)
+        stderr = " ".join(result.stderr.split())
+        assert result.returncode == 1 and "Traceback" not in stderr
+        assert f"{cartpole} was trained in the env CartPole-v1; its values that fit {plan} train on in" in stderr
+        assert f"{cartpole}: none of its" in stderr and f"value functions fits {plan}" in stderr
+        assert cartpole.read_bytes() == before  # the model it was asked to continue is kept as it was
+    room = tmp_path / "room.json"
+    icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "300", "--window", "100",
+           "--config", LEARNER, "--out", str(room), cwd=tmp_path)
+    again = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--resume", str(room), "--iterations", "600",
+                   "--window", "100", "--config", LEARNER, cwd=tmp_path)
+    assert again.returncode == 0 and "was trained in" not in again.stderr, again.stderr

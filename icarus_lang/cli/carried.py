@@ -43,6 +43,20 @@ def fit_model(model, program, plan_file: str | Path, model_file: str | Path) -> 
     errors.print("[cyan]note:[/] " + escape("\n".join(lines)), highlight=False, soft_wrap=True)
 
 
+def fit_resumed(resumed, resume_file: str, plan_file: Path, world, here: tuple[str | None, str | None]) -> dict:
+    """The value functions of a model resumed in a world of yours (``world``; ``here``: its --world factory, its
+    --env) that fit the plan there, as :func:`fit_model` keeps them; a warning first if it was trained elsewhere."""
+    import icarus_lang
+
+    trained = trained_in(resume_file, resumed)
+    if (trained[0], trained[1]) != here:
+        was = f"the env {trained[1]}" if trained[1] else f"the world {trained[0]}"
+        now = f"the env {here[1]}" if here[1] else f"the world {here[0]}"
+        warn(f"{resume_file} was trained in {was}; its values that fit {plan_file} train on in {now}")
+    fit_model(resumed, icarus_lang.load(plan_file, world.vocabulary), plan_file, resume_file)
+    return resumed.functions
+
+
 def warn_if_empty(functions: dict, model_file: str | Path) -> None:
     """Say on stderr that a model without value functions chooses as the untrained skill does."""
     if not functions:

@@ -19,6 +19,7 @@ from icarus_lang.errors import ConfigError
 
 from .against import checked, compare
 from .app import abort, console, print_diagnostics_report, say, warn
+from .carried import fit_resumed
 from .training_loop import diagnostics_picture, print_saved, train_with_progress
 from .user_world import behaviour, drive_world, model_path, resume, seed_or_resumed, start_training
 
@@ -107,6 +108,7 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     seed = seed_or_resumed(seed, resumed)
     world, env_id = gym_world(env_id, binding_file, seed)
     if resumed is not None:
+        functions = fit_resumed(resumed, resume_file, file, world, (None, env_id))
         warn(f"{resume_file}'s values train on in new episodes of {env_id} (a user world has no checkpoint of its "
              "state)")
     if reward_file:

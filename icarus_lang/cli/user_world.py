@@ -23,7 +23,7 @@ from icarus_lang import display
 
 from .against import checked, compare
 from .app import abort, console, print_diagnostics_report, print_warnings, tell, warn, warn_exploration
-from .carried import warn_if_empty, warn_rebinned
+from .carried import fit_resumed, warn_if_empty, warn_rebinned
 from .progress import progress
 from .training_loop import continuing_diagnostics, diagnostics_picture, print_saved, train_with_progress
 
@@ -248,6 +248,8 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, None)
     seed = seed_or_resumed(seed, resumed)
     world = load_world(world_spec, seed)
+    if resumed is not None:  # refused if none of its values fits: a model of another skill is not overwritten
+        functions = fit_resumed(resumed, resume_file, file, world, (world_spec, None))
     reward = load_reward(reward_file, world.reward_features)
     out = model_path(out_file, resume_file, reward_file, seed)
     remove_leftovers(out)
