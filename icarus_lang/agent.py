@@ -159,7 +159,12 @@ class Agent:
             self.reward_table = None if reward is None else reward_table(reward, world.reward_features)
         else:
             self.reward_table = load_reward(reward, world.reward_features)
-        self.features = world.feature_values()
+        try:
+            self.features = world.feature_values()
+        except IcarusError:
+            raise
+        except Exception as error:  # the world's own code, read before the first cycle as at every other
+            raise _world_failed(error, 0, "before the first cycle") from error
         if isinstance(learner, Learner):
             self.learner: Learner | None = learner
         elif self.reward_table is not None:
@@ -372,10 +377,10 @@ class Agent:
         return agent
 
 
-def _world_failed(error: Exception, cycle: int) -> WorldError:
+def _world_failed(error: Exception, cycle: int, when: str = "") -> WorldError:
     from .world_loader import user_failure
 
-    return WorldError(f"the world failed in cycle {cycle:,}: {user_failure(error)}")
+    return WorldError(f"the world failed {when or f'in cycle {cycle:,}'}: {user_failure(error)}")
 
 
 def is_continuing(world: World) -> bool:

@@ -231,3 +231,16 @@ def test_a_model_of_another_skill_and_world_is_not_resumed_over(tmp_path):
     again = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--resume", str(room), "--iterations", "600",
                    "--window", "100", "--config", LEARNER, cwd=tmp_path)
     assert again.returncode == 0 and "was trained in" not in again.stderr, again.stderr
+
+
+def test_a_reward_feature_that_fails_before_the_first_cycle_is_a_world_error(tmp_path):
+    (tmp_path / "rw.py").write_text("import icarus_lang\n\n\ndef make():\n    w = icarus_lang.World()\n"
+                                    "    w.add_action('go', lambda: None)\n    w.add_feature('f', lambda: {}['k'])\n"
+                                    "    return w\n")
+    (tmp_path / "z.icarus").write_text("Top () :means [ go() ]\n")
+    (tmp_path / "r.toml").write_text('name = "r"\n[weights]\nf = 1.0\n')
+    for command in (["run", "z.icarus", "--world", "rw.py:make", "--cycles", "3"],
+                    ["train", "z.icarus", "--world", "rw.py:make", "--reward", "r.toml", "--iterations", "10"]):
+        result = icarus(*command, cwd=tmp_path)
+        assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
+        assert "the world failed before the first cycle: KeyError: 'k' (at rw.py:7)" in result.stderr
