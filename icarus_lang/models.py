@@ -195,8 +195,13 @@ def load_model(path: str | Path, plan_file: str | Path | None = None) -> Model:
 
 
 def plan_path(model: Model, model_path: str | Path) -> Path:
-    """Where the plan file a model was trained on is (:func:`located`)."""
-    return located(model.plan_file, model_path)
+    """Where the plan file a model was trained on is (:func:`located`); a ConfigError if it is in neither place."""
+    plan = located(model.plan_file, model_path)
+    if not plan.is_file():
+        raise ConfigError(str(model_path), "plan.file", f"the plan file it was trained on, {model.plan_file}, is "
+                                                        "neither there (a relative path is from where icarus train "
+                                                        "ran) nor beside the model: give the plan file")
+    return plan
 
 
 def located(recorded: str, model_path: str | Path) -> Path:

@@ -135,6 +135,17 @@ def test_a_model_refuses_a_plan_file_other_than_its_own(tmp_path):
         Agent.load(tmp_path / "trip.json", Fork())
 
 
+def test_a_model_whose_plan_file_is_gone_is_a_config_error_naming_it(tmp_path):
+    trip = agent(tmp_path)
+    trip.train(50)
+    trip.save(tmp_path / "models" / "trip.json")
+    (tmp_path / "trip.icarus").unlink()
+    with pytest.raises(icarus_lang.ConfigError) as raised:
+        Agent.load(tmp_path / "models" / "trip.json", Fork())
+    assert (raised.value.file, raised.value.key) == (str(tmp_path / "models" / "trip.json"), "plan.file")
+    assert f"the plan file it was trained on, {tmp_path / 'trip.icarus'}, is neither there" in raised.value.expected
+
+
 def test_the_reward_is_a_table_a_dict_or_a_file_checked_against_the_worlds_features(tmp_path):
     table = tmp_path / "hurry.toml"
     table.write_text('name = "hurry"\n[weights]\nsteps = -1\n')

@@ -127,7 +127,7 @@ def test_show_without_a_plan_file_needs_a_model_whose_plan_is_there(trained, tmp
     moved.write_text(json.dumps(data))
     gone = icarus("show", "--model", str(moved), cwd=tmp_path)
     assert gone.returncode == 1 and "Traceback" not in gone.stderr
-    assert "plan.file" in gone.stderr and "beside the model" in gone.stderr and "give the plan FILE" in gone.stderr
+    assert "plan.file" in gone.stderr and "beside the model" in gone.stderr and "give the plan file" in gone.stderr
     there = icarus("show", "--model", str(moved), cwd=ROOT)  # from the folder the path is relative to
     assert there.returncode == 0 and "value = " in there.stdout
     (tmp_path / "drive.icarus").write_text(DRIVE.read_text())  # moved together with its model

@@ -78,16 +78,10 @@ def warn_rebinned(functions: dict, learner, model_file: str | Path) -> None:
 def trained_on(model_file: str) -> tuple[Path, tuple[str | None, str | None, str | None]]:
     """The plan file a model was trained on (``models.plan_path``), and its world (:func:`trained_in`); the
     paths as they were given to ``icarus train``, relative to the folder it ran in."""
-    from icarus_lang.errors import ConfigError
     from icarus_lang.models import load_model, plan_path
 
     model = load_model(model_file)
-    plan = plan_path(model, model_file)
-    if not plan.is_file():
-        raise ConfigError(model_file, "plan.file", f"the plan file it was trained on, {model.plan_file}, is neither "
-                                                   "there (a relative path is from where icarus train ran) nor "
-                                                   "beside the model: give the plan FILE")
-    return plan, trained_in(model_file, model)
+    return plan_path(model, model_file), trained_in(model_file, model)
 
 
 def trained_in(model_file: str, model=None) -> tuple[str | None, str | None, str | None]:
