@@ -78,8 +78,8 @@ def plan_tree(checked: CheckedProgram, functions: dict | None = None) -> Tree:
         with collector.paused():
             shown: set[str] = set()
             notes = {}
-            for point, option, vf in choice_functions(checked, functions or {}):
-                notes.setdefault((point, option), []).append(vf)
+            for point, index, _, vf in choice_functions(checked, functions or {}):
+                notes.setdefault((point, index), []).append(vf)
             root = Tree(_plan_label(checked.plans[checked.top]))
             _expand(root, checked.plans[checked.top], checked, shown, notes)
             unreached = [p for name, p in checked.plans.items() if name not in shown]
@@ -126,8 +126,7 @@ def _expand(tree: Tree, plan: n.Plan, checked: CheckedProgram, shown: set, notes
             field = tree.add(Text(":means", style="magenta"))
         for index, option in enumerate(options):
             prefix = Text(f"option {index + 1}: ", style="yellow") if len(options) > 1 else Text()
-            callee = option.name if isinstance(option, n.Call) else "statement"
-            values = notes.get((plan.name, callee), []) if len(options) > 1 else []
+            values = notes.get((plan.name, index), []) if len(options) > 1 else []
             _statement(field, prefix, option, checked, shown, notes, values)
 
 
@@ -243,20 +242,23 @@ def metrics_table(summary: dict[str, float], definitions: dict[str, str], title:
     return table
 
 
-def choice_functions(checked: CheckedProgram, functions: dict) -> list[tuple[str, str, object]]:
-    """(choice point plan, option label, value function) for every option with a learned value."""
+def choice_functions(checked: CheckedProgram, functions: dict) -> list[tuple[str, int, str, object]]:
+    """(choice point plan, option index, option name, value function) for every option with a learned value.
 
+    The name is the callee's, with its index (``0:Push-toward``) where two options of the point call the same.
+    """
     rows = []
     for plan in checked.plans.values():
         if not plan.means or len(plan.means.options) < 2:
             continue
-        for index, option in enumerate(plan.means.options):
-            callee = option.name if isinstance(option, n.Call) else "statement"
+        callees = [option.name if isinstance(option, n.Call) else "statement" for option in plan.means.options]
+        for index, callee in enumerate(callees):
             label = option_label(callee, index)
+            name = f"{index}:{callee}" if callees.count(callee) > 1 else callee
             for key, vf in sorted(functions.items()):
                 parts = key.split(">")
                 if len(parts) >= 2 and parts[-1] == label and parts[-2].split("@")[0] == plan.name:
-                    rows.append((plan.name, callee, vf))
+                    rows.append((plan.name, index, name, vf))
     return rows
 
 
@@ -274,7 +276,7 @@ def coefficients_table(checked: CheckedProgram, functions: dict, top: int = 0) -
     for column in ("coefficient", "mean", "std"):
         table.add_column(column, justify="right", no_wrap=True)
     cut = False
-    for point, option, vf in choice_functions(checked, functions):
+    for point, _, option, vf in choice_functions(checked, functions):
         std, terms = vf.std(), vf.terms()
         rows = list(enumerate(vf.weights))
         if top and len(rows) > top:

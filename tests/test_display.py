@@ -131,3 +131,22 @@ def test_the_choices_table_says_what_it_counts(tmp_path):
     table = display.choices_table(load_diagnostics(model))
     assert table.caption == display.CHOICES_CAPTION
     assert "An option that applied alone ran and learned its value" in " ".join(result.output.split())
+
+
+def test_two_options_that_call_one_plan_each_show_their_own_value():
+    world = make_world({"s": 1.0}, actions=("go",))
+    source = ("Top () :means [ Steer() ]\n"
+              "Steer () :requires [ bind (?a, s()) bind (?b, s()) ] :means [ Push(?a) Push(?b) ]\n"
+              "Push (?side) :means [ go() ]\n")
+    program = icarus_lang.loads(source, world.vocabulary)
+    first, second = ValueFunction("0", ["bias"]), ValueFunction("1", ["bias"])
+    first.weights, second.weights = [1.5], [-2.5]
+    functions = {"Top>Steer@means/0>Push@means/0": first, "Top>Steer@means/0>Push@means/1": second}
+    assert [(point, index, name) for point, index, name, _ in display.choice_functions(program, functions)] == [
+        ("Steer", 0, "0:Push"), ("Steer", 1, "1:Push")]
+    tree = rendered(display.plan_tree(program, functions))
+    lines = [line for line in tree.splitlines() if "option" in line or "value =" in line]
+    assert len(lines) == 4 and "option 1" in lines[0] and "1.5" in lines[1] and "-2.5" not in lines[1]
+    assert "option 2" in lines[2] and "-2.5" in lines[3] and "1.5" not in lines[3]
+    table = rendered(display.coefficients_table(program, functions))
+    assert "Steer › 0:Push" in table and "Steer › 1:Push" in table
