@@ -411,5 +411,13 @@ def _saved_reward(model: Model, world: World, file: str) -> RewardTable:
     saved = model.reward
     if not isinstance(saved.get("weights"), dict):
         raise ConfigError(file, "reward.weights", "malformed model: expected a table of reward weights")
-    return reward_table(saved["weights"], world.reward_features, str(saved.get("name", "reward")),
-                        str(saved.get("description", "")), file)
+    try:
+        return reward_table(saved["weights"], world.reward_features, str(saved.get("name", "reward")),
+                            str(saved.get("description", "")), file, "reward.weights")
+    except ConfigError as error:  # most often a model of another world: say which
+        trained = model.world if isinstance(model.world, dict) else {}
+        where = next((f"{label} {trained[key]}" for key, label in (("env", "the env"), ("factory", "the world"),
+                                                                     ("class", "a world of class"))
+                      if isinstance(trained.get(key), str)), "")
+        raise ConfigError(error.file, error.key, f"{error.expected} (it was trained in {where})" if where
+                          else error.expected) from None

@@ -80,13 +80,15 @@ def check_weights(weights, features: dict[str, str], file: str = "reward", key: 
 
 
 def reward_table(weights, features: dict[str, str], name: str = "reward", description: str = "",
-                 file: str = "reward") -> RewardTable:
+                 file: str = "reward", key: str = "weights") -> RewardTable:
     """A reward table from a dict of weights (``{"comfort": 1.0}``), checked against a world's features;
-    a RewardTable is checked and returned as it is. ``file`` names the weights' origin in errors."""
+    a RewardTable is checked and returned as it is. ``file`` names the weights' origin in errors, ``key``
+    where in it they are."""
     if isinstance(weights, RewardTable):
         check_weights(weights.weights, features, weights.file or weights.name)
         return weights
-    return RewardTable(name, description, check_weights(dict(weights), features, file), file if file != "reward" else "")
+    return RewardTable(name, description, check_weights(dict(weights), features, file, key),
+                       file if file != "reward" else "")
 
 
 def _close_feature(name: str, features) -> str | None:

@@ -244,3 +244,13 @@ def test_a_reward_feature_that_fails_before_the_first_cycle_is_a_world_error(tmp
         result = icarus(*command, cwd=tmp_path)
         assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
         assert "the world failed before the first cycle: KeyError: 'k' (at rw.py:7)" in result.stderr
+
+
+def test_a_model_run_in_another_world_says_where_it_was_trained(tmp_path):
+    cartpole = tmp_path / "cartpole.json"
+    icarus("train", str(ROOT / "plans" / "cartpole.icarus"), "--binding", str(ROOT / "bindings" / "cartpole.toml"),
+           "--iterations", "200", "--window", "100", "--out", str(cartpole), cwd=tmp_path)
+    result = icarus("run", PLAN, "--world", WORLD, "--model", str(cartpole), "--cycles", "10", cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert (f"{cartpole}: reward.weights.failure: unknown reward feature; the features are comfort, energy (it was "
+            "trained in the env CartPole-v1)") in " ".join(result.stderr.split())
