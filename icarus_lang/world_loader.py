@@ -41,7 +41,7 @@ def sumo_density(text: str, option: str = "--world") -> str:
     try:
         return density_name(text)
     except ConfigError:
-        raise ConfigError(option, "", f"{text!r}: expected low, high or a density between 0 and 60 cars per mile "
+        raise ConfigError(option, "", f"{text!r}: expected low, high or a density above 0 and at most 60 cars per mile "
                                       "per lane") from None
 
 

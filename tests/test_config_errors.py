@@ -155,7 +155,7 @@ def test_experiment_densities_are_checked_before_any_run(tmp_path):
     ('[experiment]\ndensities = ["low", "hihg"]\n', ("experiment",), "experiment.densities",
      "expected low or high or cars per mile per lane, not 'hihg'"),
     ('[experiment]\nroad_rage_density = "90"\n', ("experiment",), "experiment.road_rage_density",
-     "expected a density between 0 and 60"),
+     "expected a density above 0 and at most 60"),
     ('[learner]\nalpha = "0.1"\n', ("learner",), "learner.alpha",
      "expected a number or a table such as { start = 0.03, end = 0.003, cycles = 32000, shape = \"linear\" }, "
      "not '0.1'"),

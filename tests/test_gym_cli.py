@@ -100,3 +100,21 @@ def test_a_mistake_is_one_clear_line(tmp_path, args, code, message):
 def test_the_freeway_still_needs_a_reward_table(tmp_path):
     result = icarus("train", str(ROOT / "plans" / "drive.icarus"), "--iterations", "10", cwd=tmp_path)
     assert result.returncode == 2 and "missing option --reward" in result.stderr
+
+
+def test_an_env_id_that_gymnasium_lacks_is_named_where_it_was_given(tmp_path):
+    binding = tmp_path / "typo.toml"
+    text = Path(BINDING).read_text()
+    assert '\nenv = "CartPole-v1"' in text
+    binding.write_text(text.replace('\nenv = "CartPole-v1"', '\nenv = "CartPol-v1"'))
+    from_binding = icarus("run", PLAN, "--binding", str(binding), "--cycles", "10", cwd=tmp_path)
+    assert from_binding.returncode == 1 and f"error: {binding}: env: Environment `CartPol` doesn't exist" in \
+        " ".join(from_binding.stderr.split())
+    from_option = icarus("run", PLAN, "--binding", BINDING, "--env", "CartPol-v1", "--cycles", "10", cwd=tmp_path)
+    assert from_option.returncode == 1 and "error: --env: Environment `CartPol` doesn't exist" in from_option.stderr
+
+
+def test_a_freeway_option_with_an_env_says_what_sets_the_env_up(tmp_path):
+    result = icarus("train", PLAN, "--binding", BINDING, "--density", "high", cwd=tmp_path)
+    assert result.returncode == 2 and result.stderr.strip() == (
+        "error: --density sets up the freeway; a Gymnasium env is set up by gymnasium.make and its binding")

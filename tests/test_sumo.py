@@ -185,11 +185,11 @@ def test_density_with_world_sumo_is_the_rings_density_and_bad_densities_are_refu
     assert result.returncode == 0, result.stderr
     assert json.loads(model.read_text())["world"]["factory"] == "sumo:high"
     for world, density, said, code in (
-            ("sumo", "99", "--density: '99': expected low, high or a density between 0 and 60 cars per mile", 2),
+            ("sumo", "99", "--density: '99': expected low, high or a density above 0 and at most 60 cars per mile", 2),
             ("sumo:high", "low", "--world sumo:high sets the ring's density already; give --world sumo --density low",
              2),
             ("sumo:abc", None, "sumo has no abc; SUMO's ring is --world sumo, sumo:low, sumo:high or sumo:CARS", 1),
-            ("sumo:0", None, "--world sumo:0: '0': expected low, high or a density between 0 and 60", 1)):
+            ("sumo:0", None, "--world sumo:0: '0': expected low, high or a density above 0 and at most 60", 1)):
         refused = icarus("run", str(DRIVE), "--world", world, *(("--density", density) if density else ()), "--cycles",
                          "10", cwd=tmp_path)
         assert refused.returncode == code and said in refused.stderr and "Traceback" not in refused.stderr, \
@@ -270,4 +270,4 @@ def test_check_in_sumo_needs_no_sumo_and_checks_the_names_sumo_has(monkeypatch):
         result = CliRunner().invoke(cli.main, ["check", str(DRIVE), "--world", world])
         assert result.exit_code == 0 and result.output.startswith(f"ok {DRIVE}"), result.output
     result = CliRunner().invoke(cli.main, ["check", str(DRIVE), "--world", "sumo:99"])
-    assert result.exit_code == 1 and "expected low, high or a density between 0 and 60" in result.output
+    assert result.exit_code == 1 and "expected low, high or a density above 0 and at most 60" in result.output

@@ -44,13 +44,14 @@ def gym_world(env_id: str | None, binding_file: str | None, seed: int):
         raise ConfigError("--binding", "", "--env needs a binding file: the Icarus names of the env's observation "
                                            "and actions (bindings/cartpole.toml is one)")
     binding = load_binding(binding_file)
+    named_by = ("--env", "") if env_id else (binding_file, "env")  # where the id came from, for its errors
     env_id = env_id or binding.env
     if env_id is None:
         raise ConfigError("--env", "", f"which Gymnasium env? {binding_file} names none (env = \"...\")")
     try:
         env = gymnasium.make(env_id)
     except gymnasium.error.Error as error:
-        raise ConfigError("--env", "", str(error)) from None
+        raise ConfigError(*named_by, str(error)) from None
     return GymWorld(env, binding, seed=seed), env_id
 
 

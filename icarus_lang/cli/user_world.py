@@ -84,7 +84,9 @@ def refuse_freeway_options(world: str, names: tuple[str, ...]) -> None:
                 for given in ("world", "env_id", "binding_file") if given in ctx.params)
             hint = (f" (the world --model {ctx.params['model_file']} was trained in; add --world freeway to drive it "
                     "on the built-in freeway)") if carried else ""
-            abort(f"{option} sets up the freeway; the world {world} is set up by its factory{hint}", 2)
+            made = ("a Gymnasium env is set up by gymnasium.make and its binding" if world.startswith("--env")
+                    else f"the world {world} is set up by its factory")
+            abort(f"{option} sets up the freeway; {made}{hint}", 2)
 
 
 def model_path(out_file: str | None, resume_file: str | None, reward_file: str, seed: int) -> Path:

@@ -26,7 +26,7 @@ def parse_density(text: str) -> float | str:
     except ValueError:
         raise ConfigError("--density", "", f"expected {' or '.join(DENSITIES)} or cars per mile per lane, not {text!r}") from None
     if not 0 < value <= 60:
-        raise ConfigError("--density", "", f"expected a density between 0 and 60 cars per mile per lane, not {value:g}")
+        raise ConfigError("--density", "", f"expected a density above 0 and at most 60 cars per mile per lane, not {value:g}")
     return value
 
 
