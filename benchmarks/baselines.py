@@ -127,7 +127,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{job.window}, {result['collisions_training']} collisions in training, {result['seconds']:.0f} s",
               file=sys.stderr, flush=True)
     if not results:
-        print("error: no runs saved to report", file=sys.stderr)
+        others = sorted(path.name for path in (args.out / "runs").glob("*.json")) if (args.out / "runs").is_dir() else []
+        made = f"; {args.out / 'runs'} holds {len(others)} of other runs (learners, drivers, seeds or --cycles), " \
+               f"e.g. {others[0]}" if others else ""
+        print(f"error: no runs saved to report for these learners, drivers, seeds and --cycles {args.cycles}{made}",
+              file=sys.stderr)
         return 1
     for path in write_report(results, args.out):
         print(f"wrote {path}", file=sys.stderr)

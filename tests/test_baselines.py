@@ -141,3 +141,16 @@ def test_sharshas_runs_are_made_again_with_other_learner_settings_and_named_by_a
     bad = subprocess.run([*command, "--config", str(tmp_path / "missing.toml")], capture_output=True, text=True,
                          timeout=300)
     assert bad.returncode == 2 and "--config" in bad.stderr
+
+
+def test_report_only_without_matching_runs_says_which_runs_there_are(tmp_path, capsys):
+    from conftest import benchmark
+
+    baselines = benchmark("baselines")
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "sharsha-safe-low-seed3000-3000.json").write_text("{}")
+    status = baselines.main(["--report-only", "--learners", "sharsha", "--drivers", "safe", "--densities", "low",
+                             "--seeds", "3000", "--cycles", "2000", "--out", str(tmp_path)])
+    message = capsys.readouterr().err
+    assert status != 0 and "no runs saved to report for these learners, drivers, seeds and --cycles 2000" in message
+    assert f"{tmp_path / 'runs'} holds 1 of other runs" in message and "sharsha-safe-low-seed3000-3000.json" in message
