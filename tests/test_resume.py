@@ -125,6 +125,8 @@ def test_a_run_killed_with_sigkill_after_a_checkpoint_resumes_to_the_same_model(
     result = icarus(*command, "--resume", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert not other_warnings(result.stderr)
+    assert (f"resuming exactly from {state_file} at cycle {reached:,}: the run goes on as one uninterrupted run "
+            "would") in " ".join(result.stderr.split())
     expected = reference["high"]
     assert json.loads(out.read_text()) == expected["model"]
     assert json.loads(state_file.read_text()) == expected["state"]

@@ -64,6 +64,8 @@ def test_ctrl_c_in_a_world_that_keeps_state_resumes_to_the_run_never_stopped(tmp
     resumed = icarus(*[a for a in command if a not in ("--window", "30000")], "--resume", str(out), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     assert "new run" not in resumed.stderr and "warning: this run" not in resumed.stderr
+    assert (f"resuming exactly from {state_path(out)} at cycle {reached:,}: the run goes on as one uninterrupted "
+            "run would") in " ".join(resumed.stderr.split())
     # The model (values and the window's behaviour), the checkpoint, the diagnostics and the tables printed
     assert json.loads(out.read_text()) == json.loads((tmp_path / "whole.json").read_text())
     assert json.loads(state_path(out).read_text()) == json.loads(state_path(tmp_path / "whole.json").read_text())

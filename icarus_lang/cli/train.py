@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
+from rich.markup import escape
 
 import icarus_lang
 from icarus_lang import display
@@ -24,6 +25,7 @@ from .app import (
     plan_file,
     print_diagnostics_report,
     print_warnings,
+    tell,
     warn,
     warn_exploration,
 )
@@ -120,6 +122,9 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
+    if state is not None:
+        tell(f"[dim]resuming exactly from {escape(str(checkpoints.state_path(resume_file)))} at cycle "
+             f"{start:,}: the run goes on as one uninterrupted run would[/]")
     if state is not None:
         given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
         window = checkpoints.resumed_window(state, iterations, window if given else None)

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import click
+from rich.markup import escape
 
 from icarus_lang import display
 
@@ -279,6 +280,8 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
         if saved["start"] + saved["cycles"] >= iterations:
             abort(f"--iterations {iterations:,}: {saved['file']} has trained {saved['start'] + saved['cycles']:,} "
                   "cycles already; --iterations is the number of cycles to train to, theirs included")
+        tell(f"[dim]resuming exactly from {escape(str(saved['file']))} at cycle "
+             f"{saved['start'] + saved['cycles']:,}: the run goes on as one uninterrupted run would[/]")
         start, functions = saved["start"], None
         window, recorded = _resumed_window(saved, iterations - start, asked)
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
