@@ -173,7 +173,10 @@ def test_a_mutated_model_file_is_a_config_error_or_a_model(saved_model, scratch,
     except ConfigError:
         return
     assert isinstance(loaded.plan_file, str) and isinstance(loaded.world, dict)
-    plan_path(loaded, file)
+    try:
+        plan_path(loaded, file)
+    except ConfigError as error:  # a plan file neither where the model says nor beside it ("<string>" here)
+        assert error.key == "plan.file"
     from test_episodes import Coin
 
     world = Coin()
