@@ -128,8 +128,8 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr, flush=True)
     if not results:
         others = sorted(path.name for path in (args.out / "runs").glob("*.json")) if (args.out / "runs").is_dir() else []
-        made = f"; {args.out / 'runs'} holds {len(others)} of other runs (learners, drivers, seeds or --cycles), " \
-               f"e.g. {others[0]}" if others else ""
+        made = (f"; {args.out / 'runs'} holds {len(others)} other run{'s' * (len(others) != 1)} (learners, drivers, "
+                f"seeds or --cycles), e.g. {others[0]}" if others else "")
         print(f"error: no runs saved to report for these learners, drivers, seeds and --cycles {args.cycles}{made}",
               file=sys.stderr)
         return 1

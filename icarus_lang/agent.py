@@ -418,6 +418,6 @@ def _saved_reward(model: Model, world: World, file: str) -> RewardTable:
         trained = model.world if isinstance(model.world, dict) else {}
         where = next((f"{label} {trained[key]}" for key, label in (("env", "the env"), ("factory", "the world"),
                                                                      ("class", "a world of class"))
-                      if isinstance(trained.get(key), str)), "")
+                      if isinstance(trained.get(key), str)), "the freeway" if "freeway" in trained else "")
         raise ConfigError(error.file, error.key, f"{error.expected} (it was trained in {where})" if where
                           else error.expected) from None

@@ -22,18 +22,15 @@ from .errors import ConfigError
 from .learning.diagnostics import continues_run
 from .learning.saved_state import MALFORMED
 from .models import file_sha256, read_versioned_json, write_atomically
-from .world_loader import user_failure
+from .world_loader import user_failure, world_key
 
 FORMAT, VERSION = "icarus-agent-checkpoint", 1
 
 
 def identity(plan_file: str | Path, weights: dict[str, float], learner, seed: int, world: str) -> dict:
     """What makes two training runs in a world the same run: a checkpoint continues only the run it came from.
-    A ``--world`` of a file is named by its absolute path, so that the same file given another way is the same."""
-    where, _, factory = world.rpartition(":")
-    if where.endswith(".py"):
-        world = f"{Path(where).resolve()}:{factory}"
-    return {"plan_sha256": file_sha256(plan_file), "reward": dict(weights), "seed": seed, "world": world,
+    A ``--world`` is named by ``world_loader.world_key``, so that the same world given another way is the same."""
+    return {"plan_sha256": file_sha256(plan_file), "reward": dict(weights), "seed": seed, "world": world_key(world),
             "learner": as_json(learner)}
 
 

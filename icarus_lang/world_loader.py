@@ -45,6 +45,19 @@ def sumo_density(text: str, option: str = "--world") -> str:
                                       "per lane") from None
 
 
+def world_key(spec: str) -> str:
+    """One name for each world a --world can name: a file by its absolute path, a shipped world by its factory
+    (``sumo`` and ``sumo:8`` are ``icarus_lang.sumo:low``), so that the same world given two ways is the same."""
+    if _SUMO_AT.fullmatch(spec):
+        try:
+            spec = f"sumo:{ring_density(spec)}"
+        except ConfigError:
+            return spec
+    spec = SHIPPED.get(spec, spec)
+    where, _, factory = spec.rpartition(":")
+    return f"{Path(where).resolve()}:{factory}" if where.endswith(".py") else spec
+
+
 def ring_density(spec: str) -> str:
     """The density of the SUMO ring ``spec`` names (``sumo:high``, ``sumo:12.0``) by its one name (``high``,
     ``12``); a ConfigError naming ``--world spec``."""

@@ -153,4 +153,4 @@ def test_report_only_without_matching_runs_says_which_runs_there_are(tmp_path, c
                              "--seeds", "3000", "--cycles", "2000", "--out", str(tmp_path)])
     message = capsys.readouterr().err
     assert status != 0 and "no runs saved to report for these learners, drivers, seeds and --cycles 2000" in message
-    assert f"{tmp_path / 'runs'} holds 1 of other runs" in message and "sharsha-safe-low-seed3000-3000.json" in message
+    assert f"{tmp_path / 'runs'} holds 1 other run (" in message and "sharsha-safe-low-seed3000-3000.json" in message

@@ -165,8 +165,33 @@ def test_a_seed_at_which_every_driver_behaved_alike_is_named():
     assert alike(runs) == {"low": [1]}  # one metric apart in one run: that seed offered a choice
     one_driver = [r for r in runs if r["job"]["driver"] == "safe"]
     assert alike(one_driver) == {}  # one driver alone is always like itself
+    passed = [r for r in runs if r["job"]["density"] == "low" and r["job"]["seed"] == 1][0]
+    passed["metrics"]["passed"] = 2
+    assert alike(runs) == {}  # any behaviour metric counts, not only those identification reads
+    passed["metrics"]["passed"] = 1
+    missing = [r for r in runs if not (r["job"]["density"] == "low" and r["job"]["seed"] == 1
+                                       and r["job"]["driver"] == "goldfish")]
+    assert alike(missing) == {}  # five drivers alike at a seed where the sixth has no run: not every driver
     section = reliability(runs)
     assert section["alike"] == {"low": [1]}
-    assert alike_sentence(section).startswith("Every driver behaved identically at low density seed 1: ")
+    assert alike_sentence(section).startswith("Every driver's run behaved identically at low density seed 1 (")
     assert alike_sentence(section) in reliability_markdown(section)
     assert alike_sentence({"alike": {}}) == "" and alike_sentence({}) == ""
+
+
+def test_the_identification_table_says_at_which_seeds_every_driver_behaved_alike():
+    from icarus_lang.experiments.report import Report
+    from icarus_lang.experiments.tables import reliability_tables
+
+    runs = synthetic_runs()
+    same = {"speed_deviation": 0.8, "following_distance": None, "lane_changes": 0, "speed_changes": 1, "cutoffs": 0,
+            "collisions": 0, "passed": 1, "lane_left": 1.0, "lane_center": 0.0, "lane_right": 0.0, "cycles": 300}
+    for r in runs:
+        if r["job"]["density"] == "high" and r["job"]["seed"] == 2:
+            r["metrics"] = dict(same)
+    from icarus_lang.experiments.reliability import reliability
+
+    tables = {t.title.split(":")[0]: t for t in reliability_tables(Report({}, [], [], [], reliability(runs)))}
+    assert tables["driver identified from one run at high density"].caption == (
+        "every driver's run behaved identically at seed 2: no reward table changed what the skill did there")
+    assert tables["driver identified from one run at low density"].caption is None

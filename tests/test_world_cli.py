@@ -228,9 +228,11 @@ def test_a_model_of_another_skill_and_world_is_not_resumed_over(tmp_path):
     room = tmp_path / "room.json"
     icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--iterations", "300", "--window", "100",
            "--config", LEARNER, "--out", str(room), cwd=tmp_path)
-    again = icarus("train", PLAN, "--world", WORLD, "--reward", THRIFTY, "--resume", str(room), "--iterations", "600",
-                   "--window", "100", "--config", LEARNER, cwd=tmp_path)
+    # The same world given another way is the same world: no warning, and the checkpoint resumes exactly
+    again = icarus("train", PLAN, "--world", f"{ROOM}/./room.py:Room", "--reward", THRIFTY, "--resume", str(room),
+                   "--iterations", "600", "--window", "100", "--config", LEARNER, cwd=tmp_path)
     assert again.returncode == 0 and "was trained in" not in again.stderr, again.stderr
+    assert "resuming exactly from" in again.stderr and again.stderr.count("holds no value functions") == 0
 
 
 def test_a_reward_feature_that_fails_before_the_first_cycle_is_a_world_error(tmp_path):
@@ -254,3 +256,14 @@ def test_a_model_run_in_another_world_says_where_it_was_trained(tmp_path):
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert (f"{cartpole}: reward.weights.failure: unknown reward feature; the features are comfort, energy (it was "
             "trained in the env CartPole-v1)") in " ".join(result.stderr.split())
+
+
+def test_a_world_given_two_ways_has_one_key(tmp_path, monkeypatch):
+    from icarus_lang.world_loader import world_key
+
+    assert world_key("sumo") == world_key("sumo:low") == world_key("sumo:8") == "icarus_lang.sumo:low"
+    assert world_key("sumo:high") == world_key("sumo:25") != world_key("sumo:12")
+    assert world_key("sumo:99") == "sumo:99"  # not a ring: left as given, for the loader to refuse
+    monkeypatch.chdir(tmp_path)
+    assert world_key("room.py:Room") == world_key("./room.py:Room") == f"{tmp_path / 'room.py'}:Room"
+    assert world_key("mine:world") == "mine:world"  # a module is named as imported

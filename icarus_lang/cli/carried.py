@@ -47,9 +47,10 @@ def fit_resumed(resumed, resume_file: str, plan_file: Path, world, here: tuple[s
     """The value functions of a model resumed in a world of yours (``world``; ``here``: its --world factory, its
     --env) that fit the plan there, as :func:`fit_model` keeps them; a warning first if it was trained elsewhere."""
     import icarus_lang
+    from icarus_lang.world_loader import world_key
 
     trained = trained_in(resume_file, resumed)
-    if (trained[0], trained[1]) != here:
+    if (trained[1], trained[0] and world_key(trained[0])) != (here[1], here[0] and world_key(here[0])):
         was = f"the env {trained[1]}" if trained[1] else f"the world {trained[0]}"
         now = f"the env {here[1]}" if here[1] else f"the world {here[0]}"
         warn(f"{resume_file} was trained in {was}; its values that fit {plan_file} train on in {now}")

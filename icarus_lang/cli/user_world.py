@@ -183,8 +183,7 @@ def resume(file: Path, resume_file: str | None, settings, iterations: int, windo
     if resume_file:
         resumed = load_model(resume_file, file)
         functions, start, learner = resumed.functions, resumed.cycles, settings.learner_over(resumed.learner)
-        warn_if_empty(functions, resume_file)
-        warn_rebinned(functions, learner, resume_file)
+        warn_rebinned(functions, learner, resume_file)  # empty: said by fit_resumed, once the world is built
     if start >= iterations:
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")

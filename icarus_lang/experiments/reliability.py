@@ -117,17 +117,18 @@ def variance_ratio(results: list[dict]) -> dict[str, dict[str, dict]]:
 
 
 def alike(results: list[dict]) -> dict[str, list[int]]:
-    """Per density, the seeds at which every driver's run behaved identically (every behaviour metric equal):
-    the world offered no choice there that a reward could decide, so no run of that seed can be told by its
-    driver but by chance. Only densities with two or more drivers are read."""
+    """Per density, the seeds at which the runs of every driver of that density behaved identically (every
+    behaviour metric equal): no reward table changed what the skill did there, as where the world offers no
+    choice, so no run of that seed can be told by its driver but by chance. Densities of one driver are not read."""
     out: dict[str, list[int]] = {}
     for density, runs in _paper_runs(results).items():
+        drivers = {r["job"]["driver"] for r in runs}
         by_seed: dict[int, list[dict]] = {}
         for r in runs:
             by_seed.setdefault(r["job"]["seed"], []).append(r)
         same = [seed for seed, group in sorted(by_seed.items())
-                if len({r["job"]["driver"] for r in group}) > 1
-                and len({tuple(_feature(r["metrics"], m) for m in METRICS) for r in group}) == 1]
+                if len(drivers) > 1 and {r["job"]["driver"] for r in group} == drivers
+                and len({repr(sorted(r["metrics"].items())) for r in group}) == 1]
         if same:
             out[density] = same
     return out
@@ -146,8 +147,9 @@ def alike_sentence(section: dict) -> str:
         return ""
     where = "; ".join(f"{density} density seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}"
                       for density, seeds in found.items())
-    return (f"Every driver behaved identically at {where}: the world offered no choice there that a reward could "
-            "decide (the policy-quality cells of such a seed are ties, and its runs are named only by chance).")
+    return (f"Every driver's run behaved identically at {where} (every behaviour metric equal): no reward table "
+            "changed what the skill did there, as where the world offers no choice, and its runs are named only by "
+            "chance.")
 
 
 def _g(value) -> str:

@@ -70,9 +70,9 @@ def reliability_tables(report: Report) -> list[Table]:
         table = Table(title=f"driver identified from one run at {density} density: {ident['accuracy']:.0%} "
                             f"({ident['hits']}/{ident['runs']}, chance {ident['chance']:.0%}); rows: true, "
                             "columns: guessed", title_justify="left", caption_justify="left",
-                      caption=f"every driver behaved identically at seed{'s' * (len(seeds) > 1)} "
-                              f"{', '.join(map(str, seeds))}: the world offered no choice there that a reward could "
-                              "decide" if seeds else None)
+                      caption=f"every driver's run behaved identically at seed{'s' * (len(seeds) > 1)} "
+                              f"{', '.join(map(str, seeds))}: no reward table changed what the skill did there"
+                              if seeds else None)
         table.add_column("driver")
         for name in names:
             table.add_column(name, justify="right")
