@@ -33,8 +33,7 @@ from policy_quality import protocol_from, protocol_parser  # noqa: E402
 
 from icarus_lang.experiments.policies import window_reward  # noqa: E402
 from icarus_lang.experiments.protocol import Job  # noqa: E402
-from icarus_lang.experiments.runner import feature_means, run_job  # noqa: E402
-from icarus_lang.learning import SharshaSettings  # noqa: E402
+from icarus_lang.experiments.runner import exploration_end, feature_means, run_job  # noqa: E402
 from icarus_lang.settings import load_settings  # noqa: E402
 
 JUMP = 100_000  # the k-th jump's traffic seed is the run's seed + k JUMP: far from every seed reported
@@ -57,14 +56,6 @@ def jumping(training, schedule: dict[int, int], settings):
             training.drive.features = training.world.feature_values()  # what the next stack's state features read
         return training.step()
     return step
-
-
-def exploration_end(learner: SharshaSettings) -> int | None:
-    """The cycle at which the learner stops exploring: its linear epsilon schedule's end, if that is 0."""
-    epsilon = learner.epsilon
-    if learner.exploration != "epsilon-greedy" or epsilon.shape != "linear" or epsilon.end != 0:
-        return None
-    return epsilon.cycles
 
 
 def run(job: Job, restarts: int = 3, explore: int = 12_000, held_out: int = 1000) -> dict:

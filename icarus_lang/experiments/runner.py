@@ -426,6 +426,15 @@ def _run_ray(pending: list[Job], root: str, address: str | None, finish) -> None
             raise
 
 
+def exploration_end(learner) -> int | None:
+    """The cycle at which the learner stops exploring: its linear epsilon schedule's end, if that is 0; None for
+    a schedule that never ends (constant or exponential, or softmax)."""
+    epsilon = learner.epsilon
+    if learner.exploration != "epsilon-greedy" or epsilon.shape != "linear" or epsilon.end != 0:
+        return None
+    return epsilon.cycles
+
+
 def exploration_warning(learner, cycles: int, window: int, start: int = 0) -> str | None:
     """Why metrics over the last ``window`` of ``cycles`` would measure a driver still exploring, or None.
 
@@ -434,11 +443,10 @@ def exploration_warning(learner, cycles: int, window: int, start: int = 0) -> st
     resumed learner starts from. Only a schedule that ends is checked (a
     constant or exponential one, or softmax, explores throughout by design).
     """
-    epsilon = learner.epsilon
-    if not learner.learn or learner.exploration != "epsilon-greedy" or epsilon.shape != "linear" \
-            or epsilon.end != 0 or epsilon.start == 0:
+    epsilon, ends = learner.epsilon, exploration_end(learner)
+    if not learner.learn or ends is None or epsilon.start == 0:
         return None
-    ends, measured = epsilon.cycles, start + cycles - min(window, cycles)
+    measured = start + cycles - min(window, cycles)
     if measured >= ends:
         return None
     still = "the run ends while still exploring" if start + cycles < ends else \
