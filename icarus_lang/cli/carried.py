@@ -51,9 +51,8 @@ def fit_resumed(resumed, resume_file: str, plan_file: Path, world, here: tuple[s
 
     trained = trained_in(resume_file, resumed)
     if (trained[1], trained[0] and world_key(trained[0])) != (here[1], here[0] and world_key(here[0])):
-        was = f"the env {trained[1]}" if trained[1] else f"the world {trained[0]}"
-        now = f"the env {here[1]}" if here[1] else f"the world {here[0]}"
-        warn(f"{resume_file} was trained in {was}; its values that fit {plan_file} train on in {now}")
+        warn(f"{resume_file} was trained in {_named(trained[0], trained[1])}; its values that fit {plan_file} train "
+             f"on in {_named(*here)}")
     fit_model(resumed, icarus_lang.load(plan_file, world.vocabulary), plan_file, resume_file)
     return resumed.functions
 
@@ -123,8 +122,12 @@ def in_trained_world(model_file: str, trained: tuple[str | None, str | None, str
     try:
         yield
     except IcarusCheckError as error:
-        world, env_id, binding = trained
-        where = f"the env {env_id}" if env_id else f"the binding {binding}" if binding else f"the world {world}"
+        where = _named(*trained)
         error.note = (f"{model_file} was trained in {where}, so the plan was checked against its names; "
                       "--world, --env or --binding names another world")
         raise
+
+
+def _named(world: str | None, env_id: str | None = None, binding: str | None = None) -> str:
+    """A world as a message names it: the env, else the binding, else the --world factory."""
+    return f"the env {env_id}" if env_id else f"the binding {binding}" if binding else f"the world {world}"
