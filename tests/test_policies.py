@@ -155,6 +155,23 @@ def test_a_tie_at_every_fixed_policys_reward_is_counted_apart_from_a_win():
     assert "2/4, 3 with ties" in console.export_text()
 
 
+def test_quality_over_another_measure_compares_it_and_leaves_out_runs_it_cannot_read():
+    """An episodic world's return per episode: the same pairing by seed over whatever the measure reads."""
+    trained, fixed = synthetic({"crowd-lover": [0.0, 0.0, 0.0]}, {"first": [0.0, 0.0, 0.0], "random": [0.0] * 3})
+    episode = {("crowd-lover", 0): -119.0, ("crowd-lover", 1): -150.0, ("crowd-lover", 2): None,
+               ("policy-first", 0): -200.0, ("policy-first", 1): -120.0, ("policy-first", 2): -200.0,
+               ("policy-random", 0): None, ("policy-random", 1): -200.0, ("policy-random", 2): -200.0}
+    measure = lambda weights, r: episode[(r["job"]["driver"], r["job"]["seed"])]  # noqa: E731
+    (row,) = quality(trained, fixed, measure=measure)
+    assert row["trained"]["n"] == 2 and row["trained"]["mean"] == pytest.approx(-134.5)  # seed 2 has no episode
+    assert row["fixed"]["first"]["n"] == 2 and row["fixed"]["first"]["trained_wins"] == 1  # -119 > -200, -150 < -120
+    assert row["fixed"]["random"]["n"] == 1 and row["fixed"]["random"]["trained_wins"] == 1  # seed 1 only
+    assert row["seeds"] == 1 and row["beats_all"] == 0  # seed 1, the only one both read, loses to first
+    assert "by_feature" not in row["fixed"]["first"]
+    (by_cycle,) = quality(trained, fixed)  # without the measure: every reward 0, ties everywhere
+    assert by_cycle["fixed"]["first"]["ties"] == 3 and by_cycle["beats_all"] == 0 and by_cycle["matches_all"] == 3
+
+
 def test_the_gap_to_a_fixed_policy_is_split_by_reward_feature_and_the_shortfalls_are_listed():
     from icarus_lang.experiments.policies import shortfall_markdown
 

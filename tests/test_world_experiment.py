@@ -101,6 +101,23 @@ def test_an_experiment_on_a_gymnasium_env_trains_by_the_bindings_reward(tmp_path
     assert set(found) == {("cartpole", 0), ("cartpole", 1), ("policy-first", 0), ("policy-first", 1)}
     assert found[("policy-first", 0)]["mean:reward"] == "1.0"  # CartPole's reward: 1 a step
     assert float(found[("policy-first", 0)]["episode:reward"]) > 5  # the env's return: steps balanced
+    # Episodes end, so the report compares each run's mean return per episode as well, paired by seed.
+    assert "policy quality per episode" in result.stdout
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    (row,) = summary["episode_quality"]
+    # A run that ended no episode in the window has no return (trained seed 1 balances all 400 cycles).
+    ended = {key: float(r["return:cartpole"]) for key, r in found.items() if r["return:cartpole"]}
+    seeds = [s for s in (0, 1) if ("cartpole", s) in ended and ("policy-first", s) in ended]
+    assert seeds and row["fixed"]["first"]["n"] == len(seeds)
+    mine = [ended[("cartpole", s)] for s in seeds]
+    assert row["trained"]["mean"] == pytest.approx(sum(v for (d, _), v in ended.items() if d == "cartpole")
+                                                   / sum(d == "cartpole" for d, _ in ended))
+    assert row["fixed"]["first"]["mean"] == pytest.approx(sum(ended[("policy-first", s)] for s in seeds) / len(seeds))
+    assert row["fixed"]["first"]["trained_wins"] == sum(m > ended[("policy-first", s)] for m, s in zip(mine, seeds))
+    missing = [d for d, _ in set(found) - set(ended)]
+    assert summary["no_episode"] == {d: missing.count(d) for d in set(missing)}
+    if missing:
+        assert "left out, ending no episode in the window" in result.stdout
 
 
 @pytest.mark.parametrize("args, code, message", [

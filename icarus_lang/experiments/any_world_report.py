@@ -28,11 +28,17 @@ class WorldReport:
     returns: dict[str, dict] = field(default_factory=dict)  #: table -> spread of its runs' mean episode return
     behaviour: dict[str, dict[str, dict]] = field(default_factory=dict)  #: driver -> metric -> spread over runs
     quality: list[dict] = field(default_factory=list)  #: policies.quality's rows, one per table
+    #: the same over each run's mean return per episode, where episodes ended in the window
+    episode_quality: list[dict] = field(default_factory=list)
+    #: table or fixed policy -> its runs that ended no episode in the window (left out of episode_quality)
+    no_episode: dict[str, int] = field(default_factory=dict)
     identification: dict | None = None  #: reliability.nearest_centroid over the trained runs (2+ tables)
 
     def to_json(self) -> dict:
         return {"drivers": self.drivers, "policies": self.policies, "reward": self.reward, "returns": self.returns,
-                "behaviour": self.behaviour, "quality": self.quality, "identification": self.identification}
+                "behaviour": self.behaviour, "quality": self.quality,
+                "episode_quality": self.episode_quality,
+                "no_episode": self.no_episode, "identification": self.identification}
 
 
 def spread(values: list[float]) -> dict:
@@ -80,6 +86,12 @@ def world_report(results: list[dict]) -> WorldReport:
                                               for r in runs]) for k in keys}
     grouped = lambda rs: [{**r, "job": {**r["job"], "study": STUDY, "density": ""}} for r in rs]  # noqa: E731
     report.quality = quality(grouped(trained), grouped(fixed))
+    if any(r.get("episode_features") for r in results):
+        report.episode_quality = quality(grouped(trained), grouped(fixed), measure=_mean_return)
+        for r in results:
+            if not r.get("episode_features"):
+                name = r["job"]["driver"]
+                report.no_episode[name] = report.no_episode.get(name, 0) + 1
     if len(drivers) > 1:
         keys = sorted({k for r in trained for k in r["metrics"] if k.startswith(("action:", "mean:"))})
         report.identification = nearest_centroid([r["job"]["driver"] for r in trained],

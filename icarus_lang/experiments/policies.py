@@ -110,7 +110,7 @@ def spread_text(values: list[float]) -> str:
     return _spread_text(_spread(values))
 
 
-def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
+def quality(trained: list[dict], fixed: list[dict], measure=None) -> list[dict]:
     """Per study, density and driver: the trained window reward against each fixed policy's, paired by seed.
 
     ``trained`` and ``fixed`` are run results; a trained result without feature means (saved by an
@@ -118,6 +118,11 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
     ``best prefer``, its name in ``best_prefer``. Where the trained runs have feature means too, each
     fixed policy's ``by_feature`` splits the gap by reward feature: the mean over the common seeds of
     weight x (trained mean - fixed mean), which sums to the gap in window reward.
+
+    ``measure(weights, result)``, if given, compares another figure of each run under the driver's
+    weights instead (a run for which it is None is left out), with no ``by_feature``: an episodic
+    world's mean return per episode, which a constant cost per step leaves apart where the reward per
+    cycle cannot tell policies apart.
     """
     by_seed: dict[tuple, dict[str, dict]] = {}
     for r in fixed:
@@ -127,6 +132,8 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
     for r in trained:
         if r.get("window_reward") is None or "weights" not in r:
             continue
+        if measure is not None and measure(r["weights"], r) is None:
+            continue
         job = r["job"]
         groups.setdefault((job["study"], str(job["density"]), job["driver"]), []).append(r)
     rows = []
@@ -134,12 +141,18 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
         weights = runs[0]["weights"]
         policies = by_seed.get((study, density), {})
         seeds = [r["job"]["seed"] for r in runs]
-        mine = {r["job"]["seed"]: r["window_reward"] for r in runs}
+        if measure is None:
+            mine = {r["job"]["seed"]: r["window_reward"] for r in runs}
+            of = lambda r: window_reward(weights, r["feature_means"])  # noqa: E731
+        else:
+            mine = {r["job"]["seed"]: measure(weights, r) for r in runs}
+            of = lambda r: measure(weights, r)  # noqa: E731
         against = {}
         for policy, saved in policies.items():
-            common = [s for s in seeds if s in saved]
-            if common:
-                against[policy] = {s: window_reward(weights, saved[s]["feature_means"]) for s in common}
+            found = {s: of(saved[s]) for s in seeds if s in saved}
+            found = {s: v for s, v in found.items() if v is not None}
+            if found:
+                against[policy] = found
         prefer = {p: v for p, v in against.items() if p.startswith("prefer-")}
         shown = {p: v for p, v in against.items() if not p.startswith("prefer-")}
         best = max(prefer, key=lambda p: statistics.fmean(prefer[p].values())) if prefer else None
@@ -151,7 +164,7 @@ def quality(trained: list[dict], fixed: list[dict]) -> list[dict]:
                "beats_all": sum(all(mine[s] > v[s] for v in shown.values()) for s in common) if shown else None,
                # Issue 10's strict reading counts a tie as not beating; this is the reading that counts it as not losing.
                "matches_all": sum(all(mine[s] >= v[s] for v in shown.values()) for s in common) if shown else None}
-        features = {r["job"]["seed"]: r["feature_means"] for r in runs if "feature_means" in r}
+        features = {r["job"]["seed"]: r["feature_means"] for r in runs if "feature_means" in r and measure is None}
         for policy, values in shown.items():
             wins = sum(mine[s] > values[s] for s in values)
             row["fixed"][policy] = {**_spread(list(values.values())), "trained_wins": wins,

@@ -59,6 +59,19 @@ def quality_table(report: WorldReport) -> Table:
                               "trained against fixed policies on the same seeds", {"reward table": "driver"})
 
 
+def episode_quality_table(report: WorldReport) -> Table:
+    """In an episodic world the return per episode, which tells policies apart where a constant cost per
+    step makes every policy's reward per cycle the same (MountainCar's -1 a step)."""
+    table = fixed_policy_table(report.episode_quality, "policy quality per episode: each table's own mean return "
+                               "per episode ended in the window, trained against fixed policies on the same seeds",
+                               {"reward table": "driver"})
+    if report.no_episode:  # a run that balanced through the whole window has no return to compare
+        table.caption = "left out, ending no episode in the window: " + ", ".join(
+            f"{n} run{'s' * (n > 1)} of {name}" for name, n in report.no_episode.items())
+        table.caption_justify = "left"
+    return table
+
+
 def identification_table(report: WorldReport) -> Group | None:
     ident = report.identification
     if ident is None:
@@ -81,5 +94,7 @@ def world_tables(report: WorldReport, window: int) -> list[Table | Group]:
     tables = [reward_table(report, window), behaviour_table(report, window)]
     if report.quality:
         tables.append(quality_table(report))
+    if report.episode_quality:
+        tables.append(episode_quality_table(report))
     found = identification_table(report)
     return tables + ([found] if found is not None else [])
