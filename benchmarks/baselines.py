@@ -106,8 +106,10 @@ def main(argv: list[str] | None = None) -> int:
         saved = args.out / "runs" / f"{job.name}-{job.cycles}.json"
         if saved.is_file():
             found = json.loads(saved.read_text())
-            # SHARSHA's runs saved with other learner settings (another default, an edited --config) are stale.
-            if found.get("learner_settings") == job.learner_settings(ROOT) or args.report_only:
+            # A run is saved by its training; one measured over another window or block measured something else,
+            # and SHARSHA's runs saved with other learner settings (another default, an edited --config) are stale.
+            measured = (found["job"].get("window"), found.get("block")) == (min(job.window, job.cycles), job.block)
+            if measured and (found.get("learner_settings") == job.learner_settings(ROOT) or args.report_only):
                 results.append(found)
                 continue
         if args.report_only:
@@ -129,9 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     if not results:
         others = sorted(path.name for path in (args.out / "runs").glob("*.json")) if (args.out / "runs").is_dir() else []
         made = (f"; {args.out / 'runs'} holds {len(others)} other run{'s' * (len(others) != 1)} (learners, drivers, "
-                f"seeds or --cycles), e.g. {others[0]}" if others else "")
-        print(f"error: no runs saved to report for these learners, drivers, seeds and --cycles {args.cycles}{made}",
-              file=sys.stderr)
+                f"seeds, --cycles, --window or --block), e.g. {others[0]}" if others else "")
+        print(f"error: no runs saved to report for these learners, drivers, seeds, --cycles {args.cycles}, "
+              f"--window {args.window} and --block {args.block}{made}", file=sys.stderr)
         return 1
     for path in write_report(results, args.out):
         print(f"wrote {path}", file=sys.stderr)

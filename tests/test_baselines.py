@@ -133,6 +133,14 @@ def test_sharshas_runs_are_made_again_with_other_learner_settings_and_named_by_a
     saved.write_text(json.dumps(data))
     stale = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert stale.returncode == 0 and "[1/1]" in stale.stderr  # made again
+    # Saved by its training, a run measured over another window is not the run asked for: not reported as it,
+    # and made again (measured over the window asked for) where runs are made.
+    other = [*command[:command.index("--window")], "--window", "100", *command[command.index("--window") + 2:]]
+    refused = subprocess.run([*other, "--report-only"], capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 1 and "--window 100" in refused.stderr, refused.stderr
+    remade = subprocess.run(other, capture_output=True, text=True, timeout=300)
+    assert remade.returncode == 0 and "over the last 100" in remade.stderr, remade.stderr
+    assert json.loads(saved.read_text())["job"]["window"] == 100
     configured = subprocess.run([*command, "--config", str(config)], capture_output=True, text=True, timeout=300)
     assert configured.returncode == 0, configured.stderr
     run = tmp_path / "out" / "runs" / "sharsha-slow" / "low" / "safe" / "seed7-300.json"
@@ -152,5 +160,5 @@ def test_report_only_without_matching_runs_says_which_runs_there_are(tmp_path, c
     status = baselines.main(["--report-only", "--learners", "sharsha", "--drivers", "safe", "--densities", "low",
                              "--seeds", "3000", "--cycles", "2000", "--out", str(tmp_path)])
     message = capsys.readouterr().err
-    assert status != 0 and "no runs saved to report for these learners, drivers, seeds and --cycles 2000" in message
+    assert status != 0 and "no runs saved to report for these learners, drivers, seeds, --cycles 2000, --window 20000" in message
     assert f"{tmp_path / 'runs'} holds 1 other run (" in message and "sharsha-safe-low-seed3000-3000.json" in message
