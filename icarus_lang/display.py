@@ -232,7 +232,7 @@ def _frame_label(frame: Frame, values: list | None) -> Text:
 
 def metrics_table(summary: dict[str, float], definitions: dict[str, str], title: str = "behaviour") -> Table:
     """Behaviour metrics with their definitions."""
-    table = Table(title=title, title_justify="left")
+    table = Table(title=title, title_justify="default")
     table.add_column("metric")
     table.add_column("value", justify="right")
     table.add_column("definition", style="dim")
@@ -271,7 +271,7 @@ def coefficients_table(checked: CheckedProgram, functions: dict, top: int = 0) -
     rows, so that the feature names get the width (and wrap rather than being cut).
     """
     what = "feature's bins" if any(vf.bins for vf in functions.values()) else "feature"
-    table = Table(title=f"learned values: coefficient of each normalised {what}", title_justify="left")
+    table = Table(title=f"learned values: coefficient of each normalised {what}", title_justify="default")
     table.add_column("choice point › option: feature", overflow="fold", ratio=1)
     for column in ("coefficient", "mean", "std"):
         table.add_column(column, justify="right", no_wrap=True)
@@ -295,7 +295,7 @@ def summary_table(summary: dict) -> Table:
     """Means (± 95% CI) of the profile metrics per study, density and driver."""
     metrics = ("speed_deviation", "following_distance", "lane_changes", "speed_changes", "cutoffs",
                "collisions", "lane_left", "lane_center", "lane_right")
-    table = Table(title="summary: mean ± 95% confidence interval across runs", title_justify="left")
+    table = Table(title="summary: mean ± 95% confidence interval across runs", title_justify="default")
     for column in ("study", "density", "driver", "n"):
         table.add_column(column)
     for metric in metrics:
@@ -316,7 +316,7 @@ def summary_table(summary: dict) -> Table:
 
 
 def claims_table(claims) -> Table:
-    table = Table(title="the paper's claims", title_justify="left", show_lines=False)
+    table = Table(title="the paper's claims", title_justify="default", show_lines=False)
     table.add_column("§")
     table.add_column("claim")
     table.add_column("result")
@@ -342,9 +342,9 @@ def choices_table(report) -> Table:
     if window:
         first = next(iter(window.values()))[0]
         span = f" / final window (cycles {first.first_cycle:,}-{first.last_cycle:,})"
-    table = Table(title=f"choices: training{span}", title_justify="left",
+    table = Table(title=f"choices: training{span}", title_justify="default",
                   caption=CHOICES_CAPTION if training else "no choice points: no plan's :means has two options",
-                  caption_justify="left")
+                  caption_justify="default")
     for column in ("choice point", "met", "option", "applicable", "greedy", "exploring"):
         table.add_column(column, justify="left" if column in ("choice point", "option") else "right")
     table.add_column("flips in window", justify="right")
@@ -366,7 +366,7 @@ def choices_table(report) -> Table:
 
 def against_table(found, name: str) -> Table:
     """The trained policy's reward per cycle over the window beside each fixed policy's (``against.Against``)."""
-    table = Table(title=f"{name} against fixed policies, seed {found.seed}", title_justify="left")
+    table = Table(title=f"{name} against fixed policies, seed {found.seed}", title_justify="default")
     table.add_column("policy")
     table.add_column(f"reward per cycle, last {found.window:,} cycles", justify="right")
     table.add_column("trained minus it", justify="right")

@@ -72,6 +72,8 @@ def test_every_run_is_the_agent_apis_and_the_tables_agents_differ(tmp_path):
     confusion = [line for line in out.splitlines() if line.startswith("│ cosy ")][-1]  # the last table's
     assert len(confusion) < 40, confusion  # two counts, no column stretched
     assert "12 runs made" in out
+    # Titles and captions are not padded out to their table's width (Rich's "left" justify would).
+    assert not [line for line in out.splitlines() if line.endswith("  ")]
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     thrifty = next(r for r in summary["quality"] if r["driver"] == "thrifty")
     assert thrifty["fixed"]["first"]["trained_wins"] == 3  # thrifty's pump beats the burner on its own reward

@@ -208,7 +208,7 @@ def search(space_file, trials, runs, cycles, window, seed, out_dir, workers, bac
                             seed, workers, backend, address, on_trial)
     from rich.table import Table
 
-    table = Table(title=f"reward search: {space.name}", title_justify="left")
+    table = Table(title=f"reward search: {space.name}", title_justify="default")
     earned = ["reward per cycle: trained, " + ", ".join(space.must_beat)] if space.must_beat else []
     for column in ("table", "score", *space.objective, *earned, "weights"):
         table.add_column(column)

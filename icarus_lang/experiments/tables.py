@@ -23,7 +23,7 @@ def median_cv(drivers: dict, metric: str) -> float | None:
 
 
 def claims_table(report: Report) -> Table:
-    table = Table(title="the paper's claims", title_justify="left")
+    table = Table(title="the paper's claims", title_justify="default")
     for column in ("§", "claim", "result", "evidence", "intervals apart", "paired by seed"):
         table.add_column(column, style="dim" if column in ("evidence", "paired by seed") else None)
     for c in report.claims:
@@ -44,7 +44,7 @@ def quality_table(report: Report) -> Table:
 def fixed_policy_table(rows: list[dict], title: str, leading: dict[str, str]) -> Table:
     """Rows of ``policies.quality``: the trained mean (min/median/max), each fixed policy's cell, the wins;
     ``leading`` names the columns before them (column title: the row's key)."""
-    table = Table(title=title, title_justify="left")
+    table = Table(title=title, title_justify="default")
     names = sorted({p for r in rows for p in r["fixed"]})
     for column in (*leading, "trained mean (min/median/max)", *names, "beats all"):
         table.add_column(column, justify="left" if column in leading else "right")
@@ -69,7 +69,7 @@ def reliability_tables(report: Report) -> list[Table]:
         seeds = section.get("alike", {}).get(density)
         table = Table(title=f"driver identified from one run at {density} density: {ident['accuracy']:.0%} "
                             f"({ident['hits']}/{ident['runs']}, chance {ident['chance']:.0%}); rows: true, "
-                            "columns: guessed", title_justify="left", caption_justify="left",
+                            "columns: guessed", title_justify="default", caption_justify="default",
                       caption=f"every driver's run behaved identically at seed{'s' * (len(seeds) > 1)} "
                               f"{', '.join(map(str, seeds))}: no reward table changed what the skill did there"
                               if seeds else None)
@@ -80,7 +80,7 @@ def reliability_tables(report: Report) -> list[Table]:
             table.add_row(truth, *(str(ident["confusion"][truth][g]) for g in names))
         out.append(table)
     ratio = Table(title="per metric: between-driver over within-driver variance (ANOVA F; near 1: the seed "
-                        "decides as much as the reward), and the drivers' median CV across runs", title_justify="left")
+                        "decides as much as the reward), and the drivers' median CV across runs", title_justify="default")
     ratio.add_column("density")
     ratio.add_column("statistic")
     for metric in METRICS:

@@ -28,7 +28,7 @@ def _range(found: dict) -> str:
 
 def reward_table(report: WorldReport, window: int) -> Table:
     table = Table(title=f"reward per cycle over the last {window:,} cycles, and per episode, over runs",
-                  title_justify="left")
+                  title_justify="default")
     for column in ("reward table", "runs", "reward: min", "median", "max", "return per episode: median (min to max)"):
         table.add_column(column, justify="left" if column == "reward table" else "right")
     for driver in report.drivers:
@@ -42,7 +42,7 @@ def behaviour_table(report: WorldReport, window: int) -> Table:
     """Each Tally metric per table (and fixed policy): median (min to max) over runs."""
     columns = [*report.drivers, *report.policies]
     table = Table(title=f"behaviour over the last {window:,} cycles: median (min to max) over runs",
-                  title_justify="left")
+                  title_justify="default")
     table.add_column("metric")
     for name in columns:
         table.add_column(name, justify="right")
@@ -68,7 +68,7 @@ def episode_quality_table(report: WorldReport) -> Table:
     if report.no_episode:  # a run that balanced through the whole window has no return to compare
         table.caption = "left out, ending no episode in the window: " + ", ".join(
             f"{n} run{'s' * (n > 1)} of {name}" for name, n in report.no_episode.items())
-        table.caption_justify = "left"
+        table.caption_justify = "default"
     return table
 
 
