@@ -118,3 +118,52 @@ def test_a_freeway_option_with_an_env_says_what_sets_the_env_up(tmp_path):
     result = icarus("train", PLAN, "--binding", BINDING, "--density", "high", cwd=tmp_path)
     assert result.returncode == 2 and result.stderr.strip() == (
         "error: --density sets up the freeway; a Gymnasium env is set up by gymnasium.make and its binding")
+
+
+def test_ctrl_c_on_an_env_resumes_to_the_run_never_stopped_and_an_edited_binding_starts_a_new_run(tmp_path):
+    import os
+    import shutil
+    import signal
+    import subprocess
+    import time
+
+    from test_cli import icarus_command
+    from test_world_resume import behaviour
+
+    from icarus_lang.checkpoint import state_path
+    from icarus_lang.models import load_diagnostics
+
+    binding = tmp_path / "cartpole.toml"
+    shutil.copy(BINDING, binding)
+    command = ["train", PLAN, "--binding", str(binding), "--iterations", "30000", "--window", "9000",
+               "--checkpoint", "1000", "--seed", "3"]
+    whole = icarus(*command, "--out", str(tmp_path / "whole.json"), cwd=tmp_path)
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "stopped.json"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    process = subprocess.Popen([icarus_command(), *command, "--out", str(out)], cwd=tmp_path, env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not state_path(out).exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)  # until the training loop is under way
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err and "to continue the run" in err, err
+    reached = json.loads(out.read_text())["cycles"]
+    assert 0 < reached < 30000
+    resumed = icarus(*command, "--resume", str(out), cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resuming exactly from {state_path(out)} at cycle {reached:,}" in " ".join(resumed.stderr.split())
+    assert json.loads(out.read_text()) == json.loads((tmp_path / "whole.json").read_text())
+    assert load_diagnostics(out) == load_diagnostics(tmp_path / "whole.json")
+    returns = [line for line in whole.stdout.splitlines() if line.startswith("CartPole-v1: mean episode return")]
+    assert returns and behaviour(resumed.stdout) == behaviour(whole.stdout)
+    assert [line for line in resumed.stdout.splitlines() if line.startswith("CartPole-v1: mean")] == returns
+    # An edited binding is another world (its sensors, actions and features may differ, its reward not): the
+    # checkpoint is not this run's.
+    binding.write_text(binding.read_text() + "# edited\n")
+    other = icarus(*command, "--iterations", "31000", "--resume", str(out), cwd=tmp_path)
+    assert other.returncode == 0, other.stderr
+    said = " ".join(other.stderr.split())
+    assert "this run's settings differ from the checkpoint's (world:" in said, said
+    assert "values train on in a new run of CartPole-v1" in said

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import gymnasium
@@ -170,3 +171,57 @@ def test_a_sensor_that_fails_says_where_the_binding_writes_it(tmp_path):
     assert raised.value.reason == (f"sensor pole-angle raised ZeroDivisionError: float division by zero "
                                    f"({binding}: sensors.pole-angle = 'obs[2] / 0')")
     assert isinstance(raised.value.__cause__, ZeroDivisionError)
+
+
+@pytest.mark.parametrize("env, plan, binding", [("CartPole-v1", "cartpole", "cartpole"),
+                                                 ("MountainCar-v0", "mountaincar", "mountaincar")])
+def test_a_seeded_env_worlds_state_restored_in_a_new_agent_goes_on_as_the_agent_would(env, plan, binding):
+    """Mid-episode, and just after an episode ended (the reset under way): the same values, episodes and returns."""
+    def agent():
+        world = GymWorld(env, ROOT / "bindings" / f"{binding}.toml", seed=6)
+        return GymAgent(ROOT / "plans" / f"{plan}.icarus", world, reward=world.default_reward, seed=6)
+
+    ended = agent()
+    while ended.episodes < 2:  # the cycle at which the second episode ended
+        ended.step()
+    for at in (1, 137, ended.cycle):
+        whole, half, rest = agent(), agent(), agent()
+        whole.train(1500)
+        half.train(at)
+        state = json.loads(json.dumps(half.state()))
+        assert state["world"]["actions"] == [] if at == ended.cycle else len(state["world"]["actions"]) > 0
+        rest.restore(state)
+        rest.train(1500 - at)
+        assert json.dumps(rest.state()) == json.dumps(whole.state()), at
+        assert rest.world.returns == whole.world.returns and len(whole.world.returns) >= 2
+
+
+class Gusty(gymnasium.Env):
+    """CartPole's spaces, and a gust from a generator the env's own does not fix: no state can replay it."""
+
+    observation_space, action_space = gymnasium.make("CartPole-v1").observation_space, gymnasium.spaces.Discrete(2)
+
+    def __init__(self):
+        self.gusts = np.random.default_rng()  # unseeded, as an env with a random stream of its own would be
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(4, dtype=np.float32), {}
+
+    def step(self, action):
+        return np.full(4, self.gusts.random(), dtype=np.float32), 1.0, False, False, {}
+
+
+def test_an_env_whose_episodes_its_generator_does_not_fix_is_refused_on_restore_and_unseeded_keeps_no_state():
+    world = GymWorld(Gusty(), CARTPOLE, seed=1)
+    agent = GymAgent(icarus_lang.loads(ALWAYS_RIGHT, world.vocabulary), world, reward=world.default_reward, seed=1)
+    agent.train(20)
+    state = json.loads(json.dumps(agent.state()))
+    fresh = GymWorld(Gusty(), CARTPOLE, seed=1)
+    again = GymAgent(icarus_lang.loads(ALWAYS_RIGHT, fresh.vocabulary), fresh, reward=world.default_reward, seed=1)
+    with pytest.raises(ValueError, match="did not come back to the observation it had: .* cannot be resumed exactly"):
+        again.restore(state)
+    with pytest.raises(ValueError, match="built without a seed keeps no state"):
+        GymWorld("CartPole-v1", CARTPOLE).state()
+    with pytest.raises(ValueError, match="a state of the env seeded 1, not 2"):
+        GymWorld("CartPole-v1", CARTPOLE, seed=2).restore(state["world"])

@@ -233,46 +233,72 @@ def _resumed_window(saved: dict, cycles: int, window: int) -> tuple[int, bool]:
     return window, False
 
 
+@dataclasses.dataclass(frozen=True)
+class Place:
+    """Where ``icarus train`` trains beside the freeway: a ``--world`` of the user's, or a Gymnasium env."""
+
+    name: str  #: said in messages: the --world as given, or the env's id
+    key: str  #: the world of a checkpoint's identity (``agent_checkpoint.identity``)
+    given: tuple[str | None, str | None]  #: (--world, --env), as ``carried.fit_resumed`` reads them
+    build: Callable  #: the world of a seed
+    described: dict  #: the model's ``world`` table, but its seed
+    reward: Callable  #: the reward table the world of a seed trains by
+    named_by: str  #: the file a model is named after without --out: the reward table (or an env's binding)
+    label: str | None = None  #: the progress bar's (None: the reward table's name)
+    reported: Callable | None = None  #: what to print after the behaviour, given the world and the window's tally
+
+
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int | None, window: int,
           out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
           against: str | None = None) -> None:
+    from icarus_lang.rewards import load_reward
+    from icarus_lang.world_loader import load_world
+
+    place = Place(world_spec, world_spec, (world_spec, None), lambda seed: load_world(world_spec, seed),
+                  {"factory": world_spec}, lambda world: load_reward(reward_file, world.reward_features), reward_file)
+    train_in(place, file, reward_file, iterations, seed, window, out_file, resume_file, config, checkpoint, min_met,
+             against)
+
+
+def train_in(place: Place, file: Path, reward_file: str | None, iterations: int, seed: int | None, window: int,
+             out_file: str | None, resume_file: str | None, config: str | None, checkpoint: int, min_met: int,
+             against: str | None = None) -> None:
+    """``icarus train`` in ``place``: checkpointed for exact resume where the world and its tally keep their state."""
     from icarus_lang import agent_checkpoint
     from icarus_lang.agent import Agent, applied_settings
     from icarus_lang.checkpoint import remove_leftovers, state_path
     from icarus_lang.errors import ConfigError
     from icarus_lang.models import save_diagnostics, save_model
-    from icarus_lang.rewards import load_reward
     from icarus_lang.settings import load_settings
     from icarus_lang.world import keeps_state
-    from icarus_lang.world_loader import load_world
 
     settings = load_settings(config, ("learner",))
     resumed, (functions, start, learner) = resume(file, resume_file, settings, iterations, None)
     seed = seed_or_resumed(seed, resumed)
-    world = load_world(world_spec, seed)
+    world = place.build(seed)
     if resumed is not None:  # refused if none of its values fits: a model of another skill is not overwritten
-        functions = fit_resumed(resumed, resume_file, file, world, (world_spec, None))
-    reward = load_reward(reward_file, world.reward_features)
-    out = model_path(out_file, resume_file, reward_file, seed)
+        functions = fit_resumed(resumed, resume_file, file, world, place.given)
+    reward = place.reward(world)
+    out = model_path(out_file, resume_file, place.named_by, seed)
     remove_leftovers(out)
     tally = new_tally(world)
     world_keeps, tally_keeps = keeps_state(world), keeps_state(tally)
     keeps = world_keeps and tally_keeps
     if world_keeps and not tally_keeps:
-        warn(f"{world_spec} keeps its state, but its tally() gives a {type(tally).__name__} without state() and "
+        warn(f"{place.name} keeps its state, but its tally() gives a {type(tally).__name__} without state() and "
              "restore(): the run is not checkpointed for exact resume (docs/worlds.md, \"Checkpoints\")")
     identity = agent_checkpoint.identity(file, reward.weights, applied_settings(learner, world), seed,
-                                         world_spec) if keeps else None
+                                         place.key) if keeps else None
     saved, why_not = agent_checkpoint.load(resume_file, identity, resumed.cycles) if keeps and resume_file \
         else (None, None)
     if resume_file and saved is None:
         why = f"{why_not}: " if why_not else ""
-        keeps_none = "" if keeps else f" ({world_spec if not world_keeps else 'its tally'} keeps no state: " \
+        keeps_none = "" if keeps else f" ({place.name if not world_keeps else 'its tally'} keeps no state: " \
                                       "docs/worlds.md, \"Checkpoints\")"
-        warn(f"{why}{resume_file}'s values train on in a new run of {world_spec}, not as one uninterrupted "
+        warn(f"{why}{resume_file}'s values train on in a new run of {place.name}, not as one uninterrupted "
              f"run{keeps_none}")
     if resumed is not None and resumed.reward.get("weights") != reward.weights:
-        warn(f"{resume_file} was trained on other reward weights than {reward_file}'s")
+        warn(f"{resume_file} was trained on other reward weights than {reward_file or place.named_by}'s")
     given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
     asked = window if saved is None or given else saved["window"]  # without --window, the checkpoint's
     if saved is not None:  # the run goes on from its checkpoint: from where it began, with what it recorded
@@ -294,16 +320,16 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
     # The checkpoint's diagnostics go on as the run's, or those resumed are joined to those beside the model.
     restorable = saved is not None and agent_checkpoint.diagnostics_continue(
         saved, iterations - start - min(window, iterations - start))
-    cycles, window, continuing = start_training(agent, settings, world_spec, iterations, start, window, out,
+    cycles, window, continuing = start_training(agent, settings, place.name, iterations, start, window, out,
                                                 resume_file, trained, None if restorable else "resume")
     if restorable:
         agent_checkpoint.restore_diagnostics(agent, saved)
-    described = {"factory": world_spec, "seed": seed}
+    described = {**place.described, "seed": seed}
     where = agent_checkpoint.Where(start, 0, asked, cycles - window)
     resumed_here = resume_file is not None and out.resolve() == Path(resume_file).resolve()  # a model already at out
 
     def title() -> str:
-        return f"{reward.name} in {world_spec}, seed {seed}: {agent.learner.cycle:,} cycles"
+        return f"{reward.name} in {place.name}, seed {seed}: {agent.learner.cycle:,} cycles"
 
     checkpointed = [keeps]
 
@@ -334,12 +360,14 @@ def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: 
         return done.reward
 
     model, report, _ = train_with_progress(step, lambda: start + agent.cycle, start=trained, iterations=iterations,
-                                           label=reward.name, save=save, checkpoint=checkpoint, out=out,
+                                           label=place.label or reward.name, save=save, checkpoint=checkpoint, out=out,
                                            resumed_here=resumed.cycles if resumed_here else None,
                                            resume_says="continue the run" if keeps else "train its values on")
     console.print(display.coefficients_table(agent.program, model.functions, top=6))
     console.print(behaviour(tally, f"{reward.name}, behaviour over the last {window:,} cycles"))
     print_diagnostics_report(report, min_met)
-    compare(policies, plan=file, new_world=lambda: load_world(world_spec, seed), seed=seed, reward=reward,
+    if place.reported is not None:
+        place.reported(world, tally)
+    compare(policies, plan=file, new_world=lambda: place.build(seed), seed=seed, reward=reward,
             cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
     print_saved(out, model)

@@ -7,6 +7,14 @@ reward features are ``reward``, the env's own, and the binding's named
 ones. When the env says the episode is over (terminated or truncated),
 :meth:`GymWorld.episode_over` is true, and :meth:`GymWorld.reset` starts
 the next episode, seeded from the env's own generator.
+
+A seeded GymWorld keeps its state for exact resume (docs/worlds.md,
+"Checkpoints") without the env's: an env's internals are not JSON, but
+everything about an episode follows from the env's generator at its reset
+and the actions since. :meth:`GymWorld.state` keeps those (the generator's
+state as numpy gives it, plain numbers); :meth:`GymWorld.restore` resets a
+fresh env from that generator state and steps it through the actions again,
+and refuses if the env does not come back to the observation it had.
 """
 
 from __future__ import annotations
@@ -54,6 +62,9 @@ class GymWorld(World):
         self.episode_return = 0.0  # the env's rewards summed over the episode under way
         self.returns: list[float] = []  # each finished episode's return
         self.terminated = self.truncated = False
+        self.seed = seed
+        self._began: dict | None = None  # the env generator's state before this episode's reset (None: the first)
+        self._actions: list[int] = []  # the env actions stepped since that reset
         self._observe(self.env.reset(seed=seed)[0])
 
     def _observe(self, obs) -> None:
@@ -77,6 +88,7 @@ class GymWorld(World):
     def advance(self) -> None:
         """Step the env with the cycle's action."""
         obs, reward, terminated, truncated, _ = self.env.step(self.pending)
+        self._actions.append(self.pending)
         self._observe(obs)
         reward = float(reward)
         self.terminated, self.truncated = bool(terminated), bool(truncated)
@@ -122,4 +134,52 @@ class GymWorld(World):
         self.terminated = self.truncated = False
         self.step_reward = 0.0
         self.scope.update(reward=0.0, terminated=False, truncated=False)
+        self._began, self._actions = self._generator_state(), []
         self._observe(self.env.reset()[0])
+
+    def _generator_state(self) -> dict:
+        return _plain(self.env.unwrapped.np_random.bit_generator.state)
+
+    def state(self) -> dict:
+        """Everything the world's future depends on, as JSON values: the env's generator before the episode's
+        reset, the actions since, and the episode counts. ValueError for a world built without a seed, whose
+        first episode no state can replay."""
+        if self.seed is None:
+            raise ValueError("a GymWorld built without a seed keeps no state: its first episode cannot be replayed")
+        return {"seed": self.seed, "began": self._began, "actions": list(self._actions), "obs": self.scope["obs"],
+                "episode": self.episode, "episode_return": self.episode_return, "returns": list(self.returns),
+                "step_reward": self.step_reward, "terminated": self.terminated, "truncated": self.truncated}
+
+    def restore(self, state: dict) -> None:
+        """Put this freshly built world (of the same env, binding and seed) into ``state``: the episode's reset
+        from the generator state it began with, then its actions again. ValueError if the env then observes
+        otherwise than it did (an env whose future its generator does not fix)."""
+        if state["seed"] != self.seed:
+            raise ValueError(f"a state of the env seeded {state['seed']!r}, not {self.seed!r}")
+        actions = [int(a) for a in state["actions"]]
+        if state["began"] is not None:
+            self.env.unwrapped.np_random.bit_generator.state = state["began"]
+            self._observe(self.env.reset()[0])
+        for action in actions:
+            self._observe(self.env.step(action)[0])
+        if self.scope["obs"] != state["obs"]:
+            raise ValueError(f"{self.env.spec.id if self.env.spec else type(self.env).__name__} did not come back to "
+                             "the observation it had: its episodes are not fixed by its generator and actions, so it "
+                             "cannot be resumed exactly")
+        self._began, self._actions = state["began"], actions
+        self.episode, self.episode_return = int(state["episode"]), float(state["episode_return"])
+        self.returns = [float(r) for r in state["returns"]]
+        self.step_reward = float(state["step_reward"])
+        self.terminated, self.truncated = bool(state["terminated"]), bool(state["truncated"])
+        self.scope.update(reward=self.step_reward, terminated=self.terminated, truncated=self.truncated)
+
+
+def _plain(value):
+    """numpy's generator state as JSON gives it back: dicts of str keys, lists, ints, strings."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):  # a numpy array or scalar (MT19937 keeps its key as an array)
+        return _plain(value.tolist())
+    return value
