@@ -8,6 +8,8 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import icarus_lang
 from icarus_lang.agent import Agent
@@ -225,3 +227,25 @@ def test_an_env_whose_episodes_its_generator_does_not_fix_is_refused_on_restore_
         GymWorld("CartPole-v1", CARTPOLE).state()
     with pytest.raises(ValueError, match="a state of the env seeded 1, not 2"):
         GymWorld("CartPole-v1", CARTPOLE, seed=2).restore(state["world"])
+
+
+JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=5),
+                    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner, max_size=4),
+                    max_leaves=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(key=st.sampled_from(["seed", "began", "actions", "obs", "episode", "episode_return", "returns", "step_reward",
+                            "terminated", "truncated"]), value=JSON)
+def test_a_damaged_world_state_is_refused_as_malformed_and_nothing_else(key, value):
+    from icarus_lang.learning.saved_state import MALFORMED
+
+    world = GymWorld("CartPole-v1", CARTPOLE, seed=2)
+    agent = GymAgent(icarus_lang.loads(ALWAYS_RIGHT, world.vocabulary), world, reward=world.default_reward, seed=2)
+    agent.train(30)  # past an episode's end: always pushing right drops the pole within a few dozen steps
+    state = json.loads(json.dumps(world.state()))
+    state[key] = value
+    try:
+        GymWorld("CartPole-v1", CARTPOLE, seed=2).restore(state)
+    except MALFORMED:
+        pass

@@ -24,6 +24,7 @@ from pathlib import Path
 import gymnasium
 
 from ..errors import ConfigError
+from ..learning.saved_state import listed, number, whole
 from ..world import World
 from .binding import ENV_REWARD, Binding, load_binding
 
@@ -156,9 +157,15 @@ class GymWorld(World):
         otherwise than it did (an env whose future its generator does not fix)."""
         if state["seed"] != self.seed:
             raise ValueError(f"a state of the env seeded {state['seed']!r}, not {self.seed!r}")
-        actions = [int(a) for a in state["actions"]]
-        if state["began"] is not None:
-            self.env.unwrapped.np_random.bit_generator.state = state["began"]
+        known = set(self.binding.actions.values())
+        actions = listed(state["actions"])
+        if not all(type(a) is int and a in known for a in actions):
+            raise ValueError(f"actions: expected the binding's env actions {sorted(known)}")
+        began = state["began"]
+        if began is not None:
+            if not isinstance(began, dict):
+                raise ValueError(f"began: expected a generator's state, found {type(began).__name__}")
+            self.env.unwrapped.np_random.bit_generator.state = began  # numpy checks it: ValueError, TypeError
             self._observe(self.env.reset()[0])
         for action in actions:
             self._observe(self.env.step(action)[0])
@@ -166,12 +173,18 @@ class GymWorld(World):
             raise ValueError(f"{self.env.spec.id if self.env.spec else type(self.env).__name__} did not come back to "
                              "the observation it had: its episodes are not fixed by its generator and actions, so it "
                              "cannot be resumed exactly")
-        self._began, self._actions = state["began"], actions
-        self.episode, self.episode_return = int(state["episode"]), float(state["episode_return"])
-        self.returns = [float(r) for r in state["returns"]]
-        self.step_reward = float(state["step_reward"])
-        self.terminated, self.truncated = bool(state["terminated"]), bool(state["truncated"])
+        self._began, self._actions = began, actions
+        self.episode, self.episode_return = whole(state["episode"]), number(state["episode_return"])
+        self.returns = [number(r) for r in listed(state["returns"])]
+        self.step_reward = number(state["step_reward"])
+        self.terminated, self.truncated = truth(state["terminated"]), truth(state["truncated"])
         self.scope.update(reward=self.step_reward, terminated=self.terminated, truncated=self.truncated)
+
+
+def truth(value) -> bool:
+    if type(value) is not bool:
+        raise ValueError(f"expected true or false, found {value!r}"[:200])
+    return value
 
 
 def _plain(value):
