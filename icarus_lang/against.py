@@ -11,7 +11,7 @@ policy may lose to a fixed one on a seed and beat it on most others.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .agent import Agent
 from .check import CheckedProgram
@@ -26,12 +26,15 @@ PROGRESS_EVERY = 500  # cycles between two calls of ``progress``
 
 @dataclass(frozen=True)
 class Against:
-    """The trained run's reward per cycle over the window, and each fixed policy's on the same world and seed."""
+    """The trained run's reward per cycle over the window, and each fixed policy's on the same world and seed;
+    in a world whose episodes end, their mean return per episode too (None where none ended in the window)."""
 
     trained: float  #: the trained run's mean reward per cycle over the window
     fixed: dict[str, float]  #: fixed policy name -> its mean reward per cycle over the same window
     window: int  #: cycles the means are over (the last of the run)
     seed: int  #: the world's seed (and the random policy's)
+    trained_return: float | None = None  #: the trained run's mean return per episode begun and ended in the window
+    fixed_returns: dict[str, float | None] = field(default_factory=dict)  #: fixed policy name -> the same
 
     def losses(self) -> list[str]:
         """The fixed policies that earned more than the trained one."""
@@ -40,6 +43,25 @@ class Against:
     def ties(self) -> list[str]:
         """The fixed policies that earned exactly as much: a tie is not a win."""
         return [name for name, reward in self.fixed.items() if reward == self.trained]
+
+    @property
+    def episodic(self) -> bool:
+        """Whether episodes ended in the window, so that the returns per episode can be compared."""
+        return self.trained_return is not None or any(r is not None for r in self.fixed_returns.values())
+
+    def per_cycle(self) -> dict[str, str]:
+        """Each fixed policy: ``more``, ``less`` or ``tie``, the trained run's reward per cycle against it."""
+        return {name: _verdict(self.trained, r) for name, r in self.fixed.items()}
+
+    def per_episode(self) -> dict[str, str]:
+        """The same over the returns per episode (a policy or run that ended no episode in the window left out)."""
+        if self.trained_return is None:
+            return {}
+        return {name: _verdict(self.trained_return, r) for name, r in self.fixed_returns.items() if r is not None}
+
+
+def _verdict(mine: float, theirs: float) -> str:
+    return "tie" if mine == theirs else "more" if mine > theirs else "less"
 
 
 def policies_option(text: str, programs: list[CheckedProgram] | None, option: str = "--against") -> tuple[str, ...]:
@@ -60,15 +82,30 @@ def fixed_reward(program: CheckedProgram, world: World, policy: str, seed: int, 
                  window: int, progress: Callable[[int], None] | None = None) -> float:
     """Mean reward per cycle over the last ``window`` of ``cycles`` cycles of ``policy`` driving ``world``
     (built as the trained run's was, with ``seed``), by the trained run's ``reward`` table."""
+    return fixed_earnings(program, world, policy, seed, reward, cycles, window, progress)[0]
+
+
+def fixed_earnings(program: CheckedProgram, world: World, policy: str, seed: int, reward: RewardTable, cycles: int,
+                   window: int, progress: Callable[[int], None] | None = None) -> tuple[float, float | None]:
+    """:func:`fixed_reward`, and the mean return per episode begun and ended in the window, as
+    ``agent.Tally`` counts it (None if none was)."""
     if not 0 < window <= cycles:
         raise ValueError(f"window {window} must lie in 1..{cycles} cycles")
     agent = Agent(program, world, chooser=chooser(policy, seed))
     first, earned = cycles - window, 0.0
+    returns, episode = [], None  # None until an episode begins in the window
     with settled():
         for cycle in range(cycles):
-            features = agent.step().features
+            step = agent.step()
             if cycle >= first:
-                earned += reward.reward(features)
+                gained = reward.reward(step.features)
+                earned += gained
+                if episode is not None:
+                    episode += gained
+                if step.episode_over:
+                    if episode is not None:
+                        returns.append(episode)
+                    episode = 0.0
             if progress is not None and cycle % PROGRESS_EVERY == PROGRESS_EVERY - 1:
                 progress(cycle + 1)
-    return earned / window
+    return earned / window, sum(returns) / len(returns) if returns else None

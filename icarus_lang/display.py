@@ -370,9 +370,14 @@ def against_table(found, name: str) -> Table:
     table.add_column("policy")
     table.add_column(f"reward per cycle, last {found.window:,} cycles", justify="right")
     table.add_column("trained minus it", justify="right")
-    table.add_row("trained", f"{found.trained:+.4f}", "")
+    episodic = found.episodic  # where episodes end, a constant cost per step ties every policy per cycle
+    if episodic:
+        table.add_column("return per episode", justify="right")
+    returned = lambda r: "-" if r is None else f"{r:+.4g}"  # noqa: E731
+    table.add_row("trained", f"{found.trained:+.4f}", "", *([returned(found.trained_return)] if episodic else []))
     for policy, reward in found.fixed.items():
-        table.add_row(policy, f"{reward:+.4f}", f"{found.trained - reward:+.4f}")
+        table.add_row(policy, f"{reward:+.4f}", f"{found.trained - reward:+.4f}",
+                      *([returned(found.fixed_returns.get(policy))] if episodic else []))
     return table
 
 

@@ -11,7 +11,7 @@ import re
 import pytest
 from test_cli import DRIVE, ROOT, icarus
 
-from icarus_lang.against import Against, fixed_reward, policies_option
+from icarus_lang.against import Against, fixed_earnings, fixed_reward, policies_option
 from icarus_lang.errors import ConfigError
 from icarus_lang.experiments.policies import window_reward
 
@@ -184,3 +184,43 @@ def test_fixed_reward_is_the_windows_mean(tmp_path):
     assert fixed_reward(plan, world, "first", 0, reward, 10, 3) == pytest.approx(9.0)
     with pytest.raises(ValueError):
         fixed_reward(plan, Clock(), "first", 0, reward, 10, 11)
+
+
+def test_in_a_world_whose_episodes_end_the_fixed_policys_return_per_episode_is_the_tallys(tmp_path):
+    """Episodes of 4 cycles rewarded by the cycle's number within its episode (1, 2, 3, 4: a return of 10); over the
+    last 7 of 14 cycles, cycles 8-14, only the episode of cycles 9-12 begins and ends in the window."""
+    from icarus_lang.rewards import reward_table
+    from icarus_lang.world import World
+
+    class Laps(World):
+        def __init__(self):
+            super().__init__()
+            self.ticks = 0
+            self.add_action("tick", lambda: None)
+            self.add_feature("tick", lambda: float(self.ticks))
+
+        def advance(self):
+            self.ticks += 1
+
+        def episode_over(self):
+            return self.ticks == 4
+
+        def reset(self):
+            self.ticks = 0
+
+    plan = tmp_path / "laps.icarus"
+    plan.write_text("Run ()\n  :means [ tick() ]\n")
+    world = Laps()
+    reward = reward_table({"tick": 1.0}, world.reward_features)
+    per_cycle, per_episode = fixed_earnings(plan, world, "first", 0, reward, 14, 7)
+    # Cycles 8-14 earn 4, 1, 2, 3, 4, 1, 2.
+    assert per_cycle == pytest.approx(17 / 7) and per_episode == pytest.approx(10.0)
+    assert fixed_earnings(plan, Laps(), "first", 0, reward, 14, 3)[1] is None  # no episode begun and ended in it
+
+
+def test_where_the_returns_per_episode_read_otherwise_than_the_reward_per_cycle_both_are_kept():
+    """MountainCar's case: -1 every cycle whatever the policy, and -119 per episode against -200."""
+    found = Against(-1.0, {"first": -1.0, "random": -1.0}, 100, 0, -119.0, {"first": -200.0, "random": None})
+    assert found.per_cycle() == {"first": "tie", "random": "tie"} and found.episodic
+    assert found.per_episode() == {"first": "more"}  # random ended no episode in the window: nothing to compare
+    assert Against(-1.0, {"first": -1.0}, 100, 0).per_episode() == {} and not Against(-1.0, {}, 100, 0).episodic

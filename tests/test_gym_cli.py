@@ -167,3 +167,19 @@ def test_ctrl_c_on_an_env_resumes_to_the_run_never_stopped_and_an_edited_binding
     said = " ".join(other.stderr.split())
     assert "this run's settings differ from the checkpoint's (world:" in said, said
     assert "values train on in a new run of CartPole-v1" in said
+
+
+def test_train_against_fixed_policies_on_an_env_compares_the_returns_per_episode_too(tmp_path):
+    """MountainCar pays -1 a step whatever the policy: per cycle every policy ties, per episode they do not."""
+    out = tmp_path / "mc.json"
+    result = icarus("train", str(ROOT / "plans" / "mountaincar.icarus"), "--binding",
+                    str(ROOT / "bindings" / "mountaincar.toml"), "--iterations", "3000", "--window", "1000",
+                    "--against", "first", "--out", str(out), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    rows = {line.split("│")[1].strip(): line.split("│")[2:-1] for line in result.stdout.splitlines()
+            if line.startswith("│ trained") or line.startswith("│ first")}
+    trained, first = (float(rows[name][-1]) for name in ("trained", "first"))
+    assert trained == json.loads(out.read_text())["metrics"]["return"]  # the window's return per episode
+    assert first == -200  # heading straight for the goal never reaches it: every episode cut at 200 steps
+    assert "earns exactly as much as first (a tie, not a win)" in result.stdout
+    assert (trained > first) == ("per episode ended in the window it returns more than first" in result.stdout)

@@ -35,26 +35,28 @@ def checked(text: str | None, programs=None) -> tuple[str, ...]:
 
 
 def compare(policies: tuple[str, ...], *, plan, new_world: Callable[[], object], seed: int, reward, cycles: int,
-            window: int, trained: float, out) -> None:
+            window: int, trained: float, out, trained_return: float | None = None) -> None:
     """Drive each policy in ``new_world()`` (the trained run's world afresh) and print how the trained one compares.
 
-    ``cycles``: how many the trained run's world ran in this process; ``window``: the last of them compared.
+    ``cycles``: how many the trained run's world ran in this process; ``window``: the last of them compared;
+    ``trained_return``: the trained run's mean return per episode over the window, in a world whose episodes end.
     """
     if not policies:
         return
-    from icarus_lang.against import Against, fixed_reward
+    from icarus_lang.against import Against, fixed_earnings
 
-    fixed = {}
+    fixed, returns = {}, {}
     try:
         with progress(named=True) as shown:  # which policy is driving, at any width
             for policy in policies:
                 task = shown.add_task(f"driving {policy}", total=cycles, rate="")
-                fixed[policy] = fixed_reward(plan, new_world(), policy, seed, reward, cycles, window,
-                                             lambda done, task=task: shown.update(task, completed=done))
+                fixed[policy], returns[policy] = fixed_earnings(
+                    plan, new_world(), policy, seed, reward, cycles, window,
+                    lambda done, task=task: shown.update(task, completed=done))
     except KeyboardInterrupt:
         tell(f"[yellow]interrupted while driving the fixed policies: the model is saved in {escape(str(out))}[/]")
         sys.exit(130)
-    found = Against(trained, fixed, window, seed)
+    found = Against(trained, fixed, window, seed, trained_return, returns)
     console.print(display.against_table(found, reward.name))
     losses, ties = found.losses(), found.ties()
     wins = [name for name in fixed if name not in losses and name not in ties]
@@ -66,6 +68,12 @@ def compare(policies: tuple[str, ...], *, plan, new_world: Callable[[], object],
         [f"exactly as much as {_names(ties)} (a tie, not a win)"] if ties else [])
     if said:
         say(escape(f"on seed {seed} the trained policy earns " + "; ".join(said)))
+    per_cycle, per_episode = found.per_cycle(), found.per_episode()
+    if any(per_cycle[name] != verdict for name, verdict in per_episode.items()):  # said where it reads otherwise
+        by = {v: [name for name, w in per_episode.items() if w == v] for v in ("more", "less", "tie")}
+        read = [f"{phrase} {_names(by[v])}" for v, phrase in (("more", "more than"), ("less", "less than"),
+                                                              ("tie", "exactly as much as")) if by[v]]
+        say(escape(f"per episode ended in the window it returns {'; '.join(read)}"))
 
 
 def _names(names: list[str]) -> str:

@@ -369,5 +369,6 @@ def train_in(place: Place, file: Path, reward_file: str | None, iterations: int,
     if place.reported is not None:
         place.reported(world, tally)
     compare(policies, plan=file, new_world=lambda: place.build(seed), seed=seed, reward=reward,
-            cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out)
+            cycles=cycles, window=window, trained=tally.reward_sum / tally.cycles, out=out,
+            trained_return=tally.summary().get("return"))
     print_saved(out, model)
