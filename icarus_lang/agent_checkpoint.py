@@ -44,35 +44,35 @@ class Where:
     window_from: int  #: the run's own cycle after which the window it records begins
 
 
-def capture(agent, tally, current: dict, where: Where) -> dict:
+def capture(agent, tally, current: dict, where: Where, option: str = "--world") -> dict:
     """The checkpoint of ``agent`` (its world keeps its state) between two cycles, with ``tally``, the behaviour
-    recorded over the window; ``current``: the run's :func:`identity`."""
+    recorded over the window; ``current``: the run's :func:`identity`; ``option``: what the errors name."""
     try:
         state = agent.state()
     except Exception as error:  # the world's state() is the user's code
-        raise ConfigError("--world", "state", f"the world's state() failed: {user_failure(error)}") from None
+        raise ConfigError(option, "state", f"the world's state() failed: {user_failure(error)}") from None
     try:
         recorded = tally.state()
     except Exception as error:  # a world's own tally() is the user's code too
-        raise ConfigError("--world", "tally", f"the tally's state() failed: {user_failure(error)}") from None
+        raise ConfigError(option, "tally", f"the tally's state() failed: {user_failure(error)}") from None
     return {"format": FORMAT, "version": VERSION, "identity": current, "start": where.start, "cycles": where.cycles,
             "window": where.window, "window_from": where.window_from, "agent": state, "tally": recorded}
 
 
-def check_state(agent, tally) -> None:
+def check_state(agent, tally, option: str = "--world") -> None:
     """What ``icarus train`` asks before the first cycle: that the world's state() and the tally's work and come
     back from JSON as they were (a tuple comes back a list, a number key a string: restore() would be given
-    something else)."""
+    something else). ``option``: what the errors name, the option that gave the world."""
     for name, holder, key in (("world", agent.world, "state"), ("tally", tally, "tally")):
         try:
             state = holder.state()
             again = json.loads(json.dumps(state, allow_nan=False))
         except (TypeError, ValueError) as error:
-            raise ConfigError("--world", key, f"the {name}'s state() returned what JSON cannot hold: {error}") from None
+            raise ConfigError(option, key, f"the {name}'s state() returned what JSON cannot hold: {error}") from None
         except Exception as error:  # the user's code
-            raise ConfigError("--world", key, f"the {name}'s state() failed: {user_failure(error)}") from None
+            raise ConfigError(option, key, f"the {name}'s state() failed: {user_failure(error)}") from None
         if again != state or type(again) is not type(state):
-            raise ConfigError("--world", key, f"the {name}'s state() {LOSSY}")
+            raise ConfigError(option, key, f"the {name}'s state() {LOSSY}")
 
 
 # Said where a state() differs from what JSON gives back, which restore() would get (Python's == tells a list from a
@@ -81,18 +81,19 @@ LOSSY = ("returned values that JSON gives back otherwise (tuples come back as li
          "return lists, string keys and plain numbers")
 
 
-def save(agent, tally, current: dict, where: Where, model_path: str | Path) -> None:
+def save(agent, tally, current: dict, where: Where, model_path: str | Path, option: str = "--world") -> None:
     """Write the checkpoint beside the model at ``model_path``, atomically: a kill mid-write leaves the previous one.
-    A ConfigError, naming the world or its tally, if its state() fails or returns what JSON cannot hold."""
-    data = capture(agent, tally, current, where)
+    A ConfigError, naming the world (``option``) or its tally, if its state() fails or returns what JSON cannot
+    hold."""
+    data = capture(agent, tally, current, where, option)
     try:
         text = json.dumps(data, allow_nan=False, separators=(",", ":"))
     except (TypeError, ValueError) as error:
         name, key = _culprit(data)
-        raise ConfigError("--world", key, f"the {name}'s state() returned what JSON cannot hold: {error}") from None
+        raise ConfigError(option, key, f"the {name}'s state() returned what JSON cannot hold: {error}") from None
     if json.loads(text) != data:  # checked before the first cycle too, but a state() may change what it returns
         name, key = _culprit(data)
-        raise ConfigError("--world", key, f"the {name}'s state() {LOSSY}")
+        raise ConfigError(option, key, f"the {name}'s state() {LOSSY}")
     write_atomically(state_path(model_path), text)
 
 

@@ -183,3 +183,75 @@ def test_train_against_fixed_policies_on_an_env_compares_the_returns_per_episode
     assert first == -200  # heading straight for the goal never reaches it: every episode cut at 200 steps
     assert "earns exactly as much as first (a tie, not a win)" in result.stdout
     assert (trained > first) == ("per episode ended in the window it returns more than first" in result.stdout)
+
+
+# Two envs of CartPole's spaces, registered as module:id for gymnasium.make: one drawing from a random stream of
+# its own, which no world state can replay, and one whose observation holds an infinity, which JSON cannot hold.
+ENVS = '''
+import gymnasium, numpy as np
+
+class Base(gymnasium.Env):
+    observation_space, action_space = gymnasium.make("CartPole-v1").observation_space, gymnasium.spaces.Discrete(2)
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.steps = 0
+        return np.zeros(4, dtype=np.float32), {}
+
+class Gusty(Base):
+    def __init__(self):
+        self.gusts = np.random.default_rng()
+    def step(self, action):
+        self.steps += 1
+        return np.full(4, self.gusts.random(), dtype=np.float32), 1.0, False, self.steps == 50, {}
+
+class Infinite(Base):
+    def step(self, action):
+        self.steps += 1
+        return np.array([np.inf, 0, 0, 0], dtype=np.float32), np.inf if self.steps == 7 else 0.0, False, False, {}
+
+gymnasium.register("Gusty-v0", entry_point=Gusty)
+gymnasium.register("Infinite-v0", entry_point=Infinite)
+'''
+
+
+def envs_command(tmp_path, *args):
+    import os
+    import subprocess
+
+    from test_cli import icarus_command
+
+    (tmp_path / "myenvs.py").write_text(ENVS)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "COLUMNS": "200"}
+    return subprocess.run([icarus_command(), *args], cwd=tmp_path, capture_output=True, text=True, env=env,
+                          timeout=180)
+
+
+def test_an_env_that_cannot_be_resumed_exactly_or_kept_trains_its_values_on_with_a_warning(tmp_path):
+    train = ["train", PLAN, "--binding", BINDING, "--iterations", "600", "--window", "200", "--checkpoint", "100"]
+    # Stopped 25 steps into an episode: the gusts since its reset are what cannot be replayed.
+    first = envs_command(tmp_path, *train, "--env", "myenvs:Gusty-v0", "--iterations", "625", "--out", "gusty.json")
+    assert first.returncode == 0 and (tmp_path / "gusty.state.json").exists(), first.stderr
+    more = envs_command(tmp_path, *train, "--env", "myenvs:Gusty-v0", "--iterations", "700", "--resume", "gusty.json")
+    said = " ".join(more.stderr.split())
+    assert more.returncode == 0 and "Traceback" not in said, said
+    assert "Gusty-v0 did not come back to the observation it had" in said and "resuming exactly" not in said
+    assert "gusty.json's values train on in a new run of myenvs:Gusty-v0, not as one uninterrupted run" in said
+    # An infinite reward at cycle 7: the world's state has no JSON, so the run goes on without checkpoints.
+    infinite = envs_command(tmp_path, *train, "--env", "myenvs:Infinite-v0", "--checkpoint", "5", "--out", "inf.json")
+    said = " ".join(infinite.stderr.split())
+    assert infinite.returncode == 0 and "Traceback" not in said, said
+    assert "--env: state: the world's state() returned what JSON cannot hold" in said
+    assert "the run goes on without checkpoints" in said and not (tmp_path / "inf.state.json").exists()
+
+
+def test_a_binding_of_the_same_contents_elsewhere_resumes_the_same_run(tmp_path):
+    import shutil
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    shutil.copy(BINDING, elsewhere / "cartpole.toml")
+    train = ["train", PLAN, "--iterations", "600", "--window", "200"]
+    assert icarus(*train, "--binding", BINDING, "--out", str(tmp_path / "m.json"), cwd=tmp_path).returncode == 0
+    more = icarus(*train, "--binding", str(elsewhere / "cartpole.toml"), "--iterations", "700", "--resume",
+                  str(tmp_path / "m.json"), cwd=tmp_path)
+    assert more.returncode == 0 and "resuming exactly" in " ".join(more.stderr.split()), more.stderr

@@ -249,3 +249,20 @@ def test_a_damaged_world_state_is_refused_as_malformed_and_nothing_else(key, val
         GymWorld("CartPole-v1", CARTPOLE, seed=2).restore(state)
     except MALFORMED:
         pass
+
+
+def test_an_observation_json_cannot_hold_is_kept_by_its_digest_and_a_replay_past_an_episodes_end_is_refused():
+    class Far(Gusty):
+        def step(self, action):
+            return np.full(4, np.inf, dtype=np.float32), 1.0, False, False, {}
+
+    world = GymWorld(Far(), CARTPOLE, seed=1)
+    for _ in range(5):
+        world.execute(icarus_lang.Action("push-right", (), None, None))
+        world.advance()
+    state = json.loads(json.dumps(world.state(), allow_nan=False))  # an infinite observation, kept as its digest
+    GymWorld(Far(), CARTPOLE, seed=1).restore(state)
+    # CartPole's episodes end within 10 steps of always pushing right: a state's actions never cross an end.
+    crossing = {**json.loads(json.dumps(GymWorld("CartPole-v1", CARTPOLE, seed=1).state())), "actions": [1] * 10_000}
+    with pytest.raises(ValueError, match=r"the episode ended at action \d+ of 10,000"):
+        GymWorld("CartPole-v1", CARTPOLE, seed=1).restore(crossing)

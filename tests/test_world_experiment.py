@@ -119,7 +119,7 @@ def test_an_experiment_on_a_gymnasium_env_trains_by_the_bindings_reward(tmp_path
     missing = [d for d, _ in set(found) - set(ended)]
     assert summary["no_episode"] == {d: missing.count(d) for d in set(missing)}
     if missing:
-        assert "left out, ending no episode in the window" in result.stdout
+        assert "left out, with no episode begun and ended in the window" in result.stdout
 
 
 @pytest.mark.parametrize("args, code, message", [

@@ -119,10 +119,22 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     def reported(world, tally):  # the tally counts the episodes ended in the window, the world's returns every one
         print_env_returns(world.returns[len(world.returns) - tally.episodes:], env_id, f"{tally.cycles:,} cycles")
 
-    # A checkpoint continues only a run of the same env through the same binding: its names and features.
-    key = f"{env_id} through {Path(binding_file).resolve()} (sha256 {file_sha256(binding_file)[:12]})"
+    def cannot_resume(seed, saved) -> str | None:  # asked before "resuming exactly" is said, on a world of its own
+        from icarus_lang.envs.gym_world import NotReproducible
+
+        try:
+            gym_world(env_id, binding_file, seed)[0].restore(saved["agent"]["world"])
+        except NotReproducible as error:
+            return str(error)
+        except Exception:  # a damaged checkpoint: the restore proper says so, naming it
+            return None
+        return None
+
+    # A checkpoint continues only a run of the same env through a binding of the same contents (its names and
+    # features), wherever the file lies.
+    key = f"{env_id} through a binding of sha256 {file_sha256(binding_file)[:12]}"
     place = Place(env_id, key, (None, env_id), lambda seed: gym_world(env_id, binding_file, seed)[0],
                   {"env": env_id, "binding": binding_file}, reward, reward_file or binding_file, label=f"on {env_id}",
-                  reported=reported)
+                  reported=reported, option="--env", checkpoints_optional=True, cannot_resume=cannot_resume)
     train_in(place, file, reward_file, iterations, seed, window, out_file, resume_file, config, checkpoint, min_met,
              against)

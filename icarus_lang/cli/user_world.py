@@ -246,6 +246,11 @@ class Place:
     named_by: str  #: the file a model is named after without --out: the reward table (or an env's binding)
     label: str | None = None  #: the progress bar's (None: the reward table's name)
     reported: Callable | None = None  #: what to print after the behaviour, given the world and the window's tally
+    option: str = "--world"  #: the option that gave the world, which errors of its state() name
+    #: a world whose state() cannot be kept trains without checkpoints, with a warning (else: an error)
+    checkpoints_optional: bool = False
+    #: why a checkpoint of the run cannot go on exactly in the world of a seed (None: it can), asked before resuming
+    cannot_resume: Callable | None = None
 
 
 def train(file: Path, world_spec: str, reward_file: str, iterations: int, seed: int | None, window: int,
@@ -291,6 +296,9 @@ def train_in(place: Place, file: Path, reward_file: str | None, iterations: int,
                                          place.key) if keeps else None
     saved, why_not = agent_checkpoint.load(resume_file, identity, resumed.cycles) if keeps and resume_file \
         else (None, None)
+    if saved is not None and place.cannot_resume is not None:
+        why_not = place.cannot_resume(seed, saved)
+        saved = None if why_not else saved
     if resume_file and saved is None:
         why = f"{why_not}: " if why_not else ""
         keeps_none = "" if keeps else f" ({place.name if not world_keeps else 'its tally'} keeps no state: " \
@@ -339,7 +347,8 @@ def train_in(place: Place, file: Path, reward_file: str | None, iterations: int,
             state_path(out).unlink(missing_ok=True)
         else:  # the checkpoint first: if killed between the two, it is the newer, and resuming uses it
             try:
-                agent_checkpoint.save(agent, tally, identity, dataclasses.replace(where, cycles=agent.cycle), out)
+                agent_checkpoint.save(agent, tally, identity, dataclasses.replace(where, cycles=agent.cycle), out,
+                                      place.option)
             except ConfigError as error:  # the world's state() failed late: go on without checkpoints
                 checkpointed[0] = False
                 state_path(out).unlink(missing_ok=True)  # an older one would not match the model
@@ -351,7 +360,13 @@ def train_in(place: Place, file: Path, reward_file: str | None, iterations: int,
         return model, report, title()
 
     if keeps:  # a world whose state cannot be saved is said before the first cycle, not at the first checkpoint
-        agent_checkpoint.check_state(agent, tally)
+        try:
+            agent_checkpoint.check_state(agent, tally, place.option)
+        except ConfigError as error:
+            if not place.checkpoints_optional:
+                raise
+            keeps = checkpointed[0] = False
+            warn(f"{error}: the run is not checkpointed, and --resume will train its values on in a new run")
 
     def step() -> float | None:
         done = agent.step()

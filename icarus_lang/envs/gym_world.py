@@ -19,6 +19,7 @@ and refuses if the env does not come back to the observation it had.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import gymnasium
@@ -147,7 +148,7 @@ class GymWorld(World):
         first episode no state can replay."""
         if self.seed is None:
             raise ValueError("a GymWorld built without a seed keeps no state: its first episode cannot be replayed")
-        return {"seed": self.seed, "began": self._began, "actions": list(self._actions), "obs": self.scope["obs"],
+        return {"seed": self.seed, "began": self._began, "actions": list(self._actions), "obs": _digest(self.scope["obs"]),
                 "episode": self.episode, "episode_return": self.episode_return, "returns": list(self.returns),
                 "step_reward": self.step_reward, "terminated": self.terminated, "truncated": self.truncated}
 
@@ -167,18 +168,31 @@ class GymWorld(World):
                 raise ValueError(f"began: expected a generator's state, found {type(began).__name__}")
             self.env.unwrapped.np_random.bit_generator.state = began  # numpy checks it: ValueError, TypeError
             self._observe(self.env.reset()[0])
-        for action in actions:
-            self._observe(self.env.step(action)[0])
-        if self.scope["obs"] != state["obs"]:
-            raise ValueError(f"{self.env.spec.id if self.env.spec else type(self.env).__name__} did not come back to "
-                             "the observation it had: its episodes are not fixed by its generator and actions, so it "
-                             "cannot be resumed exactly")
+        for number_of, action in enumerate(actions, 1):
+            obs, _, terminated, truncated, _ = self.env.step(action)
+            if terminated or truncated:  # the world resets in the step an episode ends: the actions are of one under way
+                raise ValueError(f"actions: the episode ended at action {number_of:,} of {len(actions):,}, but a "
+                                 "world's state holds the actions of the episode under way")
+            self._observe(obs)
+        if _digest(self.scope["obs"]) != state["obs"]:
+            raise NotReproducible(f"{self.env.spec.id if self.env.spec else type(self.env).__name__} did not come back "
+                                  "to the observation it had: its episodes are not fixed by its generator and actions, "
+                                  "so it cannot be resumed exactly")
         self._began, self._actions = began, actions
         self.episode, self.episode_return = whole(state["episode"]), number(state["episode_return"])
         self.returns = [number(r) for r in listed(state["returns"])]
         self.step_reward = number(state["step_reward"])
         self.terminated, self.truncated = truth(state["terminated"]), truth(state["truncated"])
         self.scope.update(reward=self.step_reward, terminated=self.terminated, truncated=self.truncated)
+
+
+class NotReproducible(ValueError):
+    """A world's state that its env does not come back to: a checkpoint of a run that cannot go on exactly."""
+
+
+def _digest(obs) -> str:
+    # repr keeps every float exactly, inf and nan too, which JSON could not; a digest keeps a large observation small.
+    return hashlib.sha256(repr(obs).encode()).hexdigest()[:32]
 
 
 def truth(value) -> bool:

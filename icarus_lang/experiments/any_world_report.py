@@ -30,7 +30,7 @@ class WorldReport:
     quality: list[dict] = field(default_factory=list)  #: policies.quality's rows, one per table
     #: the same over each run's mean return per episode, where episodes ended in the window
     episode_quality: list[dict] = field(default_factory=list)
-    #: table or fixed policy -> its runs that ended no episode in the window (left out of episode_quality)
+    #: table or fixed policy -> its runs with no episode begun and ended in the window (left out of episode_quality)
     no_episode: dict[str, int] = field(default_factory=dict)
     identification: dict | None = None  #: reliability.nearest_centroid over the trained runs (2+ tables)
 

@@ -66,7 +66,7 @@ def episode_quality_table(report: WorldReport) -> Table:
                                "per episode ended in the window, trained against fixed policies on the same seeds",
                                {"reward table": "driver"})
     if report.no_episode:  # a run that balanced through the whole window has no return to compare
-        table.caption = "left out, ending no episode in the window: " + ", ".join(
+        table.caption = "left out, with no episode begun and ended in the window: " + ", ".join(
             f"{n} run{'s' * (n > 1)} of {name}" for name, n in report.no_episode.items())
         table.caption_justify = "default"
     return table
@@ -96,5 +96,8 @@ def world_tables(report: WorldReport, window: int) -> list[Table | Group]:
         tables.append(quality_table(report))
     if report.episode_quality:
         tables.append(episode_quality_table(report))
+    elif report.no_episode and set(report.no_episode) >= set(report.drivers):  # episodes ended, none of a trained run
+        tables.append(Text("policy quality per episode: not measured, as no trained run began and ended an episode "
+                           "in the window", style="table.title"))
     found = identification_table(report)
     return tables + ([found] if found is not None else [])
