@@ -1,4 +1,5 @@
-"""``icarus run`` and ``icarus train`` in a user's world (``--world module:factory``) instead of the freeway.
+"""``icarus run`` and ``icarus train`` in a user's world (``--world module:factory``) instead of the freeway;
+its training (:func:`train_in`) is a Gymnasium env's too (``gym.py``).
 
 The agent loop is the library's (``icarus_lang/agent.py``); models, progress, the
 coefficients table and the training diagnostics are the freeway's. What
