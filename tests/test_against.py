@@ -14,6 +14,8 @@ from test_cli import DRIVE, ROOT, icarus
 from icarus_lang.against import Against, fixed_earnings, fixed_reward, policies_option
 from icarus_lang.errors import ConfigError
 from icarus_lang.experiments.policies import window_reward
+from icarus_lang.rewards import reward_table
+from icarus_lang.world import World
 
 AIRPORT = str(ROOT / "rewards" / "airport.toml")
 ROOM = ROOT / "examples" / "room"
@@ -162,25 +164,39 @@ def test_a_tie_is_not_a_win_nor_a_loss():
     assert found.losses() == ["prefer-1"] and found.ties() == ["first"]
 
 
-def test_fixed_reward_is_the_windows_mean(tmp_path):
-    """A world whose reward is the cycle's number: the mean over the last 3 of 10 cycles is (8 + 9 + 10) / 3."""
-    from icarus_lang.rewards import reward_table
-    from icarus_lang.world import World
+class Clock(World):
+    """A world whose reward feature is the number of cycles it has run."""
 
-    class Clock(World):
-        def __init__(self):
-            super().__init__()
-            self.ticks = 0
-            self.add_action("tick", lambda: None)
-            self.add_feature("tick", lambda: float(self.ticks))
+    def __init__(self):
+        super().__init__()
+        self.ticks = 0
+        self.add_action("tick", lambda: None)
+        self.add_feature("tick", lambda: float(self.ticks))
 
-        def advance(self):
-            self.ticks += 1
+    def advance(self):
+        self.ticks += 1
 
+
+class Laps(Clock):
+    """The clock in episodes of 4 cycles: the feature counts the cycles of the episode."""
+
+    def episode_over(self):
+        return self.ticks == 4
+
+    def reset(self):
+        self.ticks = 0
+
+
+def ticking(tmp_path, world):
     plan = tmp_path / "clock.icarus"
     plan.write_text("Run ()\n  :means [ tick() ]\n")
+    return plan, reward_table({"tick": 1.0}, world.reward_features)
+
+
+def test_fixed_reward_is_the_windows_mean(tmp_path):
+    """A world whose reward is the cycle's number: the mean over the last 3 of 10 cycles is (8 + 9 + 10) / 3."""
     world = Clock()
-    reward = reward_table({"tick": 1.0}, world.reward_features)
+    plan, reward = ticking(tmp_path, world)
     assert fixed_reward(plan, world, "first", 0, reward, 10, 3) == pytest.approx(9.0)
     with pytest.raises(ValueError):
         fixed_reward(plan, Clock(), "first", 0, reward, 10, 11)
@@ -189,29 +205,8 @@ def test_fixed_reward_is_the_windows_mean(tmp_path):
 def test_in_a_world_whose_episodes_end_the_fixed_policys_return_per_episode_is_the_tallys(tmp_path):
     """Episodes of 4 cycles rewarded by the cycle's number within its episode (1, 2, 3, 4: a return of 10); over the
     last 7 of 14 cycles, cycles 8-14, only the episode of cycles 9-12 begins and ends in the window."""
-    from icarus_lang.rewards import reward_table
-    from icarus_lang.world import World
-
-    class Laps(World):
-        def __init__(self):
-            super().__init__()
-            self.ticks = 0
-            self.add_action("tick", lambda: None)
-            self.add_feature("tick", lambda: float(self.ticks))
-
-        def advance(self):
-            self.ticks += 1
-
-        def episode_over(self):
-            return self.ticks == 4
-
-        def reset(self):
-            self.ticks = 0
-
-    plan = tmp_path / "laps.icarus"
-    plan.write_text("Run ()\n  :means [ tick() ]\n")
     world = Laps()
-    reward = reward_table({"tick": 1.0}, world.reward_features)
+    plan, reward = ticking(tmp_path, world)
     per_cycle, per_episode = fixed_earnings(plan, world, "first", 0, reward, 14, 7)
     # Cycles 8-14 earn 4, 1, 2, 3, 4, 1, 2.
     assert per_cycle == pytest.approx(17 / 7) and per_episode == pytest.approx(10.0)

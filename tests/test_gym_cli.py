@@ -121,14 +121,9 @@ def test_a_freeway_option_with_an_env_says_what_sets_the_env_up(tmp_path):
 
 
 def test_ctrl_c_on_an_env_resumes_to_the_run_never_stopped_and_an_edited_binding_starts_a_new_run(tmp_path):
-    import os
     import shutil
-    import signal
-    import subprocess
-    import time
 
-    from test_cli import icarus_command
-    from test_world_resume import behaviour
+    from test_world_resume import behaviour, interrupted
 
     from icarus_lang.checkpoint import state_path
     from icarus_lang.models import load_diagnostics
@@ -140,15 +135,7 @@ def test_ctrl_c_on_an_env_resumes_to_the_run_never_stopped_and_an_edited_binding
     whole = icarus(*command, "--out", str(tmp_path / "whole.json"), cwd=tmp_path)
     assert whole.returncode == 0, whole.stderr
     out = tmp_path / "stopped.json"
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    process = subprocess.Popen([icarus_command(), *command, "--out", str(out)], cwd=tmp_path, env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not state_path(out).exists() and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)  # until the training loop is under way
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
-    assert process.returncode == 130 and "Traceback" not in err and "to continue the run" in err, err
+    assert "to continue the run" in interrupted(command, out, tmp_path)
     reached = json.loads(out.read_text())["cycles"]
     assert 0 < reached < 30000
     resumed = icarus(*command, "--resume", str(out), cwd=tmp_path)

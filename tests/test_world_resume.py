@@ -43,13 +43,11 @@ def stopped_and_resumed(agent, cycles: int, at: int):
     return whole, half, rest
 
 
-def test_ctrl_c_in_a_world_that_keeps_state_resumes_to_the_run_never_stopped(tmp_path):
-    command = [*TRAIN, "--iterations", "80000", "--window", "30000", "--checkpoint", "5000"]
-    whole = icarus(*command, "--out", str(tmp_path / "whole.json"), cwd=tmp_path)
-    assert whole.returncode == 0, whole.stderr
-    out = tmp_path / "stopped.json"
+def interrupted(command: list[str], out, cwd) -> str:
+    """Run ``icarus`` with ``command --out out``, Ctrl-C it once its first checkpoint is written, and return its
+    stderr, checking it stopped as Ctrl-C stops it: exit 130 and no traceback."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    process = subprocess.Popen([icarus_command(), *command, "--out", str(out)], cwd=tmp_path, env=env,
+    process = subprocess.Popen([icarus_command(), *command, "--out", str(out)], cwd=cwd, env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not state_path(out).exists() and process.poll() is None and time.monotonic() < deadline:
@@ -57,6 +55,15 @@ def test_ctrl_c_in_a_world_that_keeps_state_resumes_to_the_run_never_stopped(tmp
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130 and "Traceback" not in err, err
+    return err
+
+
+def test_ctrl_c_in_a_world_that_keeps_state_resumes_to_the_run_never_stopped(tmp_path):
+    command = [*TRAIN, "--iterations", "80000", "--window", "30000", "--checkpoint", "5000"]
+    whole = icarus(*command, "--out", str(tmp_path / "whole.json"), cwd=tmp_path)
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "stopped.json"
+    err = interrupted(command, out, tmp_path)
     assert "rerun with --resume" in err and "to continue the run" in err
     reached = json.loads(out.read_text())["cycles"]
     assert json.loads(state_path(out).read_text())["cycles"] == reached and 0 < reached < 80000
