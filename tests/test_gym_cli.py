@@ -173,7 +173,8 @@ def test_train_against_fixed_policies_on_an_env_compares_the_returns_per_episode
 
 
 # Two envs of CartPole's spaces, registered as module:id for gymnasium.make: one drawing from a random stream of
-# its own, which no world state can replay, and one whose observation holds an infinity, which JSON cannot hold.
+# its own, which no world state can replay, and one whose observation holds an infinity, which JSON cannot hold,
+# and whose reward is infinite at its seventh step.
 ENVS = '''
 import gymnasium, numpy as np
 
@@ -213,7 +214,7 @@ def envs_command(tmp_path, *args):
                           timeout=180)
 
 
-def test_an_env_that_cannot_be_resumed_exactly_or_kept_trains_its_values_on_with_a_warning(tmp_path):
+def test_an_env_that_cannot_be_resumed_exactly_trains_its_values_on_and_an_infinite_reward_is_said(tmp_path):
     train = ["train", PLAN, "--binding", BINDING, "--iterations", "600", "--window", "200", "--checkpoint", "100"]
     # Stopped 25 steps into an episode: the gusts since its reset are what cannot be replayed.
     first = envs_command(tmp_path, *train, "--env", "myenvs:Gusty-v0", "--iterations", "625", "--out", "gusty.json")
@@ -223,12 +224,16 @@ def test_an_env_that_cannot_be_resumed_exactly_or_kept_trains_its_values_on_with
     assert more.returncode == 0 and "Traceback" not in said, said
     assert "Gusty-v0 did not come back to the observation it had" in said and "resuming exactly" not in said
     assert "gusty.json's values train on in a new run of myenvs:Gusty-v0, not as one uninterrupted run" in said
-    # An infinite reward at cycle 7: the world's state has no JSON, so the run goes on without checkpoints.
-    infinite = envs_command(tmp_path, *train, "--env", "myenvs:Infinite-v0", "--checkpoint", "5", "--out", "inf.json")
+    # An infinite observation is kept by its digest: checkpoints as any env's. An infinite reward (at step 7) is the
+    # env's mistake, said with its cycle, and the model of the last checkpoint is kept.
+    inf = [*train, "--env", "myenvs:Infinite-v0", "--checkpoint", "5", "--out", "inf.json"]
+    before = envs_command(tmp_path, *inf, "--iterations", "6", "--window", "6")
+    assert before.returncode == 0 and (tmp_path / "inf.state.json").exists(), before.stderr
+    infinite = envs_command(tmp_path, *inf)
     said = " ".join(infinite.stderr.split())
-    assert infinite.returncode == 0 and "Traceback" not in said, said
-    assert "--env: state: the world's state() returned what JSON cannot hold" in said
-    assert "the run goes on without checkpoints" in said and not (tmp_path / "inf.state.json").exists()
+    assert infinite.returncode == 1 and "Traceback" not in said, said
+    assert "in cycle 7: ValueError: the env's reward for the step was inf: an env's rewards must be finite" in said
+    assert "the model saved at cycle 5 is kept in inf.json" in said
 
 
 def test_a_binding_of_the_same_contents_elsewhere_resumes_the_same_run(tmp_path):
@@ -242,3 +247,13 @@ def test_a_binding_of_the_same_contents_elsewhere_resumes_the_same_run(tmp_path)
     more = icarus(*train, "--binding", str(elsewhere / "cartpole.toml"), "--iterations", "700", "--resume",
                   str(tmp_path / "m.json"), cwd=tmp_path)
     assert more.returncode == 0 and "resuming exactly" in " ".join(more.stderr.split()), more.stderr
+    # A damaged world state is the checkpoint's error, said before anything claims an exact resume.
+    state = tmp_path / "m.state.json"
+    data = json.loads(state.read_text())
+    data["agent"]["world"]["obs"] = [0.0, 0.0, 0.0, 0.0]
+    state.write_text(json.dumps(data))
+    damaged = icarus(*train, "--binding", BINDING, "--iterations", "800", "--resume", str(tmp_path / "m.json"),
+                     cwd=tmp_path)
+    said = " ".join(damaged.stderr.split())
+    assert damaged.returncode == 1 and "resuming exactly" not in said and "Traceback" not in said, said
+    assert f"{state}: agent.world: malformed training checkpoint: obs: expected the observation's digest" in said

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import icarus_lang
 from icarus_lang.agent import Agent
 from icarus_lang.envs import GymAgent, GymWorld
+from icarus_lang.envs.gym_world import NotReproducible
 from icarus_lang.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -223,6 +224,14 @@ def test_an_env_whose_episodes_its_generator_does_not_fix_is_refused_on_restore_
     again = GymAgent(icarus_lang.loads(ALWAYS_RIGHT, fresh.vocabulary), fresh, reward=world.default_reward, seed=1)
     with pytest.raises(ValueError, match="did not come back to the observation it had: .* cannot be resumed exactly"):
         again.restore(state)
+    with pytest.raises(ValueError, match="reward for the step was nan: an env's rewards must be finite"):
+        class Poisoned(Gusty):
+            def step(self, action):
+                return np.zeros(4, dtype=np.float32), float("nan"), False, False, {}
+
+        poisoned = GymWorld(Poisoned(), CARTPOLE, seed=1)
+        poisoned.execute(icarus_lang.Action("push-right", (), None, None))
+        poisoned.advance()
     with pytest.raises(ValueError, match="built without a seed keeps no state"):
         GymWorld("CartPole-v1", CARTPOLE).state()
     with pytest.raises(ValueError, match="a state of the env seeded 1, not 2"):
@@ -264,5 +273,5 @@ def test_an_observation_json_cannot_hold_is_kept_by_its_digest_and_a_replay_past
     GymWorld(Far(), CARTPOLE, seed=1).restore(state)
     # CartPole's episodes end within 10 steps of always pushing right: a state's actions never cross an end.
     crossing = {**json.loads(json.dumps(GymWorld("CartPole-v1", CARTPOLE, seed=1).state())), "actions": [1] * 10_000}
-    with pytest.raises(ValueError, match=r"the episode ended at action \d+ of 10,000"):
+    with pytest.raises(NotReproducible, match=r"episode ended at action \d+ of the 10,000 replayed, which the run"):
         GymWorld("CartPole-v1", CARTPOLE, seed=1).restore(crossing)

@@ -119,15 +119,16 @@ def train_gym(file: Path, env_id: str | None, binding_file: str | None, reward_f
     def reported(world, tally):  # the tally counts the episodes ended in the window, the world's returns every one
         print_env_returns(world.returns[len(world.returns) - tally.episodes:], env_id, f"{tally.cycles:,} cycles")
 
-    def cannot_resume(seed, saved) -> str | None:  # asked before "resuming exactly" is said, on a world of its own
+    def cannot_resume(seed, saved) -> str | None:  # asked before the run is built, on a world of its own
         from icarus_lang.envs.gym_world import NotReproducible
+        from icarus_lang.learning.saved_state import MALFORMED
 
         try:
             gym_world(env_id, binding_file, seed)[0].restore(saved["agent"]["world"])
         except NotReproducible as error:
             return str(error)
-        except Exception:  # a damaged checkpoint: the restore proper says so, naming it
-            return None
+        except MALFORMED as error:
+            raise ConfigError(saved["file"], "agent.world", f"malformed training checkpoint: {error}") from None
         return None
 
     # A checkpoint continues only a run of the same env through a binding of the same contents (its names and

@@ -314,8 +314,6 @@ def train_in(place: Place, file: Path, reward_file: str | None, iterations: int,
         if saved["start"] + saved["cycles"] >= iterations:
             abort(f"--iterations {iterations:,}: {saved['file']} has trained {saved['start'] + saved['cycles']:,} "
                   "cycles already; --iterations is the number of cycles to train to, theirs included")
-        tell(f"[dim]resuming exactly from {escape(str(saved['file']))} at cycle "
-             f"{saved['start'] + saved['cycles']:,}: the run goes on as one uninterrupted run would[/]")
         start, functions = saved["start"], None
         window, recorded = _resumed_window(saved, iterations - start, asked)
     agent = Agent(file, world, reward=reward, learner=learner, seed=seed, functions=functions, cycle=start)
@@ -323,6 +321,8 @@ def train_in(place: Place, file: Path, reward_file: str | None, iterations: int,
     warn_exploration(learner, iterations - start, window, start)  # of the window this run reports
     if saved is not None:
         agent_checkpoint.restore(agent, tally, saved, diagnostics=False)
+        tell(f"[dim]resuming exactly from {escape(str(saved['file']))} at cycle "  # said once it is so
+             f"{saved['start'] + saved['cycles']:,}: the run goes on as one uninterrupted run would[/]")
         if not recorded:
             tally = new_tally(world)  # its window starts after the checkpoint: nothing recorded yet is in it
     trained = start + agent.cycle

@@ -20,6 +20,8 @@ and refuses if the env does not come back to the observation it had.
 from __future__ import annotations
 
 import hashlib
+import math
+import re
 from pathlib import Path
 
 import gymnasium
@@ -93,6 +95,8 @@ class GymWorld(World):
         self._actions.append(self.pending)
         self._observe(obs)
         reward = float(reward)
+        if not math.isfinite(reward):  # it would make every sum and mean of the run infinite or NaN
+            raise ValueError(f"the env's reward for the step was {reward}: an env's rewards must be finite numbers")
         self.terminated, self.truncated = bool(terminated), bool(truncated)
         scope = self.scope
         scope["reward"], scope["terminated"], scope["truncated"] = reward, self.terminated, self.truncated
@@ -156,34 +160,49 @@ class GymWorld(World):
         """Put this freshly built world (of the same env, binding and seed) into ``state``: the episode's reset
         from the generator state it began with, then its actions again. ValueError if the env then observes
         otherwise than it did (an env whose future its generator does not fix)."""
+        if not isinstance(state, dict):
+            raise ValueError(f"expected a table, found {type(state).__name__}")
+        missing = [key for key in STATE_KEYS if key not in state]
+        if missing:
+            raise ValueError(f"missing {', '.join(missing)}")
         if state["seed"] != self.seed:
-            raise ValueError(f"a state of the env seeded {state['seed']!r}, not {self.seed!r}")
+            raise ValueError(f"a state of the env seeded {state['seed']!r}, not {self.seed!r}"[:200])
         known = set(self.binding.actions.values())
         actions = listed(state["actions"])
         if not all(type(a) is int and a in known for a in actions):
             raise ValueError(f"actions: expected the binding's env actions {sorted(known)}")
+        if not (isinstance(state["obs"], str) and re.fullmatch("[0-9a-f]{32}", state["obs"])):
+            raise ValueError("obs: expected the observation's digest, 32 hexadecimal digits")
         began = state["began"]
         if began is not None:
             if not isinstance(began, dict):
                 raise ValueError(f"began: expected a generator's state, found {type(began).__name__}")
-            self.env.unwrapped.np_random.bit_generator.state = began  # numpy checks it: ValueError, TypeError
+            try:
+                self.env.unwrapped.np_random.bit_generator.state = began
+            except (TypeError, ValueError, KeyError, OverflowError) as error:
+                raise ValueError(f"began: not a state numpy's generator takes ({error})"[:300]) from None
             self._observe(self.env.reset()[0])
+        name = self.env.spec.id if self.env.spec else type(self.env).__name__
         for number_of, action in enumerate(actions, 1):
             obs, _, terminated, truncated, _ = self.env.step(action)
-            if terminated or truncated:  # the world resets in the step an episode ends: the actions are of one under way
-                raise ValueError(f"actions: the episode ended at action {number_of:,} of {len(actions):,}, but a "
-                                 "world's state holds the actions of the episode under way")
+            if terminated or truncated:  # the world resets in the step an episode ends: its run's never ended here
+                raise NotReproducible(f"{name}'s episode ended at action {number_of:,} of the {len(actions):,} "
+                                      "replayed, which the run's had not: its episodes are not fixed by its generator "
+                                      "and actions, so it cannot be resumed exactly")
             self._observe(obs)
         if _digest(self.scope["obs"]) != state["obs"]:
-            raise NotReproducible(f"{self.env.spec.id if self.env.spec else type(self.env).__name__} did not come back "
-                                  "to the observation it had: its episodes are not fixed by its generator and actions, "
-                                  "so it cannot be resumed exactly")
+            raise NotReproducible(f"{name} did not come back to the observation it had: its episodes are not fixed by "
+                                  "its generator and actions, so it cannot be resumed exactly")
         self._began, self._actions = began, actions
         self.episode, self.episode_return = whole(state["episode"]), number(state["episode_return"])
         self.returns = [number(r) for r in listed(state["returns"])]
         self.step_reward = number(state["step_reward"])
         self.terminated, self.truncated = truth(state["terminated"]), truth(state["truncated"])
         self.scope.update(reward=self.step_reward, terminated=self.terminated, truncated=self.truncated)
+
+
+STATE_KEYS = ("seed", "began", "actions", "obs", "episode", "episode_return", "returns", "step_reward", "terminated",
+              "truncated")
 
 
 class NotReproducible(ValueError):
