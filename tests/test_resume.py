@@ -435,3 +435,17 @@ def test_a_model_resumed_in_a_new_run_warns_about_exploration_in_its_own_window(
                   str(tmp_path / "n.json"), cwd=tmp_path)
     assert more.returncode == 0 and "new run" in more.stderr, more.stderr
     assert "use at least 11,800 cycles for this window" in " ".join(more.stderr.split()), more.stderr
+
+
+def test_a_damaged_checkpoint_is_an_error_and_no_exact_resume_is_claimed(tmp_path):
+    out = tmp_path / "m.json"
+    command = ["train", str(DRIVE), "--reward", str(REWARD), "--seed", "2", "--iterations", "600", "--window", "100"]
+    assert icarus(*command, "--out", str(out), cwd=tmp_path).returncode == 0
+    state_file = checkpoint.state_path(out)
+    data = json.loads(state_file.read_text())
+    data["learner"]["random"] = "none"  # the checkpoint's identity still matches: it is this run's, damaged
+    state_file.write_text(json.dumps(data))
+    result = icarus(*command, "--iterations", "700", "--resume", str(out), cwd=tmp_path)
+    said = " ".join(result.stderr.split())
+    assert result.returncode == 1 and "Traceback" not in said and "malformed" in said, said
+    assert "resuming exactly" not in said

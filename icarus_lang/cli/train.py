@@ -123,14 +123,14 @@ def train(file: Path, reward_file: str | None, iterations: int, density: str | N
         abort(f"--iterations {iterations:,}: {resume_file} has trained {start:,} cycles already; "
               "--iterations is the number of cycles to train to, theirs included")
     if state is not None:
-        tell(f"[dim]resuming exactly from {escape(str(checkpoints.state_path(resume_file)))} at cycle "
-             f"{start:,}: the run goes on as one uninterrupted run would[/]")
-    if state is not None:
         given = click.get_current_context().get_parameter_source("window") is not click.core.ParameterSource.DEFAULT
         window = checkpoints.resumed_window(state, iterations, window if given else None)
     begun = 0 if state is not None else start  # where this run's cycles, and its window, count from
     training = Training(file, reward=reward, freeway=freeway, learner=learner, seed=seed, cycles=iterations,
                         window=window, resume=base, state=state)
+    if state is not None:  # said once the checkpoint is restored: a damaged one is an error, not an exact resume
+        tell(f"[dim]resuming exactly from {escape(str(checkpoints.state_path(resume_file)))} at cycle "
+             f"{start:,}: the run goes on as one uninterrupted run would[/]")
     policies = checked(against, [training.drive.interpreter.program])
     warn_exploration(learner, iterations - begun, window, begun)  # once the plan and the policies are sound
     # The last cycles of this process's that the fixed policies are compared over.
