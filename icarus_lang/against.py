@@ -11,9 +11,9 @@ policy may lose to a fixed one on a seed and beat it on most others.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
-from .agent import Agent
+from .agent import Agent, Tally
 from .check import CheckedProgram
 from .errors import ConfigError
 from .experiments.policies import check_policy, chooser, unreachable_preference
@@ -87,25 +87,18 @@ def fixed_reward(program: CheckedProgram, world: World, policy: str, seed: int, 
 
 def fixed_earnings(program: CheckedProgram, world: World, policy: str, seed: int, reward: RewardTable, cycles: int,
                    window: int, progress: Callable[[int], None] | None = None) -> tuple[float, float | None]:
-    """:func:`fixed_reward`, and the mean return per episode begun and ended in the window, as
-    ``agent.Tally`` counts it (None if none was)."""
+    """:func:`fixed_reward`, and the mean return per episode begun and ended in the window, counted by an
+    ``agent.Tally`` as the trained run's are (None if none was)."""
     if not 0 < window <= cycles:
         raise ValueError(f"window {window} must lie in 1..{cycles} cycles")
-    agent = Agent(program, world, chooser=chooser(policy, seed))
-    first, earned = cycles - window, 0.0
-    returns, episode = [], None  # None until an episode begins in the window
+    agent = Agent(program, world, chooser=chooser(policy, seed))  # no reward: it would make the agent learn
+    first, tally = cycles - window, Tally(world.reward_features)
     with settled():
         for cycle in range(cycles):
             step = agent.step()
             if cycle >= first:
-                gained = reward.reward(step.features)
-                earned += gained
-                if episode is not None:
-                    episode += gained
-                if step.episode_over:
-                    if episode is not None:
-                        returns.append(episode)
-                    episode = 0.0
+                tally.record(replace(step, reward=reward.reward(step.features)))
             if progress is not None and cycle % PROGRESS_EVERY == PROGRESS_EVERY - 1:
                 progress(cycle + 1)
-    return earned / window, sum(returns) / len(returns) if returns else None
+    summary = tally.summary()
+    return summary["reward"], summary["return"]
