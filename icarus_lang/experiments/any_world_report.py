@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import io
 import statistics
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -88,10 +89,7 @@ def world_report(results: list[dict]) -> WorldReport:
     report.quality = quality(grouped(trained), grouped(fixed))
     if any(r.get("episode_features") for r in results):
         report.episode_quality = quality(grouped(trained), grouped(fixed), measure=_mean_return)
-        for r in results:
-            if not r.get("episode_features"):
-                name = r["job"]["driver"]
-                report.no_episode[name] = report.no_episode.get(name, 0) + 1
+        report.no_episode = dict(Counter(r["job"]["driver"] for r in results if not r.get("episode_features")))
     if len(drivers) > 1:
         keys = sorted({k for r in trained for k in r["metrics"] if k.startswith(("action:", "mean:"))})
         report.identification = nearest_centroid([r["job"]["driver"] for r in trained],

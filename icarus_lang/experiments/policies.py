@@ -128,28 +128,25 @@ def quality(trained: list[dict], fixed: list[dict], measure=None) -> list[dict]:
     for r in fixed:
         job = r["job"]
         by_seed.setdefault((job["study"], str(job["density"])), {}).setdefault(job["policy"], {})[job["seed"]] = r
-    groups: dict[tuple, list[dict]] = {}
+    of = measure or (lambda weights, r: window_reward(weights, r["feature_means"]))  # a fixed policy's figure
+    groups: dict[tuple, list[tuple[dict, float]]] = {}
     for r in trained:
         if r.get("window_reward") is None or "weights" not in r:
             continue
-        if measure is not None and measure(r["weights"], r) is None:
-            continue
-        job = r["job"]
-        groups.setdefault((job["study"], str(job["density"]), job["driver"]), []).append(r)
+        value = r["window_reward"] if measure is None else measure(r["weights"], r)
+        if value is not None:
+            job = r["job"]
+            groups.setdefault((job["study"], str(job["density"]), job["driver"]), []).append((r, value))
     rows = []
-    for (study, density, driver), runs in groups.items():
+    for (study, density, driver), measured in groups.items():
+        runs = [r for r, _ in measured]
         weights = runs[0]["weights"]
         policies = by_seed.get((study, density), {})
         seeds = [r["job"]["seed"] for r in runs]
-        if measure is None:
-            mine = {r["job"]["seed"]: r["window_reward"] for r in runs}
-            of = lambda r: window_reward(weights, r["feature_means"])  # noqa: E731
-        else:
-            mine = {r["job"]["seed"]: measure(weights, r) for r in runs}
-            of = lambda r: measure(weights, r)  # noqa: E731
+        mine = {r["job"]["seed"]: value for r, value in measured}
         against = {}
         for policy, saved in policies.items():
-            found = {s: of(saved[s]) for s in seeds if s in saved}
+            found = {s: of(weights, saved[s]) for s in seeds if s in saved}
             found = {s: v for s, v in found.items() if v is not None}
             if found:
                 against[policy] = found

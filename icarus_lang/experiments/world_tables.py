@@ -96,7 +96,7 @@ def world_tables(report: WorldReport, window: int) -> list[Table | Group]:
         tables.append(quality_table(report))
     if report.episode_quality:
         tables.append(episode_quality_table(report))
-    elif report.no_episode and set(report.no_episode) >= set(report.drivers):  # episodes ended, none of a trained run
+    elif report.no_episode:  # episodes ended in some runs, but in none of a trained run's
         tables.append(Text("policy quality per episode: not measured, as no trained run began and ended an episode "
                            "in the window", style="table.title"))
     found = identification_table(report)
