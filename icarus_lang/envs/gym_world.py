@@ -27,7 +27,7 @@ from pathlib import Path
 import gymnasium
 
 from ..errors import ConfigError
-from ..learning.saved_state import listed, number, whole
+from ..learning.saved_state import listed, number, truth, whole
 from ..world import World
 from .binding import ENV_REWARD, Binding, load_binding
 
@@ -212,12 +212,6 @@ class NotReproducible(ValueError):
 def _digest(obs) -> str:
     # repr keeps every float exactly, inf and nan too, which JSON could not; a digest keeps a large observation small.
     return hashlib.sha256(repr(obs).encode()).hexdigest()[:32]
-
-
-def truth(value) -> bool:
-    if type(value) is not bool:
-        raise ValueError(f"expected true or false, found {value!r}"[:200])
-    return value
 
 
 def _plain(value):

@@ -37,6 +37,13 @@ def listed(value) -> list:
     return value
 
 
+def truth(value) -> bool:
+    """True or false (JSON's, not a number or a string)."""
+    if type(value) is not bool:
+        raise ValueError(f"expected true or false, found {value!r}"[:200])
+    return value
+
+
 def text(value) -> str:
     if not isinstance(value, str):
         raise ValueError(f"expected a string, not {type(value).__name__}")
